@@ -1,0 +1,26 @@
+"""drake-lipm: 3D Linear Inverted Pendulum Mode walking for bipeds simulated in Drake.
+
+``drake_lipm`` holds the planning side: LIPM mathematics (:mod:`drake_lipm.lipm`), Meltran V's
+lateral stepping (:mod:`drake_lipm.lateral`), the foot-placement law (:mod:`drake_lipm.placement`),
+footstep sequences with direction control (:mod:`drake_lipm.footsteps`), robot descriptions
+(:mod:`drake_lipm.robot`) and the configuration tree (:mod:`drake_lipm.config`).
+"""
+
+from drake_lipm.errors import (
+    ConfigError,
+    DrakeLipmError,
+    FootstepPlanError,
+    RobotModelError,
+    UnknownRobotError,
+    UnknownScenarioError,
+)
+
+__all__ = [
+    "ConfigError",
+    "DrakeLipmError",
+    "FootstepPlanError",
+    "RobotModelError",
+    "UnknownRobotError",
+    "UnknownScenarioError",
+]
+__version__ = "0.1.0"

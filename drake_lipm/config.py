@@ -1,0 +1,210 @@
+"""The one configuration tree of a run, as dataclasses (the schema for ``yaml_load_typed``).
+
+Units are in the field names. Scenario YAML files in ``sims/scenarios/`` fill these; ``--set``
+overrides one field by its dotted name (for example ``gait.step_length_m=0.15``).
+:func:`validate_config` raises :class:`~drake_lipm.errors.ConfigError` for an out-of-range value.
+"""
+
+import dataclasses
+import math
+import typing
+
+from drake_lipm.errors import ConfigError
+
+
+@dataclasses.dataclass
+class GaitConfig:
+    """The commanded walk. Lengths in m, angles in rad, durations in s."""
+
+    steps: int = 0
+    """Number of steps to take (0: stand)."""
+    step_length_m: float = 0.2
+    """Forward step length along the walking direction."""
+    step_width_m: typing.Optional[float] = None
+    """Lateral distance between the feet centres; None takes the robot's ``nominal_step_width_m``."""
+    turn_per_step_rad: float = 0.0
+    """Heading change per step (Kajita 2001 section 4.3; a circle in N steps: 2*pi/N)."""
+    single_support_s: float = 0.4
+    """Single-support duration T_s."""
+    double_support_s: float = 0.1
+    """Double-support duration T_dbl."""
+    swing_height_m: float = 0.04
+    """Apex height of the swing foot above the ground."""
+    com_height_m: typing.Optional[float] = None
+    """Height z_c of the LIPM constraint plane; None takes the robot's ``nominal_com_height_m``."""
+    exchange: str = "timed"
+    """Support exchange: ``timed`` or ``energy`` (Meltran V's state-triggered exchange)."""
+    lateral_alpha: float = 0.6
+    """Meltran V's alpha in (0, 1): the lateral velocity changes sign at y = alpha s (eqs. 23-27)."""
+    lateral_beta: float = 0.1
+    """Meltran V's beta: the body travels 2 beta s in each double support (eq. 34, Fig. 7)."""
+    energy_gain: float = 50.0
+    """Meltran V's k_E of the lateral energy feedback (eq. 25), N m per J/kg."""
+
+
+@dataclasses.dataclass
+class PlannerConfig:
+    """The walking-pattern generator."""
+
+    kind: str = "placement"
+    """``placement`` (the papers' foot-placement law, closed-form LIPM phases) or ``mpc``."""
+    solver: str = "daqp"
+    """The MPC's QP backend (``osqp``, ``daqp``, ``quadprog``)."""
+    placement_weight_position: float = 1.0
+    """Weight a of the error norm N (Kajita 2001 eq. 42), 1/m^2."""
+    placement_weight_velocity: float = 1.0
+    """Weight b of the error norm N (Kajita 2001 eq. 42), s^2/m^2."""
+    initial_stand_s: float = 0.5
+    """Standing time in double support before the first step."""
+    final_stand_s: float = 1.0
+    """Standing time in double support after the last step."""
+
+
+@dataclasses.dataclass
+class ControllerConfig:
+    """The controller that turns references into joint torques."""
+
+    kind: str = "wbc"
+    """``wbc`` (the whole-body QP) or ``pd`` (joint PD about the nominal posture, standing only)."""
+    period_s: float = 0.001
+    """Control period (1 kHz by default)."""
+    mu: float = 0.5
+    """Friction coefficient the controller assumes."""
+    solver: str = "daqp"
+    """The whole-body QP backend: ``daqp``, ``proxqp``, ``quadprog`` (dense) or ``osqp`` (persistent)."""
+    max_failed_ticks: int = 5
+    """Consecutive failed QP solves tolerated (the previous torque is held) before the run fails."""
+    joint_kp: float = 2000.0
+    """PD controller: stiffness per joint, N m/rad (or N/m for a prismatic joint)."""
+    joint_kd: float = 8.0
+    """PD controller: damping per joint, N m s/rad (or N s/m)."""
+
+
+@dataclasses.dataclass
+class GroundConfig:
+    """The simulated ground: a flat half-space at z = 0."""
+
+    mu: float = 0.5
+    """Friction coefficient of the ground; it is given to the foot contact geometry too."""
+
+
+@dataclasses.dataclass
+class SimConfig:
+    """The MultibodyPlant simulation."""
+
+    time_step_s: float = 0.001
+    """Discrete step of the plant."""
+    duration_s: typing.Optional[float] = None
+    """Simulated time; None lets the scenario derive it (for example from the footstep plan)."""
+    contact_approximation: str = "lagged"
+    """Drake's discrete contact approximation: ``lagged``, ``sap``, ``similar`` or ``tamsi``."""
+    penetration_allowance_m: float = 0.0005
+    """Drake's point-contact penetration allowance, which sets the contact stiffness."""
+    progress_interval_s: float = 1.0
+    """Simulated time between two progress lines on stderr."""
+
+
+@dataclasses.dataclass
+class PushConfig:
+    """An external push on the pelvis (the base body), constant over its duration."""
+
+    force_N: float = 0.0
+    """Magnitude of the horizontal force (0: no push)."""
+    direction_rad: float = 0.0
+    """Direction of the force in the world xy plane (0: +x, pi/2: +y)."""
+    start_s: float = 1.0
+    """Time at which the push starts."""
+    duration_s: float = 0.2
+    """How long the push lasts."""
+
+
+@dataclasses.dataclass
+class RunConfig:
+    """Everything one run needs besides the scenario and robot names."""
+
+    gait: GaitConfig = dataclasses.field(default_factory=GaitConfig)
+    planner: PlannerConfig = dataclasses.field(default_factory=PlannerConfig)
+    controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
+    ground: GroundConfig = dataclasses.field(default_factory=GroundConfig)
+    sim: SimConfig = dataclasses.field(default_factory=SimConfig)
+    push: PushConfig = dataclasses.field(default_factory=PushConfig)
+
+
+CHOICES = {
+    "gait.exchange": ("timed", "energy"),
+    "planner.kind": ("placement", "mpc"),
+    "planner.solver": ("osqp", "daqp", "quadprog"),
+    "controller.kind": ("wbc", "pd"),
+    "controller.solver": ("daqp", "proxqp", "quadprog", "osqp"),
+    "sim.contact_approximation": ("lagged", "sap", "similar", "tamsi"),
+}
+
+
+def field_names(schema: type = RunConfig, prefix: str = "") -> list[str]:
+    """All dotted key names of a configuration dataclass, for example ``gait.steps``."""
+    names = []
+    for name, kind in typing.get_type_hints(schema).items():
+        if dataclasses.is_dataclass(kind):
+            names += field_names(kind, prefix + name + ".")
+        else:
+            names.append(prefix + name)
+    return names
+
+
+def get_value(config: RunConfig, key: str):
+    """The value of a dotted key."""
+    section, name = key.split(".", 1)
+    return getattr(getattr(config, section), name)
+
+
+def validate_config(config: RunConfig) -> None:
+    """Raise :class:`ConfigError` naming the first key whose value is out of range."""
+
+    def require(key: str, ok: bool, what: str) -> None:
+        if not ok:
+            raise ConfigError(f"invalid value {get_value(config, key)!r} for {key}: {what}", key=key)
+
+    def finite(key: str) -> bool:
+        value = get_value(config, key)
+        return value is None or (isinstance(value, (int, float)) and math.isfinite(value))
+
+    for key in field_names():
+        value = get_value(config, key)
+        if isinstance(value, float):
+            require(key, finite(key), "must be a finite number")
+    for key, allowed in CHOICES.items():
+        require(key, get_value(config, key) in allowed, "must be one of " + ", ".join(allowed))
+    g, p, c, s, u = config.gait, config.planner, config.controller, config.sim, config.push
+    require("gait.steps", g.steps >= 0, "must be >= 0")
+    require("gait.step_length_m", abs(g.step_length_m) <= 1.0, "must be within [-1, 1] m")
+    require("gait.step_width_m", g.step_width_m is None or 0.0 < g.step_width_m <= 1.0, "must be in (0, 1] m")
+    require("gait.turn_per_step_rad", abs(g.turn_per_step_rad) <= math.pi / 2, "must be within [-pi/2, pi/2]")
+    require("gait.single_support_s", 0.05 <= g.single_support_s <= 5.0, "must be in [0.05, 5] s")
+    require("gait.double_support_s", 0.0 <= g.double_support_s <= 5.0, "must be in [0, 5] s")
+    require("gait.swing_height_m", 0.0 < g.swing_height_m <= 0.3, "must be in (0, 0.3] m")
+    require("gait.lateral_alpha", 0.0 < g.lateral_alpha < 1.0, "alpha must be in (0, 1)")
+    require("gait.lateral_beta", 0.0 <= g.lateral_beta < 1.0, "beta must be in [0, 1)")
+    require("gait.energy_gain", g.energy_gain >= 0.0, "k_E must be >= 0")
+    require("gait.com_height_m", g.com_height_m is None or g.com_height_m > 0.0, "zc must be > 0 m")
+    require("planner.placement_weight_position", p.placement_weight_position >= 0.0, "must be >= 0")
+    require("planner.placement_weight_velocity", p.placement_weight_velocity >= 0.0, "must be >= 0")
+    require(
+        "planner.placement_weight_velocity",
+        p.placement_weight_position + p.placement_weight_velocity > 0.0,
+        "the weights a and b of eq. 42 must not both be 0",
+    )
+    require("planner.initial_stand_s", p.initial_stand_s >= 0.0, "must be >= 0 s")
+    require("planner.final_stand_s", p.final_stand_s >= 0.0, "must be >= 0 s")
+    require("controller.period_s", 1e-4 <= c.period_s <= 0.05, "must be in [1e-4, 0.05] s")
+    require("controller.mu", c.mu > 0.0, "mu must be > 0")
+    require("controller.max_failed_ticks", c.max_failed_ticks >= 0, "must be >= 0")
+    require("controller.joint_kp", c.joint_kp >= 0.0, "must be >= 0")
+    require("controller.joint_kd", c.joint_kd >= 0.0, "must be >= 0")
+    require("ground.mu", config.ground.mu > 0.0, "mu must be > 0")
+    require("sim.time_step_s", 1e-5 <= s.time_step_s <= 0.01, "must be in [1e-5, 0.01] s")
+    require("sim.duration_s", s.duration_s is None or s.duration_s > 0.0, "must be > 0 s")
+    require("sim.penetration_allowance_m", s.penetration_allowance_m > 0.0, "must be > 0 m")
+    require("sim.progress_interval_s", s.progress_interval_s > 0.0, "must be > 0 s")
+    require("push.force_N", u.force_N >= 0.0, "must be >= 0 N (set the direction with push.direction_rad)")
+    require("push.start_s", u.start_s >= 0.0, "must be >= 0 s")
+    require("push.duration_s", u.duration_s >= 0.0, "must be >= 0 s")

@@ -1,0 +1,41 @@
+"""The exception hierarchy of drake-lipm.
+
+Every error a user can cause with bad input derives from :class:`DrakeLipmError`; the CLI turns
+each into one line on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+
+class DrakeLipmError(Exception):
+    """Base class of all errors raised by drake-lipm for bad input."""
+
+
+class ConfigError(DrakeLipmError, ValueError):
+    """A configuration key is unknown, or its value has the wrong type or is out of range."""
+
+    def __init__(self, message: str, key: str | None = None):
+        super().__init__(message)
+        self.key = key
+
+
+class UnknownRobotError(DrakeLipmError, KeyError):
+    """No robot of that name exists in ``urdf/``."""
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return self.args[0]
+
+
+class UnknownScenarioError(DrakeLipmError, KeyError):
+    """No scenario of that name exists."""
+
+    def __str__(self) -> str:
+        return self.args[0]
+
+
+class RobotModelError(DrakeLipmError):
+    """A robot model file does not parse, or its sidecar lacks a key or is inconsistent."""
+
+
+class FootstepPlanError(DrakeLipmError):
+    """A footstep plan cannot be made or executed with the given parameters."""

@@ -1,0 +1,211 @@
+"""Robot descriptions: a URDF and its YAML sidecar in ``urdf/``, loaded into a MultibodyPlant.
+
+The sidecar (``urdf/<robot>.yaml``) names the foot bodies and their sole frames, the sole
+rectangle, the contact points, the nominal posture and the nominal CoM height; nothing
+robot-specific is hard-coded elsewhere. The base body becomes a quaternion floating base.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from drake_lipm.errors import RobotModelError, UnknownRobotError
+
+SIDES = ("left", "right")
+REQUIRED_KEYS = (
+    "robot",
+    "urdf",
+    "base_body",
+    "feet.left.body",
+    "feet.left.sole_offset_m",
+    "feet.right.body",
+    "feet.right.sole_offset_m",
+    "sole.length_m",
+    "sole.width_m",
+    "contact_points_m",
+    "nominal_posture",
+    "nominal_com_height_m",
+    "nominal_step_width_m",
+)
+
+
+def urdf_dir() -> Path:
+    """The folder of robot models: ``$DRAKE_LIPM_URDF_DIR`` or the repository's ``urdf/``."""
+    env = os.environ.get("DRAKE_LIPM_URDF_DIR")
+    return Path(env) if env else Path(__file__).resolve().parent.parent / "urdf"
+
+
+def list_robots() -> list[str]:
+    """Names of the robots whose sidecar and URDF both exist."""
+    folder = urdf_dir()
+    return sorted(p.stem for p in folder.glob("*.yaml") if (folder / f"{p.stem}.urdf").exists())
+
+
+@dataclasses.dataclass(frozen=True)
+class FootDescription:
+    """One foot: its body and the pose of its sole frame (the sole centre, z up) in that body."""
+
+    side: str
+    body: str
+    sole_offset_m: tuple[float, float, float]
+
+    @property
+    def sole_frame(self) -> str:
+        """Name of the sole frame that :func:`add_robot` adds to the plant."""
+        return f"{self.side}_sole"
+
+
+@dataclasses.dataclass(frozen=True)
+class RobotDescription:
+    """What the planner, controller and simulation need to know about a robot."""
+
+    name: str
+    urdf_path: Path
+    base_body: str
+    feet: dict
+    """``{"left": FootDescription, "right": FootDescription}``."""
+    sole_length_m: float
+    sole_width_m: float
+    contact_points_m: np.ndarray
+    """(4, 3) contact points in the sole frame."""
+    nominal_posture: dict
+    """Joint name -> position (rad or m)."""
+    nominal_com_height_m: float
+    nominal_step_width_m: float
+    raw: dict
+    """The sidecar as read, for keys only some robots have (``total_mass_kg``, ``link_masses_kg``)."""
+
+    def sole_corners_m(self) -> np.ndarray:
+        """(4, 2) corners of the sole rectangle in the sole frame, counter-clockwise."""
+        a, b = 0.5 * self.sole_length_m, 0.5 * self.sole_width_m
+        return np.array([[a, b], [-a, b], [-a, -b], [a, -b]])
+
+
+def _lookup(data: dict, dotted: str):
+    node = data
+    for part in dotted.split("."):
+        if not isinstance(node, dict) or part not in node:
+            raise KeyError(dotted)
+        node = node[part]
+    return node
+
+
+def load_robot(name: str) -> RobotDescription:
+    """Read ``urdf/<name>.yaml``; raise :class:`UnknownRobotError` or :class:`RobotModelError`."""
+    folder = urdf_dir()
+    sidecar = folder / f"{name}.yaml"
+    if not sidecar.exists():
+        known = ", ".join(list_robots()) or "none"
+        raise UnknownRobotError(f"unknown robot {name!r} (known: {known})")
+    try:
+        data = yaml.safe_load(sidecar.read_text())
+    except yaml.YAMLError as err:
+        raise RobotModelError(f"sidecar {sidecar} does not parse: {err}".replace("\n", " ")) from err
+    if not isinstance(data, dict):
+        raise RobotModelError(f"sidecar {sidecar} is not a mapping")
+    for key in REQUIRED_KEYS:
+        try:
+            _lookup(data, key)
+        except KeyError:
+            raise RobotModelError(f"sidecar {sidecar} is missing key {key!r}") from None
+    urdf_path = folder / data["urdf"]
+    if not urdf_path.exists():
+        raise RobotModelError(f"sidecar {sidecar} names a URDF that does not exist: {urdf_path}")
+    try:
+        feet = {
+            side: FootDescription(
+                side=side,
+                body=str(data["feet"][side]["body"]),
+                sole_offset_m=tuple(float(v) for v in data["feet"][side]["sole_offset_m"]),
+            )
+            for side in SIDES
+        }
+        points = np.asarray(data["contact_points_m"], dtype=float)
+        description = RobotDescription(
+            name=str(data["robot"]),
+            urdf_path=urdf_path,
+            base_body=str(data["base_body"]),
+            feet=feet,
+            sole_length_m=float(data["sole"]["length_m"]),
+            sole_width_m=float(data["sole"]["width_m"]),
+            contact_points_m=points,
+            nominal_posture={str(k): float(v) for k, v in data["nominal_posture"].items()},
+            nominal_com_height_m=float(data["nominal_com_height_m"]),
+            nominal_step_width_m=float(data["nominal_step_width_m"]),
+            raw=data,
+        )
+    except (TypeError, ValueError, AttributeError) as err:
+        raise RobotModelError(f"sidecar {sidecar} has a malformed value: {err}") from err
+    if points.ndim != 2 or points.shape[1] != 3 or len(points) < 3:
+        raise RobotModelError(f"sidecar {sidecar}: contact_points_m must be a list of at least 3 points [x, y, z]")
+    for foot in feet.values():
+        if len(foot.sole_offset_m) != 3:
+            raise RobotModelError(f"sidecar {sidecar}: feet.{foot.side}.sole_offset_m must have 3 numbers")
+    if description.nominal_com_height_m <= 0 or description.sole_length_m <= 0 or description.sole_width_m <= 0:
+        raise RobotModelError(f"sidecar {sidecar}: heights and sole sizes must be positive")
+    return description
+
+
+def add_robot(plant, robot: RobotDescription):
+    """Parse the robot's URDF into ``plant`` (not yet finalized) and add its sole frames.
+
+    Returns the model instance. Raises :class:`RobotModelError` when the URDF does not parse or
+    names no body the sidecar asks for.
+    """
+    from pydrake.math import RigidTransform
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.tree import FixedOffsetFrame
+
+    parser = Parser(plant)
+    try:
+        (model,) = parser.AddModels(str(robot.urdf_path))
+    except Exception as err:  # Drake raises RuntimeError/ValueError with long texts
+        first_line = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise RobotModelError(f"model file {robot.urdf_path} does not parse: {first_line}") from err
+    for body_name in [robot.base_body] + [f.body for f in robot.feet.values()]:
+        if not plant.HasBodyNamed(body_name, model):
+            raise RobotModelError(f"model file {robot.urdf_path} has no body {body_name!r} named in its sidecar")
+    for foot in robot.feet.values():
+        body = plant.GetBodyByName(foot.body, model)
+        plant.AddFrame(FixedOffsetFrame(foot.sole_frame, body.body_frame(), RigidTransform(list(foot.sole_offset_m))))
+    for joint_name in robot.nominal_posture:
+        if not plant.HasJointNamed(joint_name, model):
+            raise RobotModelError(f"sidecar of {robot.name} names joint {joint_name!r}, which the URDF lacks")
+    return model
+
+
+def make_model_plant(robot: RobotDescription):
+    """A finalized, continuous MultibodyPlant of the robot alone (for a controller or for analysis)."""
+    from pydrake.multibody.plant import MultibodyPlant
+
+    plant = MultibodyPlant(0.0)
+    model = add_robot(plant, robot)
+    plant.Finalize()
+    return plant, model
+
+
+def nominal_positions(plant, model, robot: RobotDescription, xy_yaw=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Generalized positions of the nominal posture with both soles flat on z = 0.
+
+    ``xy_yaw`` places the point midway between the soles at (x, y) with the given heading.
+    """
+    from pydrake.math import RigidTransform, RollPitchYaw
+
+    context = plant.CreateDefaultContext()
+    q = plant.GetPositions(context)
+    for joint_name, value in robot.nominal_posture.items():
+        q[plant.GetJointByName(joint_name, model).position_start()] = value
+    plant.SetPositions(context, q)
+    base = plant.GetBodyByName(robot.base_body, model)
+    plant.SetFreeBodyPose(context, base, RigidTransform())
+    soles = [plant.GetFrameByName(f.sole_frame, model).CalcPoseInWorld(context) for f in robot.feet.values()]
+    mid = 0.5 * (soles[0].translation() + soles[1].translation())
+    x, y, yaw = xy_yaw
+    X_WB = RigidTransform(RollPitchYaw(0.0, 0.0, yaw), [x, y, 0.0]) @ RigidTransform(-mid)
+    plant.SetFreeBodyPose(context, base, X_WB)
+    return plant.GetPositions(context, model).copy()

@@ -1,0 +1,73 @@
+"""The ``drake-lipm`` command line (see the README and docs/outputs.md)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from drake_lipm.errors import DrakeLipmError
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="drake-lipm", description="3D-LIPM biped walking in Drake, headless.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser("list", help="List the scenarios and robots, one line each.")
+    run = sub.add_parser("run", help="Run a scenario and write timeseries.csv, steps.csv, summary.json and plots/.")
+    run.add_argument("scenario", help="Scenario name (see `drake-lipm list`).")
+    run.add_argument("--robot", default="kajita_humanoid", help="Robot name (default kajita_humanoid).")
+    run.add_argument("--out", default=None, help="Output directory (default runs/SCENARIO_ROBOT).")
+    run.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="Override one configuration field by its dotted name, e.g. gait.step_length_m=0.15.",
+    )
+    run.add_argument("--seed", type=int, default=0, help="Random seed (the simulation itself is deterministic).")
+    run.add_argument("--quiet", action="store_true", help="No progress lines on stderr.")
+    bench = sub.add_parser("bench", help="Measure the performance figures of docs/outputs.md.")
+    bench.add_argument("--json", action="store_true", help="End the output with one JSON object.")
+    return parser
+
+
+def main(argv=None) -> int:
+    """Entry point; returns the exit status (0 ok, 1 fell/failed, 2 bad input)."""
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse exits 2 on a usage error
+        return int(exc.code or 0)
+    try:
+        if args.command == "list":
+            from drake_lipm.robot import list_robots
+            from sims.scenarios import list_scenarios, load_scenario
+
+            for name in list_scenarios():
+                print(f"scenario {name}: {load_scenario(name).description}")
+            for name in list_robots():
+                from drake_lipm.robot import load_robot
+
+                print(f"robot {name}: {load_robot(name).raw.get('description', '')}")
+            return 0
+        if args.command == "run":
+            import numpy as np
+
+            from sims.run import run_scenario
+
+            np.random.seed(args.seed)
+            result = run_scenario(args.scenario, args.robot, args.out, args.set, args.quiet)
+            s = result.summary
+            line = f"{s['scenario']} {s['robot']}: {s['status']}"
+            if s["reason"]:
+                line += f" ({s['reason']})"
+            print(line)
+            print(f"wrote {result.out_dir}/ (timeseries.csv, steps.csv, summary.json, plots/)")
+            return result.exit_status
+        if args.command == "bench":
+            from sims.bench import main as bench_main
+
+            return bench_main(args.json)
+    except DrakeLipmError as err:
+        print(f"drake-lipm: error: {err}", file=sys.stderr)
+        return 2
+    return 0

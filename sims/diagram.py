@@ -1,0 +1,111 @@
+"""The simulation diagram: MultibodyPlant + ground, controller, optional push, and the metrics logger."""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, HalfSpace, ProximityProperties, Role, RoleAssign
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    CoulombFriction,
+    ExternallyAppliedSpatialForce,
+    MultibodyPlantConfig,
+)
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+
+from drake_lipm.config import PushConfig, RunConfig
+from drake_lipm.robot import RobotDescription, add_robot
+
+
+@dataclasses.dataclass
+class Simulation:
+    """The parts of a built simulation a runner needs."""
+
+    diagram: object
+    plant: object
+    model: object
+    controller: object
+    logger: object
+    q0: np.ndarray
+
+
+def add_sim_plant(builder, robot: RobotDescription, config: RunConfig):
+    """The simulated plant: the robot, a flat ground, friction ``ground.mu`` on the ground and the feet."""
+    plant_config = MultibodyPlantConfig(
+        time_step=config.sim.time_step_s,
+        contact_model="point",
+        discrete_contact_approximation=config.sim.contact_approximation,
+        penetration_allowance=config.sim.penetration_allowance_m,
+    )
+    plant, scene_graph = AddMultibodyPlant(plant_config, builder)
+    model = add_robot(plant, robot)
+    mu = config.ground.mu
+    plant.RegisterCollisionGeometry(
+        plant.world_body(), RigidTransform(), HalfSpace(), "ground", CoulombFriction(mu, mu)
+    )
+    plant.Finalize()
+    inspector = scene_graph.model_inspector()
+    robot_geometries = []
+    for body_index in plant.GetBodyIndices(model):
+        robot_geometries += plant.GetCollisionGeometriesForBody(plant.get_body(body_index))
+    foot_bodies = {plant.GetBodyByName(f.body, model).index() for f in robot.feet.values()}
+    for body_index in foot_bodies:
+        for geometry in plant.GetCollisionGeometriesForBody(plant.get_body(body_index)):
+            props = ProximityProperties(inspector.GetProximityProperties(geometry))
+            props.UpdateProperty("material", "coulomb_friction", CoulombFriction(mu, mu))
+            scene_graph.AssignRole(plant.get_source_id(), geometry, props, RoleAssign.kReplace)
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeWithin(GeometrySet(robot_geometries))
+    )
+    assert inspector.NumGeometriesWithRole(Role.kProximity) > 0
+    return plant, scene_graph, model
+
+
+class PelvisPush(LeafSystem):
+    """A constant horizontal force on the base body during [start, start + duration). Output port ``push``."""
+
+    def __init__(self, plant, body_index, push: PushConfig):
+        super().__init__()
+        self._body_index = body_index
+        self._push = push
+        force = push.force_N * np.array([np.cos(push.direction_rad), np.sin(push.direction_rad), 0.0])
+        self._active = ExternallyAppliedSpatialForce()
+        self._active.body_index = body_index
+        self._active.p_BoBq_B = np.zeros(3)
+        self._active.F_Bq_W = SpatialForce(np.zeros(3), force)
+        self.DeclareAbstractOutputPort(
+            "push", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]), self._calc
+        )
+
+    def _calc(self, context, output):
+        t = context.get_time()
+        on = self._push.force_N > 0.0 and self._push.start_s <= t < self._push.start_s + self._push.duration_s
+        output.set_value([self._active] if on else [])
+
+
+def build_simulation(robot: RobotDescription, config: RunConfig, make_controller, make_logger) -> Simulation:
+    """Assemble plant, controller and logger.
+
+    ``make_controller(builder, plant, model)`` adds and connects the controller (and a planner, if
+    any) and returns it; ``make_logger(builder, plant, model, controller)`` adds the logger.
+    """
+    from drake_lipm.robot import nominal_positions
+
+    # Drake warns that a half space takes no part in deformable contact; we use none.
+    logging.getLogger("drake").setLevel(logging.ERROR)
+    builder = DiagramBuilder()
+    plant, _, model = add_sim_plant(builder, robot, config)
+    controller = make_controller(builder, plant, model)
+    base = plant.GetBodyByName(robot.base_body, model)
+    push = builder.AddSystem(PelvisPush(plant, base.index(), config.push))
+    push.set_name("push")
+    builder.Connect(push.get_output_port(), plant.get_applied_spatial_force_input_port())
+    logger = make_logger(builder, plant, model, controller)
+    diagram = builder.Build()
+    q0 = nominal_positions(plant, model, robot)
+    return Simulation(diagram, plant, model, controller, logger, q0)

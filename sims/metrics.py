@@ -1,0 +1,180 @@
+"""The metrics logger: one row of ``timeseries.csv`` per control tick, from the simulated plant.
+
+CoM, feet and base come from the simulated state (through the logger's own model plant); ZMP,
+contact flags, forces, slip speeds and friction ratios from the plant's contact results. The
+logger also watches for a fall: a body other than a foot touching the ground, or the CoM below
+``fall_com_fraction`` of its nominal height.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import ContactResults
+from pydrake.multibody.tree import BodyIndex
+from pydrake.systems.framework import LeafSystem
+
+from drake_lipm.robot import SIDES, RobotDescription, make_model_plant
+
+FOOT_PREFIX = {"left": "lf_", "right": "rf_"}
+FOOT_COLUMNS = ("x_m", "y_m", "z_m", "yaw_rad", "contact", "fn_N", "ft_N", "slip_mps", "friction_ratio")
+TIMESERIES_COLUMNS = (
+    [
+        "t_s",
+        "com_x_m",
+        "com_y_m",
+        "com_z_m",
+        "com_vx_mps",
+        "com_vy_mps",
+        "com_ref_x_m",
+        "com_ref_y_m",
+        "zmp_x_m",
+        "zmp_y_m",
+        "zmp_ref_x_m",
+        "zmp_ref_y_m",
+        "base_yaw_rad",
+    ]
+    + [FOOT_PREFIX[s] + c for s in SIDES for c in FOOT_COLUMNS]
+    + ["phase", "qp_status", "qp_solve_us", "tick_us"]
+)
+PHASE_NAMES = ("ds", "ss_left", "ss_right")
+LOAD_FRACTION = 0.1  # a foot's friction ratio counts while it carries at least this share of the weight
+
+
+def yaw_of_rotation(r: np.ndarray) -> float:
+    """Heading (rad) of a rotation matrix: the angle of its x axis in the world xy plane."""
+    return math.atan2(r[1, 0], r[0, 0])
+
+
+class MetricsLogger(LeafSystem):
+    """Records one row per ``period_s``.
+
+    Input ports: ``state`` (plant state), ``contact_results`` (abstract ContactResults), and the
+    optional ``references`` (com_ref_x, com_ref_y, zmp_ref_x, zmp_ref_y, phase index into
+    PHASE_NAMES) and ``diagnostics`` (qp_status, qp_solve_us, tick_us); when those two are not
+    connected the logger writes the fixed ``static_reference`` and leaves the QP columns empty.
+    """
+
+    def __init__(
+        self,
+        sim_plant,
+        robot: RobotDescription,
+        ground_mu: float,
+        period_s: float,
+        static_reference=(0.0, 0.0, 0.0, 0.0, 0),
+        fall_com_fraction: float = 0.7,
+    ):
+        super().__init__()
+        self._plant, self._model = make_model_plant(robot)
+        self._context = self._plant.CreateDefaultContext()
+        self._robot = robot
+        self._mu = ground_mu
+        self._static_reference = tuple(static_reference)
+        self._fall_com_z = fall_com_fraction * robot.nominal_com_height_m
+        n_x = sim_plant.num_positions() + sim_plant.num_velocities()
+        self._nq = sim_plant.num_positions()
+        self._state = self.DeclareVectorInputPort("state", n_x)
+        self._contacts = self.DeclareAbstractInputPort("contact_results", AbstractValue.Make(ContactResults()))
+        self._references = self.DeclareVectorInputPort("references", 5)
+        self._diagnostics = self.DeclareVectorInputPort("diagnostics", 3)
+        self.DeclarePeriodicPublishEvent(period_s, 0.0, self._record)
+        self._foot_body = {}
+        for foot in robot.feet.values():
+            self._foot_body[int(sim_plant.GetBodyByName(foot.body).index())] = foot.side
+        self._sim_body_names = {int(i): sim_plant.get_body(BodyIndex(i)).name() for i in range(sim_plant.num_bodies())}
+        self._soles = {f.side: self._plant.GetFrameByName(f.sole_frame, self._model) for f in robot.feet.values()}
+        self._weight_N = self._plant.CalcTotalMass(self._context) * 9.81
+        self.rows = []
+        self.fall_reason = ""
+
+    def get_state_input_port(self):
+        """Plant state input."""
+        return self._state
+
+    def get_contact_results_input_port(self):
+        """Contact results input."""
+        return self._contacts
+
+    def get_references_input_port(self):
+        """Planner references input (optional)."""
+        return self._references
+
+    def get_diagnostics_input_port(self):
+        """Controller diagnostics input (optional)."""
+        return self._diagnostics
+
+    def _record(self, context):
+        x = self._state.Eval(context)
+        plant, ctx = self._plant, self._context
+        plant.SetPositionsAndVelocities(ctx, x)
+        com = plant.CalcCenterOfMassPositionInWorld(ctx)
+        vcom = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)
+        qw, qx, qy, qz = x[0:4]
+        base_yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        per_foot = {s: [0.0, 0.0, 0.0, 0.0, 0.0] for s in SIDES}  # fn, fx, fy, max slip, contact
+        zmp_num = np.zeros(2)
+        zmp_den = 0.0
+        results = self._contacts.Eval(context)
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            a, b = int(info.bodyA_index()), int(info.bodyB_index())
+            force = np.asarray(info.contact_force())  # on body B
+            if a in self._foot_body:
+                side, force = self._foot_body[a], -force
+            elif b in self._foot_body:
+                side = self._foot_body[b]
+            else:
+                other = b if a == 0 else a
+                if not self.fall_reason:
+                    name = self._sim_body_names.get(other, str(other))
+                    self.fall_reason = f"body {name} touched the ground at t = {context.get_time():.3f} s"
+                continue
+            entry = per_foot[side]
+            entry[0] += force[2]
+            entry[1] += force[0]
+            entry[2] += force[1]
+            entry[3] = max(entry[3], info.slip_speed())
+            entry[4] = 1.0
+            p = np.asarray(info.contact_point())
+            zmp_num += force[2] * p[:2]
+            zmp_den += force[2]
+        zmp = zmp_num / zmp_den if zmp_den > 1e-6 else np.array([math.nan, math.nan])
+        if self._references.HasValue(context):
+            ref = self._references.Eval(context)
+        else:
+            ref = self._static_reference
+        if self._diagnostics.HasValue(context):
+            diag = self._diagnostics.Eval(context)
+            qp = (int(diag[0]), float(diag[1]), float(diag[2]))
+        else:
+            qp = ("", "", "")
+        row = [
+            context.get_time(),
+            com[0],
+            com[1],
+            com[2],
+            vcom[0],
+            vcom[1],
+            ref[0],
+            ref[1],
+            zmp[0],
+            zmp[1],
+            ref[2],
+            ref[3],
+            base_yaw,
+        ]
+        for side in SIDES:
+            pose = self._soles[side].CalcPoseInWorld(ctx)
+            p = pose.translation()
+            fn, fx, fy, slip, contact = per_foot[side]
+            ft = math.hypot(fx, fy)
+            ratio = ft / (self._mu * fn) if fn >= LOAD_FRACTION * self._weight_N else 0.0
+            row += [p[0], p[1], p[2], yaw_of_rotation(pose.rotation().matrix()), int(contact), fn, ft, slip, ratio]
+        row += [PHASE_NAMES[int(ref[4])], *qp]
+        self.rows.append(row)
+        if not self.fall_reason and com[2] < self._fall_com_z:
+            self.fall_reason = (
+                f"CoM height {com[2]:.3f} m fell below {self._fall_com_z:.3f} m at t = {context.get_time():.3f} s"
+            )

@@ -1,0 +1,152 @@
+"""Writers of a run's files: CSV and JSON written atomically (temporary name, then rename), PNG plots."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+STEPS_COLUMNS = (
+    "step",
+    "foot",
+    "t_touchdown_s",
+    "t_liftoff_s",
+    "planned_x_m",
+    "planned_y_m",
+    "planned_yaw_rad",
+    "touchdown_x_m",
+    "touchdown_y_m",
+    "touchdown_yaw_rad",
+    "slip_m",
+    "slip_yaw_rad",
+    "max_slip_mps",
+    "max_friction_ratio",
+)
+
+
+def _atomic_write(path: Path, write) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", newline="") as handle:
+            write(handle)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _cell(value):
+    if value is None or value == "":
+        return ""
+    if isinstance(value, float):
+        return "" if math.isnan(value) else f"{value:.9g}"
+    return value
+
+
+def write_csv(path: Path, columns, rows) -> None:
+    """Write a CSV with a header; ``None``, ``""`` and NaN become empty cells."""
+
+    def write(handle):
+        writer = csv.writer(handle)
+        writer.writerow(columns)
+        for row in rows:
+            writer.writerow([_cell(v) for v in row])
+
+    _atomic_write(path, write)
+
+
+def _json_default(value):
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON serializable: {type(value).__name__}")
+
+
+def write_json(path: Path, data: dict) -> None:
+    """Write a JSON object (NaN becomes null)."""
+
+    def clean(value):
+        if isinstance(value, float) and not math.isfinite(value):
+            return None
+        if isinstance(value, dict):
+            return {k: clean(v) for k, v in value.items()}
+        if isinstance(value, (list, tuple)):
+            return [clean(v) for v in value]
+        return value
+
+    _atomic_write(path, lambda h: json.dump(clean(data), h, indent=2, default=_json_default))
+
+
+def write_plots(out_dir: Path, columns, rows, footsteps_rows, robot) -> list[Path]:
+    """Top view (CoM path, ZMP, planned and actual footprints) and CoM/ZMP/reference versus time."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon
+
+    plots = out_dir / "plots"
+    plots.mkdir(exist_ok=True)
+    index = {c: i for i, c in enumerate(columns)}
+
+    def col(name):
+        return np.array([np.nan if r[index[name]] == "" else float(r[index[name]]) for r in rows])
+
+    t = col("t_s")
+    written = []
+    corners = robot.sole_corners_m()
+
+    def footprint(ax, x, y, yaw, **style):
+        c, s = math.cos(yaw), math.sin(yaw)
+        pts = [(x + c * px - s * py, y + s * px + c * py) for px, py in corners]
+        ax.add_patch(Polygon(pts, closed=True, fill=False, **style))
+
+    fig, ax = plt.subplots(figsize=(7, 7))
+    ax.plot(col("com_x_m"), col("com_y_m"), "b-", lw=1.2, label="CoM")
+    ax.plot(col("com_ref_x_m"), col("com_ref_y_m"), "c--", lw=0.8, label="CoM reference")
+    ax.plot(col("zmp_x_m"), col("zmp_y_m"), "r.", ms=1, alpha=0.4, label="ZMP (measured)")
+    ax.plot(col("zmp_ref_x_m"), col("zmp_ref_y_m"), "m-", lw=0.6, alpha=0.6, label="ZMP reference")
+    for r in footsteps_rows:
+        footprint(ax, r["planned_x_m"], r["planned_y_m"], r["planned_yaw_rad"], ec="0.6", ls="--", lw=0.8)
+        if r.get("touchdown_x_m") not in (None, ""):
+            footprint(ax, r["touchdown_x_m"], r["touchdown_y_m"], r["touchdown_yaw_rad"], ec="k", lw=1.0)
+    for side, style in (("lf_", "g"), ("rf_", "orange")):
+        ax.plot(col(side + "x_m"), col(side + "y_m"), color=style, lw=0.5, alpha=0.5)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title("Top view: CoM, ZMP and footprints (dashed: planned, solid: actual)")
+    ax.legend(loc="best", fontsize=8)
+    ax.grid(True, alpha=0.3)
+    path = plots / "top_view.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    written.append(path)
+
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    for ax, axis in zip(axes[:2], ("x", "y")):
+        ax.plot(t, col(f"com_{axis}_m"), "b-", label=f"CoM {axis}")
+        ax.plot(t, col(f"com_ref_{axis}_m"), "c--", label=f"CoM ref {axis}")
+        ax.plot(t, col(f"zmp_{axis}_m"), "r-", lw=0.5, alpha=0.7, label=f"ZMP {axis}")
+        ax.plot(t, col(f"zmp_ref_{axis}_m"), "m--", lw=0.8, label=f"ZMP ref {axis}")
+        ax.set_ylabel(f"{axis} [m]")
+        ax.legend(loc="best", fontsize=7, ncol=4)
+        ax.grid(True, alpha=0.3)
+    axes[2].plot(t, col("com_z_m"), "b-", label="CoM z")
+    axes[2].axhline(robot.nominal_com_height_m, color="k", ls=":", label="nominal")
+    axes[2].set_ylabel("z [m]")
+    axes[2].set_xlabel("t [s]")
+    axes[2].legend(loc="best", fontsize=7)
+    axes[2].grid(True, alpha=0.3)
+    fig.suptitle("CoM, ZMP and references versus time")
+    path = plots / "com_zmp_time.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    written.append(path)
+    return written

@@ -1,0 +1,196 @@
+"""The run pipeline: scenario + robot + overrides -> simulation -> files in the output directory.
+
+Everything that can be bad input (scenario, robot, configuration, model file, footstep plan) is
+checked before the output directory is made, and the files are first written to a temporary
+sibling directory that is renamed at the end, so a bad input or a crash leaves no partial output.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+
+from drake_lipm.config import RunConfig
+from drake_lipm.errors import DrakeLipmError
+from drake_lipm.robot import RobotDescription, load_robot
+from sims.diagram import build_simulation
+from sims.metrics import TIMESERIES_COLUMNS, MetricsLogger
+from sims.outputs import STEPS_COLUMNS, write_csv, write_json, write_plots
+from sims.scenarios import load_scenario, resolve_config
+
+
+class OutputDirectoryError(DrakeLipmError):
+    """The output directory exists and does not hold an earlier run."""
+
+
+@dataclasses.dataclass
+class RunResult:
+    """What a run produced."""
+
+    summary: dict
+    out_dir: Path
+    exit_status: int
+
+
+def _make_pd_controller(robot: RobotDescription, config: RunConfig):
+    from controllers.pd import JointPdController
+
+    def make(builder, plant, model):
+        controller = builder.AddSystem(
+            JointPdController(robot, config.controller.joint_kp, config.controller.joint_kd, config.controller.period_s)
+        )
+        controller.set_name("controller")
+        builder.Connect(plant.get_state_output_port(model), controller.get_state_input_port())
+        builder.Connect(controller.get_torque_output_port(), plant.get_actuation_input_port(model))
+        return controller
+
+    return make
+
+
+def _make_logger(robot: RobotDescription, config: RunConfig, static_reference):
+    def make(builder, plant, model, controller):
+        logger = builder.AddSystem(
+            MetricsLogger(plant, robot, config.ground.mu, config.controller.period_s, static_reference)
+        )
+        logger.set_name("metrics")
+        builder.Connect(plant.get_state_output_port(model), logger.get_state_input_port())
+        builder.Connect(plant.get_contact_results_output_port(), logger.get_contact_results_input_port())
+        return logger
+
+    return make
+
+
+def _prepare_out_dir(out_dir: Path) -> None:
+    if out_dir.exists() and any(out_dir.iterdir()) and not (out_dir / "summary.json").exists():
+        raise OutputDirectoryError(f"output directory {out_dir} exists and does not hold a drake-lipm run")
+
+
+def _simulate(sim, duration_s: float, config: RunConfig, quiet: bool, label: str):
+    simulator = Simulator(sim.diagram)
+    context = simulator.get_mutable_context()
+    plant_context = sim.plant.GetMyMutableContextFromRoot(context)
+    sim.plant.SetPositions(plant_context, sim.model, sim.q0)
+    simulator.Initialize()
+    chunk = min(0.05, duration_s)
+    next_progress = config.sim.progress_interval_s
+    wall_start = time.perf_counter()
+    t = 0.0
+    while t < duration_s - 1e-12 and not sim.logger.fall_reason:
+        t = min(duration_s, t + chunk)
+        simulator.AdvanceTo(t)
+        if not quiet and t + 1e-12 >= next_progress:
+            wall = time.perf_counter() - wall_start
+            print(
+                f"[{label}] t = {t:6.2f} / {duration_s:.2f} s  ({t / max(wall, 1e-9):.2f}x real time)", file=sys.stderr
+            )
+            next_progress += config.sim.progress_interval_s
+    return time.perf_counter() - wall_start, context.get_time()
+
+
+def _column(rows, columns, name):
+    i = columns.index(name)
+    return np.array([np.nan if r[i] == "" else float(r[i]) for r in rows])
+
+
+def summarize(
+    scenario: str,
+    robot: RobotDescription,
+    config: RunConfig,
+    rows,
+    step_rows,
+    status: str,
+    reason: str,
+    wall_s: float,
+    sim_time_s: float,
+    planned_final_yaw: float = 0.0,
+    steps_planned: int = 0,
+    steps_completed: int = 0,
+) -> dict:
+    """The summary.json object of outputs.md from the timeseries and step rows."""
+    cols = list(TIMESERIES_COLUMNS)
+    com_x, com_y = _column(rows, cols, "com_x_m"), _column(rows, cols, "com_y_m")
+    t = _column(rows, cols, "t_s")
+    start = [float(com_x[0]), float(com_y[0])]
+    final = [float(com_x[-1]), float(com_y[-1])]
+    yaw_final = float(_column(rows, cols, "base_yaw_rad")[-1])
+    heading_error = math.atan2(math.sin(yaw_final - planned_final_yaw), math.cos(yaw_final - planned_final_yaw))
+    duration = float(t[-1] - t[0]) if len(t) > 1 else 0.0
+    if step_rows:
+        slips = [r["slip_m"] for r in step_rows if r["slip_m"] != ""]
+        yaw_slips = [abs(r["slip_yaw_rad"]) for r in step_rows if r["slip_yaw_rad"] != ""]
+    else:  # standing: both feet are in one stance for the whole run
+        slips, yaw_slips = [], []
+        for p in ("lf_", "rf_"):
+            fx, fy = _column(rows, cols, p + "x_m"), _column(rows, cols, p + "y_m")
+            slips.append(float(math.hypot(fx[-1] - fx[0], fy[-1] - fy[0])))
+            yaw = _column(rows, cols, p + "yaw_rad")
+            yaw_slips.append(abs(float(np.angle(np.exp(1j * (yaw[-1] - yaw[0]))))))
+    ratios = np.concatenate([_column(rows, cols, "lf_friction_ratio"), _column(rows, cols, "rf_friction_ratio")])
+    qp_status = _column(rows, cols, "qp_status")
+    has_qp = np.isfinite(qp_status).any()
+    return {
+        "scenario": scenario,
+        "robot": robot.name,
+        "status": status,
+        "reason": reason,
+        "steps_planned": steps_planned,
+        "steps_completed": steps_completed,
+        "sim_time_s": sim_time_s,
+        "wall_time_s": wall_s,
+        "realtime_factor": sim_time_s / wall_s if wall_s > 0 else None,
+        "mean_speed_mps": math.hypot(final[0] - start[0], final[1] - start[1]) / duration if duration > 0 else 0.0,
+        "start_com_xy_m": start,
+        "final_com_xy_m": final,
+        "closure_error_m": math.hypot(final[0] - start[0], final[1] - start[1]),
+        "heading_error_rad": heading_error,
+        "max_slip_m": max(slips) if slips else 0.0,
+        "total_slip_m": float(sum(slips)),
+        "max_slip_yaw_rad": max(yaw_slips) if yaw_slips else 0.0,
+        "max_friction_ratio": float(np.nanmax(ratios)) if len(ratios) else 0.0,
+        "qp_failures": int(np.sum(qp_status[np.isfinite(qp_status)] != 0)) if has_qp else 0,
+        "qp_solve_us_median": float(np.nanmedian(_column(rows, cols, "qp_solve_us"))) if has_qp else None,
+        "tick_us_median": float(np.nanmedian(_column(rows, cols, "tick_us"))) if has_qp else None,
+        "config": dataclasses.asdict(config),
+    }
+
+
+def run_scenario(
+    scenario_name: str, robot_name: str = "kajita_humanoid", out_dir=None, overrides=(), quiet: bool = False
+) -> RunResult:
+    """Run one scenario and write its files; raises a :class:`DrakeLipmError` for bad input."""
+    scenario = load_scenario(scenario_name)
+    robot = load_robot(robot_name)
+    config = resolve_config(scenario, robot_name, list(overrides))
+    out_dir = Path(out_dir) if out_dir is not None else Path("runs") / f"{scenario_name}_{robot_name}"
+    _prepare_out_dir(out_dir)
+    if config.controller.kind != "pd" or config.gait.steps != 0:
+        raise DrakeLipmError(f"scenario {scenario_name}: only standing under controller.kind=pd is available")
+    reference = (0.0, 0.0, 0.0, 0.0, 0)
+    sim = build_simulation(robot, config, _make_pd_controller(robot, config), _make_logger(robot, config, reference))
+    duration = config.sim.duration_s or 3.0
+    wall, sim_time = _simulate(sim, duration, config, quiet, f"{scenario_name} {robot_name}")
+    logger = sim.logger
+    status, reason = ("fell", logger.fall_reason) if logger.fall_reason else ("ok", "")
+    summary = summarize(scenario_name, robot, config, logger.rows, [], status, reason, wall, sim_time)
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f".{out_dir.name}.tmp-"))
+    try:
+        write_csv(tmp / "timeseries.csv", TIMESERIES_COLUMNS, logger.rows)
+        write_csv(tmp / "steps.csv", STEPS_COLUMNS, [])
+        write_plots(tmp, list(TIMESERIES_COLUMNS), logger.rows, [], robot)
+        write_json(tmp / "summary.json", summary)
+        if out_dir.exists():
+            shutil.rmtree(out_dir)
+        tmp.rename(out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return RunResult(summary, out_dir, 0 if status == "ok" else 1)
