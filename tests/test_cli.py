@@ -1,0 +1,188 @@
+"""Tests of the command line: list, a stand run's files and columns, and every kind of bad input."""
+
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from sims.metrics import TIMESERIES_COLUMNS
+from sims.outputs import STEPS_COLUMNS
+
+REPO = Path(__file__).resolve().parent.parent
+SUMMARY_KEYS = {
+    "scenario",
+    "robot",
+    "status",
+    "reason",
+    "steps_planned",
+    "steps_completed",
+    "sim_time_s",
+    "wall_time_s",
+    "realtime_factor",
+    "mean_speed_mps",
+    "start_com_xy_m",
+    "final_com_xy_m",
+    "closure_error_m",
+    "heading_error_rad",
+    "max_slip_m",
+    "total_slip_m",
+    "max_slip_yaw_rad",
+    "max_friction_ratio",
+    "qp_failures",
+    "qp_solve_us_median",
+    "tick_us_median",
+    "config",
+}
+DOCUMENTED_TIMESERIES = (
+    "t_s com_x_m com_y_m com_z_m com_vx_mps com_vy_mps com_ref_x_m com_ref_y_m zmp_x_m zmp_y_m zmp_ref_x_m "
+    "zmp_ref_y_m base_yaw_rad phase qp_status qp_solve_us tick_us"
+).split() + [
+    p + c for p in ("lf_", "rf_") for c in "x_m y_m z_m yaw_rad contact fn_N ft_N slip_mps friction_ratio".split()
+]
+DOCUMENTED_STEPS = (
+    "step foot t_touchdown_s t_liftoff_s planned_x_m planned_y_m planned_yaw_rad touchdown_x_m touchdown_y_m "
+    "touchdown_yaw_rad slip_m slip_yaw_rad max_slip_mps max_friction_ratio"
+).split()
+
+
+def cli(*args, env=None):
+    return subprocess.run(
+        [sys.executable, "-m", "sims", *args],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        env={**os.environ, **(env or {})},
+        timeout=600,
+    )
+
+
+def test_list_names_both_robots_and_the_stand_scenario():
+    out = cli("list")
+    assert out.returncode == 0
+    lines = out.stdout.splitlines()
+    assert any(line.startswith("scenario stand") for line in lines)
+    assert any(line.startswith("robot kajita_humanoid") for line in lines)
+    assert any(line.startswith("robot meltran_v") for line in lines)
+
+
+def test_documented_columns_are_the_ones_written():
+    assert set(DOCUMENTED_TIMESERIES) <= set(TIMESERIES_COLUMNS)
+    assert list(STEPS_COLUMNS) == DOCUMENTED_STEPS
+
+
+def test_stand_run_writes_the_documented_files_and_ends_ok(tmp_path):
+    out_dir = tmp_path / "stand"
+    res = cli("run", "stand", "--robot", "kajita_humanoid", "--out", str(out_dir), "--set", "sim.duration_s=1.0")
+    assert res.returncode == 0, res.stderr
+    assert "ok" in res.stdout
+    assert "t =" in res.stderr  # progress lines
+    with open(out_dir / "timeseries.csv") as handle:
+        reader = csv.reader(handle)
+        header = next(reader)
+        rows = list(reader)
+    assert set(DOCUMENTED_TIMESERIES) <= set(header)
+    assert len(rows) == pytest.approx(1001, abs=1)
+    with open(out_dir / "steps.csv") as handle:
+        assert handle.read().strip().split(",") == DOCUMENTED_STEPS  # header only
+    summary = json.loads((out_dir / "summary.json").read_text())
+    assert SUMMARY_KEYS <= set(summary)
+    assert summary["status"] == "ok" and summary["reason"] == ""
+    assert summary["config"]["sim"]["duration_s"] == 1.0
+    assert summary["max_friction_ratio"] <= 1.0
+    assert (out_dir / "plots" / "top_view.png").stat().st_size > 10_000
+    assert (out_dir / "plots" / "com_zmp_time.png").stat().st_size > 10_000
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary leftovers
+    # quiet suppresses progress, and a second run replaces the first
+    res = cli("run", "stand", "--out", str(out_dir), "--set", "sim.duration_s=0.2", "--quiet")
+    assert res.returncode == 0 and res.stderr == ""
+    assert json.loads((out_dir / "summary.json").read_text())["sim_time_s"] == pytest.approx(0.2)
+
+
+def test_a_fall_ends_the_run_with_status_fell_and_exit_1(tmp_path):
+    out_dir = tmp_path / "fall"
+    res = cli(
+        "run",
+        "stand",
+        "--out",
+        str(out_dir),
+        "--quiet",
+        "--set",
+        "controller.joint_kp=0",
+        "--set",
+        "controller.joint_kd=0",
+    )
+    assert res.returncode == 1
+    summary = json.loads((out_dir / "summary.json").read_text())
+    assert summary["status"] == "fell" and summary["reason"]
+    assert summary["sim_time_s"] < 3.0
+
+
+BAD_INPUTS = [
+    (["run", "stand", "--robot", "nao"], "unknown robot 'nao'"),
+    (["run", "sprint"], "unknown scenario 'sprint'"),
+    (["run", "stand", "--set", "gait.foo=1"], "unknown configuration key 'gait.foo'"),
+    (["run", "stand", "--set", "gait.steps=two"], "gait.steps"),
+    (["run", "stand", "--set", "ground.mu=abc"], "ground.mu"),
+    (["run", "stand", "--set", "ground.mu=0"], "ground.mu"),
+    (["run", "stand", "--set", "controller.mu=-0.5"], "controller.mu"),
+    (["run", "stand", "--set", "sim.duration_s=-1"], "sim.duration_s"),
+    (["run", "stand", "--set", "gait.com_height_m=0"], "gait.com_height_m"),
+    (["run", "stand", "--set", "gait.lateral_alpha=1.2"], "gait.lateral_alpha"),
+    (["run", "stand", "--set", "gait.lateral_alpha=0"], "gait.lateral_alpha"),
+    (["run", "stand", "--set", "planner.kind=magic"], "planner.kind"),
+    (["run", "stand", "--set", "nokey"], "KEY=VALUE"),
+]
+
+
+@pytest.mark.parametrize("args,message", BAD_INPUTS)
+def test_bad_input_gives_one_line_exit_2_and_no_output(tmp_path, args, message):
+    out_dir = tmp_path / "out"
+    res = cli(*args, "--out", str(out_dir))
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], res.stderr
+    assert not out_dir.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def _broken_models(tmp_path, edit):
+    models = tmp_path / "models"
+    models.mkdir()
+    for p in (REPO / "urdf").glob("kajita_humanoid.*"):
+        shutil.copy(p, models / p.name)
+    edit(models)
+    return {"DRAKE_LIPM_URDF_DIR": str(models)}
+
+
+@pytest.mark.parametrize(
+    "edit,message",
+    [
+        (lambda m: (m / "kajita_humanoid.urdf").write_text("<robot name='x'><link"), "does not parse"),
+        (
+            lambda m: (m / "kajita_humanoid.yaml").write_text(
+                (m / "kajita_humanoid.yaml").read_text().replace("base_body: body", "")
+            ),
+            "missing key 'base_body'",
+        ),
+    ],
+)
+def test_bad_model_files_give_one_line_exit_2_and_no_output(tmp_path, edit, message):
+    env = _broken_models(tmp_path, edit)
+    out_dir = tmp_path / "out"
+    res = cli("run", "stand", "--out", str(out_dir), env=env)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], res.stderr
+    assert not out_dir.exists()
+
+
+def test_an_output_directory_that_is_not_a_run_is_not_overwritten(tmp_path):
+    (tmp_path / "precious.txt").write_text("keep me")
+    res = cli("run", "stand", "--out", str(tmp_path))
+    assert res.returncode == 2
+    assert (tmp_path / "precious.txt").read_text() == "keep me"

@@ -1,0 +1,136 @@
+"""Tests of the robot models: masses, CoM height, joint ranges, contact points, bad model files."""
+
+import shutil
+
+import numpy as np
+import pytest
+
+from drake_lipm.errors import RobotModelError, UnknownRobotError
+from drake_lipm.robot import list_robots, load_robot, make_model_plant, nominal_positions
+
+ROBOTS = ["kajita_humanoid", "meltran_v"]
+
+
+def _plant(name):
+    robot = load_robot(name)
+    plant, model = make_model_plant(robot)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, nominal_positions(plant, model, robot))
+    return robot, plant, model, context
+
+
+def test_both_robots_are_listed():
+    assert set(ROBOTS) <= set(list_robots())
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_model_loads_with_a_floating_base_and_12_actuated_joints(name):
+    robot, plant, model, context = _plant(name)
+    assert plant.num_velocities() == 18 and plant.num_positions() == 19
+    assert plant.num_actuators() == 12
+    assert np.all(plant.GetEffortUpperLimits() > 0) and np.all(np.isfinite(plant.GetEffortUpperLimits()))
+
+
+@pytest.mark.parametrize("name,total", [("kajita_humanoid", 56.0), ("meltran_v", 46.0)])
+def test_total_and_per_link_masses_match_the_tables(name, total):
+    robot, plant, model, context = _plant(name)
+    assert plant.CalcTotalMass(context) == pytest.approx(total, abs=1e-9)
+    for link, mass in robot.raw["link_masses_kg"].items():
+        assert plant.GetBodyByName(link, model).default_mass() == pytest.approx(mass, abs=1e-9), link
+
+
+def test_kajita_table_1_masses_per_leg():
+    robot, plant, model, _ = _plant("kajita_humanoid")
+    table = {"body": 20, "crotch_yaw": 1, "crotch_roll": 2, "thigh": 5, "shank": 4, "ankle_pitch_link": 3, "foot": 3}
+    assert plant.GetBodyByName("body").default_mass() == 20
+    for side in "lr":
+        for part, mass in table.items():
+            if part != "body":
+                assert plant.GetBodyByName(f"{side}_{part}").default_mass() == pytest.approx(mass)
+    spatial = plant.GetBodyByName("body").default_spatial_inertia()
+    about_com = spatial.Shift(spatial.get_com()).CalcRotationalInertia().CopyToFullMatrix3()
+    assert about_com == pytest.approx(np.diag([0.5548, 0.4882, 0.1417]), abs=1e-9)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_nominal_com_height_matches_the_sidecar_within_1_cm_and_feet_are_flat(name):
+    robot, plant, model, context = _plant(name)
+    com = plant.CalcCenterOfMassPositionInWorld(context)
+    assert abs(com[2] - robot.nominal_com_height_m) < 0.01
+    if name == "kajita_humanoid":
+        assert abs(com[2] - 0.542) < 0.01
+    for foot in robot.feet.values():
+        pose = plant.GetFrameByName(foot.sole_frame).CalcPoseInWorld(context)
+        assert pose.translation()[2] == pytest.approx(0.0, abs=1e-9)
+        assert pose.rotation().matrix() == pytest.approx(np.eye(3), abs=1e-5)  # posture rounded to 1e-6 rad
+    # the CoM is above the middle of the support polygon
+    assert abs(com[0]) < 0.01 and abs(com[1]) < 1e-9
+
+
+def test_meltran_prismatic_range_gives_0_6_to_0_9_m_hip_to_ankle():
+    robot, plant, model, context = _plant("meltran_v")
+    for side in "lr":
+        joint = plant.GetJointByName(f"{side}_leg")
+        assert (joint.position_lower_limits()[0], joint.position_upper_limits()[0]) == pytest.approx((0.6, 0.9))
+        for value in (0.6, 0.9):
+            q = plant.GetPositions(context)
+            q[joint.position_start()] = value
+            plant.SetPositions(context, q)
+            hip = plant.GetFrameByName(f"{side}_hip_roll_link").CalcPoseInWorld(context).translation()
+            ankle = plant.GetFrameByName(f"{side}_lower_leg").CalcPoseInWorld(context).translation()
+            assert np.linalg.norm(hip - ankle) == pytest.approx(value, abs=1e-12)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_sidecar_contact_points_are_the_lowest_points_of_the_urdf_corner_spheres(name):
+    from pydrake.geometry import Sphere
+    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+    from pydrake.systems.framework import DiagramBuilder
+
+    from drake_lipm.robot import add_robot
+
+    robot = load_robot(name)
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.001), builder)
+    add_robot(plant, robot)
+    plant.Finalize()
+    inspector = scene_graph.model_inspector()
+    for foot in robot.feet.values():
+        body = plant.GetBodyByName(foot.body)
+        lowest = []
+        for gid in plant.GetCollisionGeometriesForBody(body):
+            shape = inspector.GetShape(gid)
+            assert isinstance(shape, Sphere)
+            p = inspector.GetPoseInFrame(gid).translation() - np.array(foot.sole_offset_m)
+            lowest.append(p - [0, 0, shape.radius()])
+        assert sorted(map(tuple, np.round(lowest, 9))) == sorted(map(tuple, np.round(robot.contact_points_m, 9)))
+
+
+def test_unknown_robot_is_a_specific_error():
+    with pytest.raises(UnknownRobotError, match="unknown robot 'nao'"):
+        load_robot("nao")
+
+
+def _copy_models(tmp_path, monkeypatch):
+    from drake_lipm.robot import urdf_dir
+
+    for p in urdf_dir().glob("kajita_humanoid.*"):
+        shutil.copy(p, tmp_path / p.name)
+    monkeypatch.setenv("DRAKE_LIPM_URDF_DIR", str(tmp_path))
+    return tmp_path
+
+
+def test_sidecar_missing_a_key_is_a_robot_model_error(tmp_path, monkeypatch):
+    folder = _copy_models(tmp_path, monkeypatch)
+    sidecar = folder / "kajita_humanoid.yaml"
+    sidecar.write_text(sidecar.read_text().replace("nominal_com_height_m: 0.542", ""))
+    with pytest.raises(RobotModelError, match="missing key 'nominal_com_height_m'"):
+        load_robot("kajita_humanoid")
+
+
+def test_unparseable_urdf_is_a_robot_model_error(tmp_path, monkeypatch):
+    folder = _copy_models(tmp_path, monkeypatch)
+    (folder / "kajita_humanoid.urdf").write_text("<robot name='x'><link name='body'>")
+    robot = load_robot("kajita_humanoid")
+    with pytest.raises(RobotModelError, match="does not parse"):
+        make_model_plant(robot)
