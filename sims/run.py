@@ -55,6 +55,19 @@ def _make_pd_controller(robot: RobotDescription, config: RunConfig):
     return make
 
 
+def _make_wbc_controller(robot: RobotDescription, config: RunConfig):
+    from controllers.wbc_system import WholeBodyController
+
+    def make(builder, plant, model):
+        controller = builder.AddSystem(WholeBodyController(robot, config.controller))
+        controller.set_name("controller")
+        builder.Connect(plant.get_state_output_port(model), controller.get_state_input_port())
+        builder.Connect(controller.get_torque_output_port(), plant.get_actuation_input_port(model))
+        return controller
+
+    return make
+
+
 def _make_logger(robot: RobotDescription, config: RunConfig, static_reference):
     def make(builder, plant, model, controller):
         logger = builder.AddSystem(
@@ -63,6 +76,8 @@ def _make_logger(robot: RobotDescription, config: RunConfig, static_reference):
         logger.set_name("metrics")
         builder.Connect(plant.get_state_output_port(model), logger.get_state_input_port())
         builder.Connect(plant.get_contact_results_output_port(), logger.get_contact_results_input_port())
+        if controller.HasOutputPort("diagnostics"):
+            builder.Connect(controller.GetOutputPort("diagnostics"), logger.get_diagnostics_input_port())
         return logger
 
     return make
@@ -83,7 +98,7 @@ def _simulate(sim, duration_s: float, config: RunConfig, quiet: bool, label: str
     next_progress = config.sim.progress_interval_s
     wall_start = time.perf_counter()
     t = 0.0
-    while t < duration_s - 1e-12 and not sim.logger.fall_reason:
+    while t < duration_s - 1e-12 and not sim.logger.fall_reason and not getattr(sim.controller, "failed_reason", ""):
         t = min(duration_s, t + chunk)
         simulator.AdvanceTo(t)
         if not quiet and t + 1e-12 >= next_progress:
@@ -171,14 +186,21 @@ def run_scenario(
     config = resolve_config(scenario, robot_name, list(overrides))
     out_dir = Path(out_dir) if out_dir is not None else Path("runs") / f"{scenario_name}_{robot_name}"
     _prepare_out_dir(out_dir)
-    if config.controller.kind != "pd" or config.gait.steps != 0:
-        raise DrakeLipmError(f"scenario {scenario_name}: only standing under controller.kind=pd is available")
+    if config.gait.steps != 0:
+        raise DrakeLipmError(f"scenario {scenario_name}: walking (gait.steps > 0) is not available yet")
     reference = (0.0, 0.0, 0.0, 0.0, 0)
-    sim = build_simulation(robot, config, _make_pd_controller(robot, config), _make_logger(robot, config, reference))
+    make_controller = (_make_pd_controller if config.controller.kind == "pd" else _make_wbc_controller)(robot, config)
+    sim = build_simulation(robot, config, make_controller, _make_logger(robot, config, reference))
     duration = config.sim.duration_s or 3.0
     wall, sim_time = _simulate(sim, duration, config, quiet, f"{scenario_name} {robot_name}")
     logger = sim.logger
-    status, reason = ("fell", logger.fall_reason) if logger.fall_reason else ("ok", "")
+    failed = getattr(sim.controller, "failed_reason", "")
+    if logger.fall_reason:
+        status, reason = "fell", logger.fall_reason
+    elif failed:
+        status, reason = "failed", failed
+    else:
+        status, reason = "ok", ""
     summary = summarize(scenario_name, robot, config, logger.rows, [], status, reason, wall, sim_time)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f".{out_dir.name}.tmp-"))
