@@ -40,26 +40,20 @@ class RunResult:
     exit_status: int
 
 
-def _make_pd_controller(robot: RobotDescription, config: RunConfig):
-    from controllers.pd import JointPdController
+def _make_controller(robot: RobotDescription, config: RunConfig):
+    """A builder callback adding the controller of ``controller.kind`` and wiring state in, torque out."""
 
     def make(builder, plant, model):
-        controller = builder.AddSystem(
-            JointPdController(robot, config.controller.joint_kp, config.controller.joint_kd, config.controller.period_s)
-        )
-        controller.set_name("controller")
-        builder.Connect(plant.get_state_output_port(model), controller.get_state_input_port())
-        builder.Connect(controller.get_torque_output_port(), plant.get_actuation_input_port(model))
-        return controller
+        if config.controller.kind == "pd":
+            from controllers.pd import JointPdController
 
-    return make
+            c = config.controller
+            system = JointPdController(robot, c.joint_kp, c.joint_kd, c.period_s)
+        else:
+            from controllers.wbc_system import WholeBodyController
 
-
-def _make_wbc_controller(robot: RobotDescription, config: RunConfig):
-    from controllers.wbc_system import WholeBodyController
-
-    def make(builder, plant, model):
-        controller = builder.AddSystem(WholeBodyController(robot, config.controller))
+            system = WholeBodyController(robot, config.controller)
+        controller = builder.AddSystem(system)
         controller.set_name("controller")
         builder.Connect(plant.get_state_output_port(model), controller.get_state_input_port())
         builder.Connect(controller.get_torque_output_port(), plant.get_actuation_input_port(model))
@@ -189,8 +183,7 @@ def run_scenario(
     if config.gait.steps != 0:
         raise DrakeLipmError(f"scenario {scenario_name}: walking (gait.steps > 0) is not available yet")
     reference = (0.0, 0.0, 0.0, 0.0, 0)
-    make_controller = (_make_pd_controller if config.controller.kind == "pd" else _make_wbc_controller)(robot, config)
-    sim = build_simulation(robot, config, make_controller, _make_logger(robot, config, reference))
+    sim = build_simulation(robot, config, _make_controller(robot, config), _make_logger(robot, config, reference))
     duration = config.sim.duration_s or 3.0
     wall, sim_time = _simulate(sim, duration, config, quiet, f"{scenario_name} {robot_name}")
     logger = sim.logger

@@ -8,16 +8,15 @@ from drake_lipm.config import RunConfig
 from drake_lipm.robot import load_robot
 from sims.diagram import build_simulation
 from sims.metrics import TIMESERIES_COLUMNS
-from sims.run import _make_logger, _make_pd_controller
+from sims.run import _make_logger, _make_controller
 
 
 @pytest.mark.parametrize("name", ["kajita_humanoid", "meltran_v"])
 def test_robot_stands_upright_for_2_s_touching_the_ground_only_with_its_feet(name):
     robot = load_robot(name)
     config = RunConfig()
-    sim = build_simulation(
-        robot, config, _make_pd_controller(robot, config), _make_logger(robot, config, (0, 0, 0, 0, 0))
-    )
+    config.controller.kind = "pd"
+    sim = build_simulation(robot, config, _make_controller(robot, config), _make_logger(robot, config, (0, 0, 0, 0, 0)))
     simulator = Simulator(sim.diagram)
     context = simulator.get_mutable_context()
     plant_context = sim.plant.GetMyMutableContextFromRoot(context)
