@@ -8,7 +8,7 @@ from drake_lipm.config import RunConfig
 from drake_lipm.robot import load_robot
 from sims.diagram import build_simulation
 from sims.metrics import TIMESERIES_COLUMNS
-from sims.run import _make_logger, _make_controller
+from sims.run import _make_controller, _make_logger
 
 
 @pytest.mark.parametrize("name", ["kajita_humanoid", "meltran_v"])
