@@ -67,6 +67,11 @@ class WholeBodyController(LeafSystem):
         self.failed_reason = ""
         self.last_problem = None
 
+    @property
+    def model(self) -> RobotModel:
+        """The controller's own robot model."""
+        return self._model
+
     def get_state_input_port(self):
         """Plant state input."""
         return self._state

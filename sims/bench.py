@@ -32,7 +32,7 @@ def measure(duration_s: float = 2.0) -> dict:
     controller = WholeBodyController(load_robot("kajita_humanoid"), ControllerConfig())
     import numpy as np
 
-    m = controller._model
+    m = controller.model
     controller.compute(np.concatenate([m.q_nominal, np.zeros(m.nv)]))
     problem = controller.last_problem
     return {
