@@ -24,7 +24,6 @@ class RobotModel:
         self.tau_limit = plant.GetEffortUpperLimits()
         self.q_nominal = nominal_positions(plant, self.model, robot)
         self.soles = {s: plant.GetFrameByName(f.sole_frame, self.model) for s, f in robot.feet.items()}
-        self.base_frame = plant.GetBodyByName(robot.base_body, self.model).body_frame()
         self._points = robot.contact_points_m.T.copy()
         self._world = plant.world_frame()
 

@@ -10,33 +10,21 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from drake_lipm.robot import RobotDescription, make_model_plant, nominal_positions
+from controllers.model import RobotModel
+from drake_lipm.robot import RobotDescription
 
 
-def static_standing_torque(plant, model, robot: RobotDescription, q_nominal: np.ndarray) -> np.ndarray:
+def static_standing_torque(model: RobotModel) -> np.ndarray:
     """Actuator torques (actuator order) of the nominal posture with equal vertical corner forces."""
-    from pydrake.multibody.tree import JacobianWrtVariable
-
-    context = plant.CreateDefaultContext()
-    plant.SetPositions(context, q_nominal)
+    model.set_state(np.concatenate([model.q_nominal, np.zeros(model.nv)]))
+    plant, context = model.plant, model.context
     tau_g = plant.CalcGravityGeneralizedForces(context)  # generalized force of gravity
-    world = plant.world_frame()
-    jacobians = []
-    for foot in robot.feet.values():
-        frame = plant.GetFrameByName(foot.sole_frame, model)
-        jacobians.append(
-            plant.CalcJacobianTranslationalVelocity(
-                context, JacobianWrtVariable.kV, frame, robot.contact_points_m.T, world, world
-            )
-        )
-    jc = np.vstack(jacobians)  # (3 n_c, nv)
+    jc = np.vstack([model.corner_jacobian(side) for side in model.soles])  # (3 n_c, nv)
     n_c = jc.shape[0] // 3
-    weight = plant.CalcTotalMass(context) * 9.81
     f = np.zeros(3 * n_c)
-    f[2::3] = weight / n_c
-    b = plant.MakeActuationMatrix()
+    f[2::3] = model.mass_kg * 9.81 / n_c
     # B tau = -tau_g - Jc^T f on the joint rows; the base rows balance by construction of f.
-    tau, *_ = np.linalg.lstsq(b, -tau_g - jc.T @ f, rcond=None)
+    tau, *_ = np.linalg.lstsq(plant.MakeActuationMatrix(), -tau_g - jc.T @ f, rcond=None)
     return tau
 
 
@@ -45,19 +33,15 @@ class JointPdController(LeafSystem):
 
     def __init__(self, robot: RobotDescription, kp: float, kd: float, period_s: float):
         super().__init__()
-        self._plant, self._model = make_model_plant(robot)
-        plant = self._plant
-        q_nom = nominal_positions(plant, self._model, robot)
-        self._tau_static = static_standing_torque(plant, self._model, robot, q_nom)
-        joints = [plant.get_joint_actuator(i).joint() for i in plant.GetJointActuatorIndices(self._model)]
-        self._q_index = np.array([j.position_start() for j in joints])  # state index of each actuator's joint
-        self._v_index = np.array([plant.num_positions() + j.velocity_start() for j in joints])
-        self._q_target = q_nom[self._q_index]
+        model = RobotModel(robot)
+        self._tau_static = static_standing_torque(model)
+        self._q_index = model.actuated_q  # state index of each actuator's joint
+        self._v_index = model.nq + model.actuated_rows
+        self._q_target = model.q_nominal[self._q_index]
         self._kp, self._kd = kp, kd
-        self._limits = plant.GetEffortUpperLimits()
-        n_x = plant.num_positions() + plant.num_velocities()
-        self._state = self.DeclareVectorInputPort("state", n_x)
-        self._tau_state = self.DeclareDiscreteState(plant.num_actuators())
+        self._limits = model.tau_limit
+        self._state = self.DeclareVectorInputPort("state", model.nq + model.nv)
+        self._tau_state = self.DeclareDiscreteState(len(model.actuated_rows))
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareStateOutputPort("torque", self._tau_state)
 
