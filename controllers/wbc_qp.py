@@ -43,7 +43,7 @@ class QpFailure(DrakeLipmError):
 
 @dataclasses.dataclass
 class Task:
-    """A least-squares task on the decision variables: weight * ||A x - b||^2 (A acts on v_dot only)."""
+    """A least-squares task: weight * ||A x - b||^2; A has nv columns (a task on v_dot) or nv + 3 n_c (on v_dot and f)."""
 
     name: str
     a: np.ndarray
@@ -153,10 +153,16 @@ def build_wbc_qp(
     p = np.zeros((n, n))
     q = np.zeros(n)
     if tasks:
-        a_stack = np.vstack([math.sqrt(t.weight) * t.a for t in tasks])
-        b_stack = np.concatenate([math.sqrt(t.weight) * t.b for t in tasks])
-        p[:nv, :nv] = 2.0 * a_stack.T @ a_stack
-        q[:nv] = -2.0 * a_stack.T @ b_stack
+        a_stack = np.zeros((sum(t.a.shape[0] for t in tasks), n))
+        b_stack = np.zeros(a_stack.shape[0])
+        r = 0
+        for t in tasks:
+            w = math.sqrt(t.weight)
+            a_stack[r : r + t.a.shape[0], : t.a.shape[1]] = w * t.a
+            b_stack[r : r + t.a.shape[0]] = w * t.b
+            r += t.a.shape[0]
+        p[:, :] = 2.0 * a_stack.T @ a_stack
+        q[:] = -2.0 * a_stack.T @ b_stack
     p[nv:, nv:] += 2.0 * force_weight * np.eye(nf)
     p[:nv, :nv] += 2e-8 * np.eye(nv)  # keeps P positive definite for the dense solvers
     return WbcQp(p, q, a_eq, b_eq, g, h, nv, n_c, (t_vdot, t_f, t0))

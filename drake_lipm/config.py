@@ -58,6 +58,12 @@ class PlannerConfig:
     """Standing time in double support before the first step."""
     final_stand_s: float = 1.0
     """Standing time in double support after the last step."""
+    replan_footsteps: bool = True
+    """Correct each next foothold by eq. 42 from the measured CoM state at lift-off."""
+    compensate_momentum: bool = True
+    """Shift the LIPM's ZMP by the legs' model-predicted angular-momentum rate (drake_lipm.momentum)."""
+    touchdown_height_m: float = 0.0005
+    """A swinging foot lands when a sole corner is this close to the ground (after 60 % of the swing)."""
 
 
 @dataclasses.dataclass
@@ -78,6 +84,42 @@ class ControllerConfig:
     """PD controller: stiffness per joint, N m/rad (or N/m for a prismatic joint)."""
     joint_kd: float = 8.0
     """PD controller: damping per joint, N m s/rad (or N s/m)."""
+    com_kp: float = 100.0
+    """WBC: CoM position feedback added to the LIPM acceleration, 1/s^2."""
+    com_kd: float = 20.0
+    """WBC: CoM velocity feedback, 1/s."""
+    base_kp: float = 200.0
+    """WBC: pelvis orientation feedback (roll, pitch, yaw to the walking direction), 1/s^2."""
+    base_kd: float = 30.0
+    """WBC: pelvis angular-velocity feedback, 1/s."""
+    swing_kp: float = 600.0
+    """WBC: swing-sole position and orientation feedback, 1/s^2."""
+    swing_kd: float = 50.0
+    """WBC: swing-sole velocity feedback, 1/s."""
+    posture_kp: float = 50.0
+    """WBC: joint posture regularization toward the nominal posture, 1/s^2."""
+    posture_kd: float = 10.0
+    """WBC: joint velocity damping of the posture task, 1/s."""
+    momentum_kd: float = 10.0
+    """WBC: angular-momentum damping about the CoM toward the planned momentum, 1/s."""
+    contact_gain: float = 20.0
+    """WBC: K of the stabilized no-slip condition J v_dot + Jdot v = -K J v, 1/s."""
+    f_min_N: float = 2.0
+    """WBC: least normal force on each stance corner."""
+    weight_com: float = 100.0
+    """WBC cost weight of the CoM acceleration task, per (m/s^2)^2."""
+    weight_zmp: float = 1000.0
+    """WBC cost weight of the ZMP (from the corner forces) to its reference, per m^2."""
+    weight_momentum: float = 100.0
+    """WBC cost weight of the angular-momentum rate task, per (N m / (m g))^2."""
+    weight_base: float = 10.0
+    """WBC cost weight of the pelvis orientation task, per (rad/s^2)^2."""
+    weight_swing: float = 100.0
+    """WBC cost weight of the swing-sole task, per (m/s^2)^2."""
+    weight_posture: float = 0.001
+    """WBC cost weight of the posture task, per (rad/s^2)^2."""
+    weight_force: float = 1e-5
+    """WBC cost weight of the corner-force regularization, per N^2."""
 
 
 @dataclasses.dataclass
@@ -195,11 +237,18 @@ def validate_config(config: RunConfig) -> None:
     )
     require("planner.initial_stand_s", p.initial_stand_s >= 0.0, "must be >= 0 s")
     require("planner.final_stand_s", p.final_stand_s >= 0.0, "must be >= 0 s")
+    require("planner.touchdown_height_m", 0.0 < p.touchdown_height_m <= 0.05, "must be in (0, 0.05] m")
     require("controller.period_s", 1e-4 <= c.period_s <= 0.05, "must be in [1e-4, 0.05] s")
     require("controller.mu", c.mu > 0.0, "mu must be > 0")
     require("controller.max_failed_ticks", c.max_failed_ticks >= 0, "must be >= 0")
     require("controller.joint_kp", c.joint_kp >= 0.0, "must be >= 0")
     require("controller.joint_kd", c.joint_kd >= 0.0, "must be >= 0")
+    for name in ("com_kp", "com_kd", "base_kp", "base_kd", "swing_kp", "swing_kd", "posture_kp", "posture_kd"):
+        require("controller." + name, getattr(c, name) >= 0.0, "must be >= 0")
+    for name in ("momentum_kd", "contact_gain", "f_min_N", "weight_zmp", "weight_momentum", "weight_posture"):
+        require("controller." + name, getattr(c, name) >= 0.0, "must be >= 0")
+    for name in ("weight_com", "weight_base", "weight_swing", "weight_force"):
+        require("controller." + name, getattr(c, name) > 0.0, "must be > 0")
     require("ground.mu", config.ground.mu > 0.0, "mu must be > 0")
     require("sim.time_step_s", 1e-5 <= s.time_step_s <= 0.01, "must be in [1e-5, 0.01] s")
     require("sim.duration_s", s.duration_s is None or s.duration_s > 0.0, "must be > 0 s")

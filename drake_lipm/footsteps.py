@@ -211,3 +211,26 @@ def plan_footsteps(gait: GaitParameters, start_xy_yaw=(0.0, 0.0, 0.0), t_first_s
         t_lift = t_first_support_s + i * period if i < gait.steps else None
         footsteps.append(Footstep(i, side, float(xy[0]), float(xy[1]), float(yaw), t_down, t_lift))
     return FootstepPlan(gait, footsteps, supports)
+
+
+def closing_footstep(footsteps: list, step_width_m: float, period_s: float, single_support_s: float) -> list:
+    """The footsteps with one closing step added: the trailing foot set down beside the last one.
+
+    A walk planned by the placement law ends mid-stride, with the last foothold placed for a walk
+    that goes on; stopping there would need a CoM far behind the front foot. The closing step puts
+    the feet side by side, ``step_width_m`` apart, with the last heading, so the robot stands over
+    both feet (and a circle of 2 pi / turn steps ends where it started). Times follow the walk's
+    period.
+    """
+    last, trailing = footsteps[-1], footsteps[-2]
+    side = trailing.side
+    sign = 1.0 if side == "left" else -1.0
+    c, s = math.cos(last.yaw_rad), math.sin(last.yaw_rad)
+    x = last.x_m - s * sign * step_width_m
+    y = last.y_m + c * sign * step_width_m
+    t_lift = None if last.t_touchdown_s is None else last.t_touchdown_s + period_s - single_support_s
+    out = list(footsteps)
+    out[-2] = dataclasses.replace(trailing, t_liftoff_s=t_lift)
+    t_down = None if t_lift is None else t_lift + single_support_s
+    out.append(Footstep(len(footsteps), side, x, y, last.yaw_rad, t_down, None))
+    return out

@@ -30,6 +30,7 @@ class Simulation:
     plant: object
     model: object
     controller: object
+    planner: object
     logger: object
     q0: np.ndarray
 
@@ -91,8 +92,9 @@ class PelvisPush(LeafSystem):
 def build_simulation(robot: RobotDescription, config: RunConfig, make_controller, make_logger) -> Simulation:
     """Assemble plant, controller and logger.
 
-    ``make_controller(builder, plant, model)`` adds and connects the controller (and a planner, if
-    any) and returns it; ``make_logger(builder, plant, model, controller)`` adds the logger.
+    ``make_controller(builder, plant, model)`` adds and connects the planner and controller and
+    returns (controller, planner); ``make_logger(builder, plant, model, controller, planner)`` adds
+    the logger.
     """
     from drake_lipm.robot import nominal_positions
 
@@ -100,12 +102,12 @@ def build_simulation(robot: RobotDescription, config: RunConfig, make_controller
     logging.getLogger("drake").setLevel(logging.ERROR)
     builder = DiagramBuilder()
     plant, _, model = add_sim_plant(builder, robot, config)
-    controller = make_controller(builder, plant, model)
+    controller, planner = make_controller(builder, plant, model)
     base = plant.GetBodyByName(robot.base_body, model)
     push = builder.AddSystem(PelvisPush(plant, base.index(), config.push))
     push.set_name("push")
     builder.Connect(push.get_output_port(), plant.get_applied_spatial_force_input_port())
-    logger = make_logger(builder, plant, model, controller)
+    logger = make_logger(builder, plant, model, controller, planner)
     diagram = builder.Build()
     q0 = nominal_positions(plant, model, robot)
-    return Simulation(diagram, plant, model, controller, logger, q0)
+    return Simulation(diagram, plant, model, controller, planner, logger, q0)

@@ -16,6 +16,7 @@ from pydrake.multibody.plant import ContactResults
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import LeafSystem
 
+from drake_lipm import references as refs
 from drake_lipm.robot import SIDES, RobotDescription, make_model_plant
 
 FOOT_PREFIX = {"left": "lf_", "right": "rf_"}
@@ -52,9 +53,10 @@ class MetricsLogger(LeafSystem):
     """Records one row per ``period_s``.
 
     Input ports: ``state`` (plant state), ``contact_results`` (abstract ContactResults), and the
-    optional ``references`` (com_ref_x, com_ref_y, zmp_ref_x, zmp_ref_y, phase index into
-    PHASE_NAMES) and ``diagnostics`` (qp_status, qp_solve_us, tick_us); when those two are not
-    connected the logger writes the fixed ``static_reference`` and leaves the QP columns empty.
+    optional ``references`` (the planner's vector, :mod:`drake_lipm.references`) and ``diagnostics``
+    (qp_status, qp_solve_us, tick_us, then anything); when those two are not connected the logger
+    writes the fixed ``static_reference`` (com_ref_x, com_ref_y, zmp_ref_x, zmp_ref_y, phase index
+    into PHASE_NAMES) and leaves the QP columns empty.
     """
 
     def __init__(
@@ -65,6 +67,7 @@ class MetricsLogger(LeafSystem):
         period_s: float,
         static_reference=(0.0, 0.0, 0.0, 0.0, 0),
         fall_com_fraction: float = 0.7,
+        diagnostics_size: int = 3,
     ):
         super().__init__()
         self._plant, self._model = make_model_plant(robot)
@@ -77,8 +80,8 @@ class MetricsLogger(LeafSystem):
         self._nq = sim_plant.num_positions()
         self._state = self.DeclareVectorInputPort("state", n_x)
         self._contacts = self.DeclareAbstractInputPort("contact_results", AbstractValue.Make(ContactResults()))
-        self._references = self.DeclareVectorInputPort("references", 5)
-        self._diagnostics = self.DeclareVectorInputPort("diagnostics", 3)
+        self._references = self.DeclareVectorInputPort("references", refs.SIZE)
+        self._diagnostics = self.DeclareVectorInputPort("diagnostics", diagnostics_size)
         self.DeclarePeriodicPublishEvent(period_s, 0.0, self._record)
         self._foot_body = {}
         for foot in robot.feet.values():
@@ -142,7 +145,10 @@ class MetricsLogger(LeafSystem):
             zmp_den += force[2]
         zmp = zmp_num / zmp_den if zmp_den > 1e-6 else np.array([math.nan, math.nan])
         if self._references.HasValue(context):
-            ref = self._references.Eval(context)
+            r = self._references.Eval(context)
+            sl = refs.SLICES
+            com_ref, zmp_ref = r[sl["com"]], r[sl["zmp"]]
+            ref = (com_ref[0], com_ref[1], zmp_ref[0], zmp_ref[1], r[sl["phase"]][0])
         else:
             ref = self._static_reference
         if self._diagnostics.HasValue(context):

@@ -25,6 +25,8 @@ from sims.diagram import build_simulation
 from sims.metrics import TIMESERIES_COLUMNS, MetricsLogger
 from sims.outputs import STEPS_COLUMNS, write_csv, write_json, write_plots
 from sims.scenarios import load_scenario, resolve_config
+from sims.steps import step_rows as make_step_rows
+from sims.steps import walking_interval
 
 
 class OutputDirectoryError(DrakeLipmError):
@@ -41,9 +43,14 @@ class RunResult:
 
 
 def _make_controller(robot: RobotDescription, config: RunConfig):
-    """A builder callback adding the controller of ``controller.kind`` and wiring state in, torque out."""
+    """A builder callback adding planner and controller, wired state -> planner -> controller -> torque."""
 
     def make(builder, plant, model):
+        from drake_lipm.planner_system import PlacementPlanner
+
+        planner = builder.AddSystem(PlacementPlanner(robot, config))
+        planner.set_name("planner")
+        builder.Connect(plant.get_state_output_port(model), planner.get_state_input_port())
         if config.controller.kind == "pd":
             from controllers.pd import JointPdController
 
@@ -56,20 +63,24 @@ def _make_controller(robot: RobotDescription, config: RunConfig):
         controller = builder.AddSystem(system)
         controller.set_name("controller")
         builder.Connect(plant.get_state_output_port(model), controller.get_state_input_port())
+        if controller.HasInputPort("references"):
+            builder.Connect(planner.get_references_output_port(), controller.GetInputPort("references"))
         builder.Connect(controller.get_torque_output_port(), plant.get_actuation_input_port(model))
-        return controller
+        return controller, planner
 
     return make
 
 
-def _make_logger(robot: RobotDescription, config: RunConfig, static_reference):
-    def make(builder, plant, model, controller):
+def _make_logger(robot: RobotDescription, config: RunConfig):
+    def make(builder, plant, model, controller, planner):
+        diag = controller.GetOutputPort("diagnostics").size() if controller.HasOutputPort("diagnostics") else 3
         logger = builder.AddSystem(
-            MetricsLogger(plant, robot, config.ground.mu, config.controller.period_s, static_reference)
+            MetricsLogger(plant, robot, config.ground.mu, config.controller.period_s, diagnostics_size=diag)
         )
         logger.set_name("metrics")
         builder.Connect(plant.get_state_output_port(model), logger.get_state_input_port())
         builder.Connect(plant.get_contact_results_output_port(), logger.get_contact_results_input_port())
+        builder.Connect(planner.get_references_output_port(), logger.get_references_input_port())
         if controller.HasOutputPort("diagnostics"):
             builder.Connect(controller.GetOutputPort("diagnostics"), logger.get_diagnostics_input_port())
         return logger
@@ -132,9 +143,16 @@ def summarize(
     yaw_final = float(_column(rows, cols, "base_yaw_rad")[-1])
     heading_error = math.atan2(math.sin(yaw_final - planned_final_yaw), math.cos(yaw_final - planned_final_yaw))
     duration = float(t[-1] - t[0]) if len(t) > 1 else 0.0
-    if step_rows:
-        slips = [r["slip_m"] for r in step_rows if r["slip_m"] != ""]
-        yaw_slips = [abs(r["slip_yaw_rad"]) for r in step_rows if r["slip_yaw_rad"] != ""]
+    speed_from, speed_to = 0, len(t) - 1
+    interval = walking_interval(step_rows) if step_rows else None
+    if interval is not None:
+        speed_from, speed_to = int(np.searchsorted(t, interval[0])), int(np.searchsorted(t, interval[1]))
+        speed_to = min(speed_to, len(t) - 1)
+    span = float(t[speed_to] - t[speed_from]) if len(t) > 1 else 0.0
+    travel = math.hypot(com_x[speed_to] - com_x[speed_from], com_y[speed_to] - com_y[speed_from])
+    if steps_planned > 0:
+        slips = [r["slip_m"] for r in step_rows]
+        yaw_slips = [abs(r["slip_yaw_rad"]) for r in step_rows]
     else:  # standing: both feet are in one stance for the whole run
         slips, yaw_slips = [], []
         for p in ("lf_", "rf_"):
@@ -155,7 +173,7 @@ def summarize(
         "sim_time_s": sim_time_s,
         "wall_time_s": wall_s,
         "realtime_factor": sim_time_s / wall_s if wall_s > 0 else None,
-        "mean_speed_mps": math.hypot(final[0] - start[0], final[1] - start[1]) / duration if duration > 0 else 0.0,
+        "mean_speed_mps": travel / span if span > 0 else 0.0,
         "start_com_xy_m": start,
         "final_com_xy_m": final,
         "closure_error_m": math.hypot(final[0] - start[0], final[1] - start[1]),
@@ -180,27 +198,43 @@ def run_scenario(
     config = resolve_config(scenario, robot_name, list(overrides))
     out_dir = Path(out_dir) if out_dir is not None else Path("runs") / f"{scenario_name}_{robot_name}"
     _prepare_out_dir(out_dir)
-    if config.gait.steps != 0:
-        raise DrakeLipmError(f"scenario {scenario_name}: walking (gait.steps > 0) is not available yet")
-    reference = (0.0, 0.0, 0.0, 0.0, 0)
-    sim = build_simulation(robot, config, _make_controller(robot, config), _make_logger(robot, config, reference))
-    duration = config.sim.duration_s or 3.0
+    sim = build_simulation(robot, config, _make_controller(robot, config), _make_logger(robot, config))
+    duration = config.sim.duration_s or sim.planner.duration_s
     wall, sim_time = _simulate(sim, duration, config, quiet, f"{scenario_name} {robot_name}")
     logger = sim.logger
     failed = getattr(sim.controller, "failed_reason", "")
+    footsteps = sim.planner.footsteps
+    steps = make_step_rows(TIMESERIES_COLUMNS, logger.rows, footsteps)
+    steps_planned = sim.planner.steps_planned
+    steps_completed = sum(1 for r in steps if r["step"] >= 2)
     if logger.fall_reason:
         status, reason = "fell", logger.fall_reason
     elif failed:
         status, reason = "failed", failed
+    elif steps_completed < steps_planned and sim_time + 1e-9 >= sim.planner.duration_s:
+        status, reason = "failed", f"only {steps_completed} of {steps_planned} steps were taken"
     else:
         status, reason = "ok", ""
-    summary = summarize(scenario_name, robot, config, logger.rows, [], status, reason, wall, sim_time)
+    summary = summarize(
+        scenario_name,
+        robot,
+        config,
+        logger.rows,
+        steps,
+        status,
+        reason,
+        wall,
+        sim_time,
+        sim.planner.planned_final_yaw_rad,
+        steps_planned,
+        steps_completed,
+    )
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f".{out_dir.name}.tmp-"))
     try:
         write_csv(tmp / "timeseries.csv", TIMESERIES_COLUMNS, logger.rows)
-        write_csv(tmp / "steps.csv", STEPS_COLUMNS, [])
-        write_plots(tmp, list(TIMESERIES_COLUMNS), logger.rows, [], robot)
+        write_csv(tmp / "steps.csv", STEPS_COLUMNS, [[r[c] for c in STEPS_COLUMNS] for r in steps])
+        write_plots(tmp, list(TIMESERIES_COLUMNS), logger.rows, steps, robot)
         write_json(tmp / "summary.json", summary)
         if out_dir.exists():
             shutil.rmtree(out_dir)

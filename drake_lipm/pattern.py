@@ -1,0 +1,275 @@
+"""The walking pattern: ZMP, CoM, feet and base references on a time grid, from a footstep plan (pure numpy).
+
+Timeline (Kajita 2001 section 4.2): ``initial_stand_s`` of double support, then for each step a
+single support of T_s on footstep k (k = 1..steps) during which footstep k-1's foot swings to
+footstep k+1, followed by a double support of T_dbl; after the last touchdown the ZMP moves to the
+final standing point and the robot stands for ``final_stand_s``.
+
+ZMP reference (the *multibody* ZMP the controller should see): the stance-sole centre in single
+support, a straight line between the two sole centres in double support, the initial CoM while
+standing. Kajita's double support crosses at constant CoM velocity instead, which makes the ZMP
+jump between the CoM and the sole centre at every exchange; we keep the ZMP (and the contact
+forces) continuous and keep his footholds (eqs. 42-43, from :mod:`drake_lipm.footsteps`).
+
+CoM reference: the exact bounded LIPM solution for that ZMP (:func:`drake_lipm.zmp_lipm.lipm_from_zmp`);
+in single support it is eq. 41, the zero-input pendulum about the sole. The LIPM's ZMP is shifted
+by the legs' predicted angular-momentum rate (:mod:`drake_lipm.momentum`) so that the multibody ZMP,
+not the point-mass one, lands on the reference: the CoM plan absorbs the swing leg's moment
+ahead of time (the role of Kajita 2003's second preview stage). Both the reference ZMP and the
+shifted one are kept so tests can check each.
+
+Launch: a bounded LIPM solution started at rest needs xi_0 = c_0; the ZMP is given a small
+anticipatory hat-shaped offset during the initial stand, solved exactly for that.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from drake_lipm.errors import FootstepPlanError
+from drake_lipm.footsteps import Footstep, GaitParameters
+from drake_lipm.momentum import legs_momentum, zmp_shift_m
+from drake_lipm.swing import swing_trajectory
+from drake_lipm.zmp_lipm import dcm_start_offset, lipm_from_zmp
+
+SIDES = ("left", "right")
+PHASE_DS, PHASE_SS_LEFT, PHASE_SS_RIGHT = 0, 1, 2
+
+
+@dataclasses.dataclass(frozen=True)
+class PatternSettings:
+    """Timing and geometry of a pattern that the gait does not fix."""
+
+    dt_s: float = 0.001
+    swing_height_m: float = 0.04
+    initial_stand_s: float = 0.5
+    final_stand_s: float = 1.0
+    ground_z_m: float = 0.0
+    """Sole-frame height of a standing foot."""
+    transfer_s: float = 0.1
+    """Least time for the ZMP to move onto the first stance foot and back to the middle at the end."""
+    compensate_momentum: bool = True
+
+
+def _rot(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s], [s, c]])
+
+
+def _wrap(angle):
+    return np.angle(np.exp(1j * np.asarray(angle)))
+
+
+class WalkingPattern:
+    """References on the grid t_k = k dt_s.
+
+    Arrays (n samples): ``t``, ``zmp_ref`` (n, 2) multibody ZMP, ``zmp_lipm`` (n, 2) the ZMP of the
+    point-mass plan, ``com``/``com_vel``/``com_acc`` (n, 2), ``feet[side]`` dict of ``pos``/``vel``/``acc``
+    (n, 3), ``yaw``/``yaw_rate``/``yaw_acc`` (n,), ``stance`` (n,) bool, ``base_yaw``/``base_yaw_rate``/
+    ``base_yaw_acc`` (n,), ``momentum``/``momentum_rate`` (n, 3) the legs' planned angular momentum
+    about the CoM, ``phase`` (n,) int.
+    """
+
+    def __init__(
+        self,
+        gait: GaitParameters,
+        footsteps: list,
+        com_start_xy,
+        settings: PatternSettings,
+        mass_kg: float,
+        momentum_gains: dict | None = None,
+    ):
+        if settings.initial_stand_s < settings.transfer_s and len(footsteps) > 2:
+            raise FootstepPlanError(
+                f"planner.initial_stand_s must be at least {settings.transfer_s} s to shift the weight before the "
+                "first step"
+            )
+        self.gait = gait
+        self.settings = settings
+        self.mass_kg = mass_kg
+        self.gains = momentum_gains if settings.compensate_momentum else None
+        self.footsteps = list(footsteps)
+        self.n_steps = len(self.footsteps) - 2
+        """Single supports in the pattern: one per footstep after the two initial stances."""
+        self.com_start_xy = np.asarray(com_start_xy, dtype=float)
+        period = gait.single_support_s + gait.double_support_s
+        self.period_s = period
+        if self.n_steps > 0:
+            t_last = settings.initial_stand_s + (self.n_steps - 1) * period + gait.single_support_s
+            self.duration_s = t_last + self._transfer_s() + settings.final_stand_s
+        else:
+            self.duration_s = settings.initial_stand_s + settings.final_stand_s
+        n = int(round(self.duration_s / settings.dt_s)) + 1
+        self.t = np.arange(n) * settings.dt_s
+        self._build(0, self.com_start_xy)
+
+    # ----------------------------------------------------------------- timeline
+    def _transfer_s(self) -> float:
+        return max(self.gait.double_support_s, self.settings.transfer_s)
+
+    def support_start_s(self, k: int) -> float:
+        """Start of single support k (1-based): the lift-off of footstep k-1."""
+        return self.settings.initial_stand_s + (k - 1) * self.period_s
+
+    def index(self, t_s: float) -> int:
+        """Grid index of a time (clipped to the pattern)."""
+        return min(len(self.t) - 1, max(0, int(round(t_s / self.settings.dt_s))))
+
+    def final_stand_xy(self) -> np.ndarray:
+        """Where the ZMP rests at the end: the final feet midpoint plus the initial CoM offset, turned with the walk."""
+        fs = self.footsteps
+        first_mid = 0.5 * (np.array([fs[0].x_m, fs[0].y_m]) + np.array([fs[1].x_m, fs[1].y_m]))
+        last = fs[-2:]
+        last_mid = 0.5 * (np.array([last[0].x_m, last[0].y_m]) + np.array([last[1].x_m, last[1].y_m]))
+        turn = last[-1].yaw_rad - fs[1].yaw_rad
+        offset = self.com_start_xy - first_mid
+        return last_mid + _rot(turn) @ offset
+
+    def _zmp_knots(self):
+        g, s = self.gait, self.settings
+        c0 = self.com_start_xy
+        if self.n_steps == 0:
+            return [0.0, self.duration_s], [c0, c0]
+        fs = self.footsteps
+        xy = [np.array([f.x_m, f.y_m]) for f in fs]
+        transfer = self._transfer_s()
+        times = [0.0, s.initial_stand_s - transfer]
+        points = [c0, c0]
+        for k in range(1, self.n_steps + 1):
+            t0 = self.support_start_s(k)
+            times += [t0, t0 + g.single_support_s]
+            points += [xy[k], xy[k]]
+        t_last = times[-1]
+        times += [t_last + transfer, self.duration_s]
+        end = self.final_stand_xy()
+        points += [end, end]
+        return times, points
+
+    # ----------------------------------------------------------------- building
+    def _feet(self):
+        g, s, fs = self.gait, self.settings, self.footsteps
+        n = len(self.t)
+        feet = {}
+        for side in SIDES:
+            feet[side] = {
+                "pos": np.zeros((n, 3)),
+                "vel": np.zeros((n, 3)),
+                "acc": np.zeros((n, 3)),
+                "yaw": np.zeros(n),
+                "yaw_rate": np.zeros(n),
+                "yaw_acc": np.zeros(n),
+                "stance": np.ones(n, dtype=bool),
+            }
+        for side, idx in (("left", 0), ("right", 1)):
+            f = fs[idx]
+            feet[side]["pos"][:] = [f.x_m, f.y_m, s.ground_z_m]
+            feet[side]["yaw"][:] = f.yaw_rad
+        for j in range(2, len(fs)):
+            prev, land = fs[j - 2], fs[j]
+            side = land.side
+            t_lo = self.support_start_s(j - 1)
+            i0 = self.index(t_lo)
+            i1 = self.index(t_lo + g.single_support_s)
+            tt = self.t[i0 : i1 + 1] - t_lo
+            pos, vel, acc, yaw, yaw_rate, yaw_acc = swing_trajectory(
+                (prev.x_m, prev.y_m, s.ground_z_m),
+                (land.x_m, land.y_m, s.ground_z_m),
+                prev.yaw_rad,
+                land.yaw_rad,
+                g.single_support_s,
+                s.swing_height_m,
+                tt,
+            )
+            d = feet[side]
+            d["pos"][i0 : i1 + 1], d["vel"][i0 : i1 + 1], d["acc"][i0 : i1 + 1] = pos, vel, acc
+            d["yaw"][i0 : i1 + 1], d["yaw_rate"][i0 : i1 + 1], d["yaw_acc"][i0 : i1 + 1] = yaw, yaw_rate, yaw_acc
+            d["stance"][i0 + 1 : i1] = False
+            d["pos"][i1 + 1 :] = [land.x_m, land.y_m, s.ground_z_m]
+            d["yaw"][i1 + 1 :] = yaw[-1]
+        return feet
+
+    def _momentum(self, com_vel: np.ndarray, k_from: int):
+        """Planned angular momentum of the legs about the CoM and its rate from sample ``k_from`` on, (n, 3) each."""
+        n = len(com_vel)
+        if self.gains is None:
+            return np.zeros((n, 3)), np.zeros((n, 3))
+        vel3 = np.zeros((n, 3))
+        vel3[:, :2] = com_vel
+        feet = {side: self.feet[side]["vel"][k_from:] for side in SIDES}
+        h = legs_momentum(self.gains, self.base_yaw[k_from:], vel3, feet)
+        return h, np.gradient(h, self.settings.dt_s, axis=0)
+
+    def _launch_offset(self, zmp: np.ndarray) -> np.ndarray:
+        """A hat-shaped ZMP offset over the initial stand that makes xi_0 = c_0 (the plan starts at rest)."""
+        s = self.settings
+        tc = self.gait.tc_s
+        hold = s.initial_stand_s - (self._transfer_s() if self.n_steps > 0 else 0.0)
+        if hold <= 2.0 * s.dt_s:
+            return np.zeros_like(zmp)
+        hat = np.clip(1.0 - np.abs(self.t - 0.5 * hold) / (0.5 * hold), 0.0, None)
+        unit = dcm_start_offset(hat[:, None], s.dt_s, tc)[0]
+        miss = dcm_start_offset(zmp, s.dt_s, tc) + zmp[0] - self.com_start_xy
+        return -np.outer(hat, miss / unit)
+
+    def _build(self, k_from: int, com_from: np.ndarray) -> None:
+        times, points = self._zmp_knots()
+        points = np.array(points)
+        zmp_ref = np.stack([np.interp(self.t, times, points[:, i]) for i in range(2)], axis=1)
+        self.feet = self._feet()
+        yl, yr = self.feet["left"]["yaw"], self.feet["right"]["yaw"]
+        self.base_yaw = yl + 0.5 * _wrap(yr - yl)
+        self.base_yaw_rate = 0.5 * (self.feet["left"]["yaw_rate"] + self.feet["right"]["yaw_rate"])
+        self.base_yaw_acc = 0.5 * (self.feet["left"]["yaw_acc"] + self.feet["right"]["yaw_acc"])
+        phase = np.full(len(self.t), PHASE_DS)
+        phase[~self.feet["right"]["stance"]] = PHASE_SS_LEFT
+        phase[~self.feet["left"]["stance"]] = PHASE_SS_RIGHT
+        self.phase = phase
+        tc, dt = self.gait.tc_s, self.settings.dt_s
+        ref = zmp_ref[k_from:]
+        lipm_zmp = ref.copy()
+        offset = np.zeros_like(ref)
+        h = hdot = np.zeros((len(ref), 3))
+        for _ in range(3 if self.gains is not None else 1):
+            if k_from == 0:
+                offset = self._launch_offset(lipm_zmp)
+            c, cd, cdd, _ = lipm_from_zmp(lipm_zmp + offset, dt, tc, com_from)
+            h, hdot = self._momentum(cd, k_from)
+            lipm_zmp = ref - zmp_shift_m(hdot, self.mass_kg) if self.gains is not None else ref
+        if k_from == 0:
+            offset = self._launch_offset(lipm_zmp)
+        c, cd, cdd, _ = lipm_from_zmp(lipm_zmp + offset, dt, tc, com_from)
+        new = {
+            "zmp_ref": ref + offset,
+            "zmp_lipm": lipm_zmp + offset,
+            "com": c,
+            "com_vel": cd,
+            "com_acc": cdd,
+            "momentum": h,
+            "momentum_rate": hdot,
+        }
+        for name, value in new.items():
+            if k_from == 0:
+                setattr(self, name, value)
+            else:
+                getattr(self, name)[k_from:] = value
+
+    # ----------------------------------------------------------------- replanning
+    def replan(self, t_s: float, footsteps: list, com_now_xy) -> None:
+        """Replace the footsteps and recompute every reference from ``t_s`` on, the CoM starting at ``com_now_xy``.
+
+        References before ``t_s`` are kept, so logs of the past stay what was commanded.
+        """
+        if len(footsteps) != len(self.footsteps):
+            raise FootstepPlanError("a replanned footstep list must keep the number of footsteps")
+        self.footsteps = list(footsteps)
+        self._build(self.index(t_s), np.asarray(com_now_xy, dtype=float))
+
+
+def moved_footstep(step: Footstep, x_m: float, y_m: float, yaw_rad: float | None = None) -> Footstep:
+    """A copy of a footstep at another place."""
+    return dataclasses.replace(
+        step, x_m=float(x_m), y_m=float(y_m), yaw_rad=step.yaw_rad if yaw_rad is None else yaw_rad
+    )

@@ -1,0 +1,285 @@
+"""The placement planner as a LeafSystem: footsteps by Kajita's law, the LIPM pattern, touchdown from contact.
+
+Ports: input ``state`` (plant state); outputs ``references`` (:mod:`drake_lipm.references`) and
+``footsteps`` (abstract: the current list of :class:`~drake_lipm.footsteps.Footstep`). It runs at
+the control period and owns a model plant of its own (sole-corner heights, CoM).
+
+Per tick it reads the :class:`~drake_lipm.pattern.WalkingPattern` at the current time, then
+overrides the contact schedule from the measured state:
+
+* touchdown: a swinging foot becomes a support as soon as one of its sole corners is within
+  ``planner.touchdown_height_m`` of the ground after 60 % of its swing (early touchdown: the
+  swing ends there instead of pushing the foot down); at the planned touchdown a foot that has
+  not arrived keeps descending at ``LATE_DESCENT_MPS`` until a corner is down (late touchdown),
+  for at most ``LATE_LIMIT_S``;
+* lift-off (the start of single support k): the swing starts from where the foot really is, and
+  with ``planner.replan_footsteps`` the next foothold is corrected by the placement law (Kajita
+  2001 eq. 42) applied to the measured CoM state at the exchange: the foothold moves by the
+  difference between eq. 42 on the predicted end-of-support state of the measured CoM and on that
+  of the reference CoM (eqs. 41, 43), so a robot that tracks its plan keeps it and errors do not
+  accumulate. The CoM reference is then recomputed from that instant (continuous in position).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from drake_lipm import references as refs
+from drake_lipm.config import RunConfig
+from drake_lipm.footsteps import GaitParameters, closing_footstep, place_next_foot, plan_footsteps
+from drake_lipm.lipm import lipm_transition
+from drake_lipm.momentum import foot_momentum_gains
+from drake_lipm.pattern import SIDES, PatternSettings, WalkingPattern, moved_footstep
+from drake_lipm.robot import RobotDescription, make_model_plant, nominal_positions
+
+LATE_DESCENT_MPS = 0.1
+LATE_LIMIT_S = 0.1
+EARLY_FRACTION = 0.6
+MAX_CORRECTION_M = 0.1
+
+
+def gait_parameters(robot: RobotDescription, config: RunConfig) -> GaitParameters:
+    """The gait of the configuration, with the robot's defaults filled in."""
+    g, p = config.gait, config.planner
+    return GaitParameters(
+        steps=g.steps,
+        step_length_m=g.step_length_m,
+        step_width_m=g.step_width_m if g.step_width_m is not None else robot.nominal_step_width_m,
+        turn_per_step_rad=g.turn_per_step_rad,
+        single_support_s=g.single_support_s,
+        double_support_s=g.double_support_s,
+        com_height_m=g.com_height_m if g.com_height_m is not None else robot.nominal_com_height_m,
+        weight_position=p.placement_weight_position,
+        weight_velocity=p.placement_weight_velocity,
+    )
+
+
+def _yaw(rotation: np.ndarray) -> float:
+    return math.atan2(rotation[1, 0], rotation[0, 0])
+
+
+class PlacementPlanner(LeafSystem):
+    """Kajita's foot-placement law and LIPM pattern, corrected from the measured state (see the module text)."""
+
+    def __init__(self, robot: RobotDescription, config: RunConfig, initial_positions: np.ndarray | None = None):
+        super().__init__()
+        self._robot = robot
+        self._config = config
+        self._plant, self._model = make_model_plant(robot)
+        plant = self._plant
+        self._ctx = plant.CreateDefaultContext()
+        self._nq, self._nv = plant.num_positions(), plant.num_velocities()
+        q0 = nominal_positions(plant, self._model, robot) if initial_positions is None else initial_positions
+        plant.SetPositions(self._ctx, q0)
+        self._soles = {s: plant.GetFrameByName(f.sole_frame, self._model) for s, f in robot.feet.items()}
+        self._points = robot.contact_points_m.T.copy()
+        self.gait = gait_parameters(robot, config)
+        com0 = plant.CalcCenterOfMassPositionInWorld(self._ctx)
+        poses = {s: self._sole_pose(s) for s in SIDES}
+        mid = 0.5 * (poses["left"][:2] + poses["right"][:2])
+        heading = poses["right"][2]
+        p = config.planner
+        steps = self.gait.steps
+        if steps > 0:
+            plan = plan_footsteps(self.gait, (mid[0], mid[1], heading), p.initial_stand_s)
+            period = self.gait.single_support_s + self.gait.double_support_s
+            footsteps = closing_footstep(plan.footsteps, self.gait.step_width_m, period, self.gait.single_support_s)
+            self.planned_final_yaw_rad = heading + plan.final_yaw_rad
+        else:
+            from drake_lipm.footsteps import Footstep
+
+            footsteps = [Footstep(0, "left", 0, 0, 0, None, None), Footstep(1, "right", 0, 0, 0, None, None)]
+            self.planned_final_yaw_rad = heading
+        for i, side in enumerate(SIDES):
+            x, y, yaw = poses[side]
+            footsteps[i] = moved_footstep(footsteps[i], x, y, yaw)
+        settings = PatternSettings(
+            dt_s=config.controller.period_s,
+            swing_height_m=config.gait.swing_height_m,
+            initial_stand_s=p.initial_stand_s,
+            final_stand_s=p.final_stand_s,
+            ground_z_m=0.0,
+            compensate_momentum=p.compensate_momentum,
+        )
+        mass = plant.CalcTotalMass(self._ctx)
+        gains = foot_momentum_gains(robot) if p.compensate_momentum else None
+        self.pattern = WalkingPattern(self.gait, footsteps, com0[:2], settings, mass, gains)
+        self.com_height_m = float(com0[2])
+        self._touch = {s: None for s in SIDES}  # time of the detected touchdown of the current swing
+        self._swinging = {s: False for s in SIDES}
+        self._next_support = 1
+        self._swing_start_s = {}
+        self._swing_target = {}
+        self.events = []
+        """(t_s, kind, side, footstep index) for every lift-off and touchdown the planner saw."""
+        self._state = self.DeclareVectorInputPort("state", self._nq + self._nv)
+        self._refs = self.DeclareDiscreteState(self._reference_at(0, {s: None for s in SIDES}))
+        self.DeclarePeriodicDiscreteUpdateEvent(config.controller.period_s, 0.0, self._update)
+        self.DeclareStateOutputPort("references", self._refs)
+        self.DeclareAbstractOutputPort("footsteps", lambda: AbstractValue.Make([]), self._calc_footsteps)
+
+    # ---------------------------------------------------------------- accessors
+    def get_state_input_port(self):
+        """Plant state input."""
+        return self._state
+
+    def get_references_output_port(self):
+        """The references vector."""
+        return self.GetOutputPort("references")
+
+    def get_footsteps_output_port(self):
+        """The current footstep list (abstract)."""
+        return self.GetOutputPort("footsteps")
+
+    @property
+    def footsteps(self) -> list:
+        """Footsteps as currently planned (the two initial stances first)."""
+        return self.pattern.footsteps
+
+    @property
+    def steps_planned(self) -> int:
+        """Steps the robot will take: the gait's steps plus the closing step."""
+        return self.pattern.n_steps
+
+    @property
+    def duration_s(self) -> float:
+        """Length of the whole pattern, standing phases included."""
+        return self.pattern.duration_s
+
+    def _calc_footsteps(self, context, output):
+        output.set_value(list(self.pattern.footsteps))
+
+    # ---------------------------------------------------------------- model queries
+    def _sole_pose(self, side: str) -> np.ndarray:
+        pose = self._soles[side].CalcPoseInWorld(self._ctx)
+        p = pose.translation()
+        return np.array([p[0], p[1], _yaw(pose.rotation().matrix())])
+
+    def _lowest_corner_m(self, side: str) -> float:
+        pose = self._soles[side].CalcPoseInWorld(self._ctx)
+        rot, p = pose.rotation().matrix(), pose.translation()
+        return float(np.min(rot[2] @ self._points + p[2]))
+
+    # ---------------------------------------------------------------- the tick
+    def _reference_at(self, k: int, override: dict) -> np.ndarray:
+        pat = self.pattern
+        out = refs.empty()
+        s = refs.SLICES
+        out[s["com"]] = [pat.com[k, 0], pat.com[k, 1], self.gait.com_height_m]
+        out[s["com_vel"]] = [pat.com_vel[k, 0], pat.com_vel[k, 1], 0.0]
+        out[s["com_acc"]] = [pat.com_acc[k, 0], pat.com_acc[k, 1], 0.0]
+        out[s["zmp"]] = pat.zmp_ref[k]
+        out[s["momentum"]] = pat.momentum[k]
+        out[s["momentum_rate"]] = pat.momentum_rate[k]
+        out[s["base_yaw"]] = [pat.base_yaw[k], pat.base_yaw_rate[k], pat.base_yaw_acc[k]]
+        phase = pat.phase[k]
+        for side in SIDES:
+            f = pat.feet[side]
+            stance = bool(f["stance"][k])
+            pos, vel, acc = f["pos"][k].copy(), f["vel"][k].copy(), f["acc"][k].copy()
+            yaw = [f["yaw"][k], f["yaw_rate"][k], f["yaw_acc"][k]]
+            mode = override.get(side)
+            if mode is not None:
+                kind, value = mode
+                landing = self._landing_index(side, k)
+                pos, yaw = f["pos"][landing].copy(), [f["yaw"][landing], 0.0, 0.0]
+                vel, acc = np.zeros(3), np.zeros(3)
+                if kind == "landed":
+                    stance = True
+                else:  # late: keep descending
+                    stance = False
+                    pos[2] -= LATE_DESCENT_MPS * value
+                    vel[2] = -LATE_DESCENT_MPS
+            out[s[f"{side}_stance"]] = 1.0 if stance else 0.0
+            out[s[f"{side}_pos"]], out[s[f"{side}_vel"]], out[s[f"{side}_acc"]] = pos, vel, acc
+            out[s[f"{side}_yaw"]] = yaw
+        left, right = out[s["left_stance"]][0] > 0.5, out[s["right_stance"]][0] > 0.5
+        phase = 0 if (left and right) else (1 if left else 2)
+        out[s["phase"]] = phase
+        return out
+
+    def _landing_index(self, side: str, k: int) -> int:
+        stance = self.pattern.feet[side]["stance"]
+        j = k
+        while j < len(stance) - 1 and not stance[j]:
+            j += 1
+        return j
+
+    def _update(self, context, discrete_state):
+        t = context.get_time()
+        x = self._state.Eval(context)
+        self._plant.SetPositionsAndVelocities(self._ctx, x)
+        pat = self.pattern
+        k = pat.index(t)
+        if self._next_support <= pat.n_steps and t + 1e-9 >= pat.support_start_s(self._next_support):
+            self._lift_off(t, k, x)
+            k = pat.index(t)
+        override = {}
+        threshold = self._config.planner.touchdown_height_m
+        for side in SIDES:
+            planned_stance = bool(pat.feet[side]["stance"][k])
+            if not planned_stance:
+                self._swinging[side] = True
+            if self._swinging[side]:
+                start = self._swing_start_s.get(side, t)
+                u = (t - start) / self.gait.single_support_s
+                if self._touch[side] is None:
+                    low = self._lowest_corner_m(side)
+                    if (not planned_stance and u >= EARLY_FRACTION and low <= threshold) or (
+                        planned_stance
+                        and (low <= 3.0 * threshold or u >= 1.0 + LATE_LIMIT_S / self.gait.single_support_s)
+                    ):
+                        self._touch[side] = t
+                        self.events.append((t, "touchdown", side, self._swing_target.get(side, -1)))
+                if self._touch[side] is not None:
+                    if planned_stance:
+                        self._swinging[side] = False
+                        self._touch[side] = None
+                    else:
+                        override[side] = ("landed", 0.0)
+                elif planned_stance:
+                    late = t - (start + self.gait.single_support_s)
+                    override[side] = ("late", max(0.0, late))
+        discrete_state.get_mutable_vector(0).SetFromVector(self._reference_at(k, override))
+
+    def _lift_off(self, t: float, k: int, x: np.ndarray) -> None:
+        """Start of single support j: swing from the real foot pose, correct the foothold by eq. 42."""
+        j = self._next_support
+        self._next_support += 1
+        pat, gait = self.pattern, self.gait
+        fs = list(pat.footsteps)
+        stance, swing = fs[j], fs[j - 1]
+        ps, pw = self._sole_pose(stance.side), self._sole_pose(swing.side)
+        fs[j] = moved_footstep(stance, *ps)
+        fs[j - 1] = moved_footstep(swing, *pw)
+        self._swing_start_s[swing.side] = t
+        self._swing_target[swing.side] = j + 1
+        self._touch[swing.side] = None
+        self.events.append((t, "liftoff", swing.side, j - 1))
+        if j + 1 == len(fs) - 1 and self.gait.steps > 0:  # the closing step: beside the real last foot
+            sign = 1.0 if fs[j + 1].side == "left" else -1.0
+            c, s_ = math.cos(ps[2]), math.sin(ps[2])
+            w = self.gait.step_width_m
+            fs[j + 1] = moved_footstep(fs[j + 1], ps[0] - s_ * sign * w, ps[1] + c * sign * w, ps[2])
+        elif self._config.planner.replan_footsteps:
+            plant, ctx = self._plant, self._ctx
+            com = plant.CalcCenterOfMassPositionInWorld(ctx)[:2]
+            vel = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)[:2]
+            target = fs[j + 1]
+            sigma = 1.0 if target.side == "left" else -1.0
+
+            def foothold(c, v):
+                x_end, v_end = lipm_transition(c - ps[:2], v, gait.single_support_s, gait.tc_s)
+                c_next = ps[:2] + x_end + v_end * gait.double_support_s
+                return place_next_foot(gait, c_next, v_end, target.yaw_rad, sigma)
+
+            delta = foothold(com, vel) - foothold(pat.com[k], pat.com_vel[k])
+            norm = float(np.hypot(*delta))
+            if norm > MAX_CORRECTION_M:
+                delta *= MAX_CORRECTION_M / norm
+            fs[j + 1] = moved_footstep(target, target.x_m + delta[0], target.y_m + delta[1])
+        pat.replan(t, fs, pat.com[k])

@@ -1,0 +1,44 @@
+"""The layout of the planner's ``references`` vector, shared by the planners and the controller.
+
+All quantities in the world frame, SI units. Per foot: ``stance`` (1 when the foot is a support,
+after touchdown detection), sole-centre position, velocity, acceleration, yaw, yaw rate, yaw
+acceleration. ``zmp`` is the multibody ZMP the controller should produce; ``momentum`` and
+``momentum_rate`` the planned angular momentum of the legs about the CoM (N m s, N m).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+_FIELDS = [
+    ("com", 3),
+    ("com_vel", 3),
+    ("com_acc", 3),
+    ("zmp", 2),
+    ("momentum", 3),
+    ("momentum_rate", 3),
+    ("base_yaw", 3),
+    ("phase", 1),
+]
+_FOOT_FIELDS = [("stance", 1), ("pos", 3), ("vel", 3), ("acc", 3), ("yaw", 3)]
+
+
+def _layout():
+    slices, start = {}, 0
+    for name, size in _FIELDS:
+        slices[name] = slice(start, start + size)
+        start += size
+    for prefix in ("left", "right"):
+        for name, size in _FOOT_FIELDS:
+            slices[f"{prefix}_{name}"] = slice(start, start + size)
+            start += size
+    return slices, start
+
+
+SLICES, SIZE = _layout()
+"""Name -> slice into the references vector; ``base_yaw`` and ``<side>_yaw`` hold (angle, rate, acceleration)."""
+
+
+def empty() -> np.ndarray:
+    """A zero references vector."""
+    return np.zeros(SIZE)

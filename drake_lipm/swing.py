@@ -1,0 +1,69 @@
+"""Swing-foot trajectories: smooth polynomials with zero velocity and acceleration at both ends.
+
+Horizontal position and yaw follow the quintic s(v) = 10v^3 - 15v^4 + 6v^5 with v = u / f_h
+(u = elapsed / duration): they arrive at the fraction f_h of the swing (``horizontal_fraction``,
+0.8 by default), so the last part of the descent is vertical and a foot that touches down a little
+early does not land sliding. The height follows the sextic z(u) = 64 h u^3 (1 - u)^3, which peaks at h for u = 1/2 and, like
+s(u), has zero first and second derivatives at lift-off and touchdown, so the foot arrives with
+zero vertical speed (Kajita 2001 section 4.2: the swing tip arrives at the foothold at the
+expected touchdown time).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def quintic_blend(u):
+    """(s, ds/du, d2s/du2) of the rest-to-rest quintic for u in [0, 1] (clipped outside)."""
+    u = np.clip(u, 0.0, 1.0)
+    s = u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
+    ds = 30.0 * u * u * (1.0 - u) ** 2
+    dds = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u)
+    return s, ds, dds
+
+
+def lift_profile(u, height_m: float):
+    """(z, dz/du, d2z/du2) of the sextic lift 64 h u^3 (1-u)^3 for u in [0, 1] (zero outside)."""
+    u = np.clip(u, 0.0, 1.0)
+    w = u * (1.0 - u)
+    z = 64.0 * height_m * w**3
+    dw = 1.0 - 2.0 * u
+    dz = 64.0 * height_m * 3.0 * w * w * dw
+    ddz = 64.0 * height_m * (6.0 * w * dw * dw - 6.0 * w * w)
+    return z, dz, ddz
+
+
+def swing_trajectory(
+    start,
+    end,
+    yaw_start: float,
+    yaw_end: float,
+    duration_s: float,
+    height_m: float,
+    t_s,
+    horizontal_fraction: float = 0.8,
+):
+    """Sole position, velocity, acceleration (each (n, 3)) and yaw, yaw rate, yaw acceleration (each (n,)).
+
+    ``start`` and ``end`` are sole-centre positions (x, y, z) in the world; ``t_s`` is the time since
+    lift-off (scalar or array). The yaw is interpolated along the shorter arc.
+    """
+    t = np.atleast_1d(np.asarray(t_s, dtype=float))
+    start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+    u = t / duration_s
+    t_h = horizontal_fraction * duration_s
+    s, ds, dds = quintic_blend(t / t_h)
+    z, dz, ddz = lift_profile(u, height_m)
+    inside_h = (t > 0.0) & (t < t_h)
+    inside = (u > 0.0) & (u < 1.0)
+    ds, dds, dz, ddz = ds * inside_h, dds * inside_h, dz * inside, ddz * inside
+    delta = end - start
+    pos = start + s[:, None] * delta
+    vel = (ds / t_h)[:, None] * delta
+    acc = (dds / t_h**2)[:, None] * delta
+    pos[:, 2] += z
+    vel[:, 2] += dz / duration_s
+    acc[:, 2] += ddz / duration_s**2
+    dyaw = float(np.angle(np.exp(1j * (yaw_end - yaw_start))))
+    return pos, vel, acc, yaw_start + s * dyaw, ds / t_h * dyaw, dds / t_h**2 * dyaw
