@@ -107,7 +107,7 @@ def build_wbc_qp(
         stance_bias: their Jdot v, (6 n_feet,).
         stance_velocity: their J v, (6 n_feet,).
         tasks: list of :class:`Task` on v_dot.
-        mu: friction coefficient the controller assumes.
+        mu: friction coefficient the controller assumes, one value or one per corner.
         f_min_N: least normal force per stance corner, N.
         tau_limit: effort limits per actuator, N m or N.
         contact_gain: K of the stabilized no-slip condition, 1/s.
@@ -129,7 +129,7 @@ def build_wbc_qp(
     a_eq[len(base) :, :nv] = stance_jacobian
     b_eq[len(base) :] = -stance_bias - contact_gain * stance_velocity
     # inequalities: friction pyramid (4 rows) and f_z >= f_min per corner, then torque limits
-    mu_in = mu / math.sqrt(2.0)
+    mu_in = np.broadcast_to(np.asarray(mu, dtype=float), (n_c,)) / math.sqrt(2.0)
     g = np.zeros((5 * n_c + 2 * len(actuated_rows), n))
     h = np.zeros(g.shape[0])
     for i in range(n_c):
@@ -137,7 +137,7 @@ def build_wbc_qp(
         r = 5 * i
         for k, (axis, sign) in enumerate(((0, 1), (0, -1), (1, 1), (1, -1))):
             g[r + k, c + axis] = sign
-            g[r + k, c + 2] = -mu_in
+            g[r + k, c + 2] = -mu_in[i]
         g[r + 4, c + 2] = -1.0
         h[r + 4] = -f_min_N
     t_vdot = mass_matrix[actuated_rows]

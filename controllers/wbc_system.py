@@ -39,6 +39,8 @@ from drake_lipm.robot import RobotDescription
 SIDES = ("left", "right")
 GRAVITY = 9.81
 N_DIAG = 3
+LANDING_S = 0.03
+LANDING_MU_FRACTION = 0.2
 
 
 def _rotation_error(r_desired: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -90,6 +92,8 @@ class WholeBodyController(LeafSystem):
         self.failed_reason = ""
         self.last_problem = None
         self.last_solution = None
+        self._touchdown_s = {}
+        self._stance_before = set(SIDES)
 
     @property
     def model(self) -> RobotModel:
@@ -112,13 +116,24 @@ class WholeBodyController(LeafSystem):
         """qp_status, qp_solve_us, tick_us, desired corner forces."""
         return self.GetOutputPort("diagnostics")
 
-    def compute(self, x: np.ndarray, r: np.ndarray):
+    def _landing_mu(self, side: str, t_s: float, mu: float) -> float:
+        """The friction the QP may use on a support foot: ramped up over LANDING_S after its touchdown."""
+        t_down = self._touchdown_s.get(side)
+        if t_down is None or LANDING_S <= 0.0:
+            return mu
+        return mu * min(1.0, LANDING_MU_FRACTION + (1.0 - LANDING_MU_FRACTION) * (t_s - t_down) / LANDING_S)
+
+    def compute(self, x: np.ndarray, r: np.ndarray, t_s: float = 0.0):
         """One control tick from state and references: (torque, solve_us, forces (2 n_c, 3)). Raises QpFailure."""
         m, cfg, s = self._model, self._config, refs.SLICES
         m.set_state(x)
         mass_matrix, bias = m.dynamics()
         nv = m.nv
         stance = [side for side in SIDES if r[s[f"{side}_stance"]][0] > 0.5] or list(SIDES)
+        for side in SIDES:
+            if side in stance and side not in self._stance_before:
+                self._touchdown_s[side] = t_s
+        self._stance_before = set(stance)
         soles = {side: m.sole_terms(side) for side in SIDES}
         poses = {side: m.soles[side].CalcPoseInWorld(m.context) for side in SIDES}
         jc = np.vstack([m.corner_jacobian(side) for side in stance])
@@ -180,6 +195,7 @@ class WholeBodyController(LeafSystem):
         # posture
         joint_acc = cfg.posture_kp * (self._q_target - x[m.actuated_q]) - cfg.posture_kd * v[m.actuated_rows]
         tasks.append(Task("posture", self._posture_a, joint_acc, cfg.weight_posture))
+        mu = np.concatenate([np.full(self._n_corner, self._landing_mu(side, t_s, cfg.mu)) for side in stance])
         problem = build_wbc_qp(
             mass_matrix,
             bias,
@@ -189,7 +205,7 @@ class WholeBodyController(LeafSystem):
             np.concatenate([soles[side][1] for side in stance]),
             np.concatenate([soles[side][2] for side in stance]),
             tasks,
-            cfg.mu,
+            mu,
             cfg.f_min_N,
             m.tau_limit,
             contact_gain=cfg.contact_gain,
@@ -215,7 +231,7 @@ class WholeBodyController(LeafSystem):
         n_u = self._n_u
         previous = context.get_discrete_state(0).value()
         try:
-            tau, solve_us, forces = self.compute(x, r)
+            tau, solve_us, forces = self.compute(x, r, context.get_time())
             status = 0
             self._consecutive_failures = 0
         except QpFailure as err:

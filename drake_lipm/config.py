@@ -30,6 +30,8 @@ class GaitConfig:
     """Double-support duration T_dbl."""
     swing_height_m: float = 0.04
     """Apex height of the swing foot above the ground."""
+    swing_horizontal_fraction: float = 0.9
+    """Fraction of the swing by which the foot has reached the foothold horizontally (the rest is descent)."""
     com_height_m: typing.Optional[float] = None
     """Height z_c of the LIPM constraint plane; None takes the robot's ``nominal_com_height_m``."""
     exchange: str = "timed"
@@ -62,7 +64,7 @@ class PlannerConfig:
     """Correct each next foothold by eq. 42 from the measured CoM state at lift-off."""
     compensate_momentum: bool = True
     """Shift the LIPM's ZMP by the legs' model-predicted angular-momentum rate (drake_lipm.momentum)."""
-    touchdown_height_m: float = 0.0005
+    touchdown_height_m: float = 0.0001
     """A swinging foot lands when a sole corner is this close to the ground (after 60 % of the swing)."""
 
 
@@ -223,6 +225,7 @@ def validate_config(config: RunConfig) -> None:
     require("gait.turn_per_step_rad", abs(g.turn_per_step_rad) <= math.pi / 2, "must be within [-pi/2, pi/2]")
     require("gait.single_support_s", 0.05 <= g.single_support_s <= 5.0, "must be in [0.05, 5] s")
     require("gait.double_support_s", 0.0 <= g.double_support_s <= 5.0, "must be in [0, 5] s")
+    require("gait.swing_horizontal_fraction", 0.5 <= g.swing_horizontal_fraction <= 1.0, "must be in [0.5, 1]")
     require("gait.swing_height_m", 0.0 < g.swing_height_m <= 0.3, "must be in (0, 0.3] m")
     require("gait.lateral_alpha", 0.0 < g.lateral_alpha < 1.0, "alpha must be in (0, 1)")
     require("gait.lateral_beta", 0.0 <= g.lateral_beta < 1.0, "beta must be in [0, 1)")

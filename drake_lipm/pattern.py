@@ -52,6 +52,7 @@ class PatternSettings:
     transfer_s: float = 0.1
     """Least time for the ZMP to move onto the first stance foot and back to the middle at the end."""
     compensate_momentum: bool = True
+    swing_horizontal_fraction: float = 0.9
 
 
 def _rot(yaw: float) -> np.ndarray:
@@ -182,6 +183,7 @@ class WalkingPattern:
                 g.single_support_s,
                 s.swing_height_m,
                 tt,
+                s.swing_horizontal_fraction,
             )
             d = feet[side]
             d["pos"][i0 : i1 + 1], d["vel"][i0 : i1 + 1], d["acc"][i0 : i1 + 1] = pos, vel, acc

@@ -36,7 +36,7 @@ from drake_lipm.momentum import foot_momentum_gains
 from drake_lipm.pattern import SIDES, PatternSettings, WalkingPattern, moved_footstep
 from drake_lipm.robot import RobotDescription, make_model_plant, nominal_positions
 
-LATE_DESCENT_MPS = 0.1
+LATE_DESCENT_MPS = 0.02
 LATE_LIMIT_S = 0.1
 EARLY_FRACTION = 0.6
 MAX_CORRECTION_M = 0.1
@@ -104,6 +104,7 @@ class PlacementPlanner(LeafSystem):
             final_stand_s=p.final_stand_s,
             ground_z_m=0.0,
             compensate_momentum=p.compensate_momentum,
+            swing_horizontal_fraction=config.gait.swing_horizontal_fraction,
         )
         mass = plant.CalcTotalMass(self._ctx)
         gains = foot_momentum_gains(robot) if p.compensate_momentum else None

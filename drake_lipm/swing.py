@@ -23,14 +23,24 @@ def quintic_blend(u):
     return s, ds, dds
 
 
+LIFT_POWERS = (3, 5)
+"""z(u) proportional to u^3 (1 - u)^5: zero velocity and acceleration at lift-off and touchdown, a quick
+rise (apex at u = 3/8) and a slow final approach (about 2 cm/s at 0.2 mm above the ground for a 4 cm
+lift in 0.4 s, against 3.5 cm/s for the symmetric u^3 (1 - u)^3)."""
+
+
 def lift_profile(u, height_m: float):
-    """(z, dz/du, d2z/du2) of the sextic lift 64 h u^3 (1-u)^3 for u in [0, 1] (zero outside)."""
+    """(z, dz/du, d2z/du2) of the lift h u^a (1-u)^b / peak for u in [0, 1] (zero outside); the apex is h."""
+    a, b = LIFT_POWERS
     u = np.clip(u, 0.0, 1.0)
-    w = u * (1.0 - u)
-    z = 64.0 * height_m * w**3
-    dw = 1.0 - 2.0 * u
-    dz = 64.0 * height_m * 3.0 * w * w * dw
-    ddz = 64.0 * height_m * (6.0 * w * dw * dw - 6.0 * w * w)
+    u_peak = a / (a + b)
+    scale = height_m / (u_peak**a * (1.0 - u_peak) ** b)
+    v = 1.0 - u
+    z = scale * u**a * v**b
+    dz = scale * u ** (a - 1) * v ** (b - 1) * (a * v - b * u)
+    ddz = scale * (
+        a * (a - 1) * u ** (a - 2) * v**b - 2 * a * b * u ** (a - 1) * v ** (b - 1) + b * (b - 1) * u**a * v ** (b - 2)
+    )
     return z, dz, ddz
 
 

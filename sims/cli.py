@@ -27,6 +27,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="No progress lines on stderr.")
     bench = sub.add_parser("bench", help="Measure the performance figures of docs/outputs.md.")
     bench.add_argument("--json", action="store_true", help="End the output with one JSON object.")
+    bench.add_argument("--steps", type=int, default=10, help="Steps of the forward walk to time (default 10).")
     return parser
 
 
@@ -66,7 +67,7 @@ def main(argv=None) -> int:
         if args.command == "bench":
             from sims.bench import main as bench_main
 
-            return bench_main(args.json)
+            return bench_main(args.json, args.steps)
     except DrakeLipmError as err:
         print(f"drake-lipm: error: {err}", file=sys.stderr)
         return 2

@@ -40,6 +40,10 @@ class RunResult:
     summary: dict
     out_dir: Path
     exit_status: int
+    controller: object = None
+    """The run's controller system (for its QP size and counters)."""
+    planner: object = None
+    """The run's planner system (its final footsteps and events)."""
 
 
 def _make_controller(robot: RobotDescription, config: RunConfig):
@@ -242,4 +246,4 @@ def run_scenario(
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    return RunResult(summary, out_dir, 0 if status == "ok" else 1)
+    return RunResult(summary, out_dir, 0 if status == "ok" else 1, sim.controller, sim.planner)

@@ -88,7 +88,10 @@ def test_stand_run_writes_the_documented_files_and_ends_ok(tmp_path):
     assert set(DOCUMENTED_TIMESERIES) <= set(header)
     assert len(rows) == pytest.approx(1001, abs=1)
     with open(out_dir / "steps.csv") as handle:
-        assert handle.read().strip().split(",") == DOCUMENTED_STEPS  # header only
+        steps = list(csv.reader(handle))
+    assert steps[0] == DOCUMENTED_STEPS
+    assert [r[1] for r in steps[1:]] == ["left", "right"]  # standing: the two initial stances, never lifted
+    assert all(r[3] == "" for r in steps[1:])
     summary = json.loads((out_dir / "summary.json").read_text())
     assert SUMMARY_KEYS <= set(summary)
     assert summary["status"] == "ok" and summary["reason"] == ""

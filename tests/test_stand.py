@@ -16,7 +16,7 @@ def test_robot_stands_upright_for_2_s_touching_the_ground_only_with_its_feet(nam
     robot = load_robot(name)
     config = RunConfig()
     config.controller.kind = "pd"
-    sim = build_simulation(robot, config, _make_controller(robot, config), _make_logger(robot, config, (0, 0, 0, 0, 0)))
+    sim = build_simulation(robot, config, _make_controller(robot, config), _make_logger(robot, config))
     simulator = Simulator(sim.diagram)
     context = simulator.get_mutable_context()
     plant_context = sim.plant.GetMyMutableContextFromRoot(context)

@@ -28,7 +28,11 @@ def test_humanoid_stands_under_the_whole_body_qp_with_every_qp_solved(tmp_path):
 
 def test_bench_prints_the_documented_figures_as_json():
     out = subprocess.run(
-        [sys.executable, "-m", "sims", "bench", "--json"], capture_output=True, text=True, cwd=REPO, timeout=600
+        [sys.executable, "-m", "sims", "bench", "--json", "--steps", "2"],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=600,
     )
     assert out.returncode == 0, out.stderr
     figures = json.loads(out.stdout.strip().splitlines()[-1])
@@ -44,5 +48,7 @@ def test_bench_prints_the_documented_figures_as_json():
         "solver",
     ):
         assert key in figures
+    # double support: v_dot (18) + 8 corner forces (24); 6 base dynamics rows + 2 x 6 sole rows
     assert figures["n_var"] == 42 and figures["n_eq"] == 18 and figures["n_in"] == 64
-    assert figures["qp_failures"] == 0
+    assert figures["qp_failures"] == 0 and figures["status"] == "ok"
+    assert figures["wbc_tick_us_median"] > figures["wbc_qp_solve_us_median"] > 0
