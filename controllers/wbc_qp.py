@@ -43,7 +43,7 @@ class QpFailure(DrakeLipmError):
 
 @dataclasses.dataclass
 class Task:
-    """A least-squares task: weight * ||A x - b||^2; A has nv columns (a task on v_dot) or nv + 3 n_c (on v_dot and f)."""
+    """A least-squares task weight * ||A x - b||^2; A has nv columns (on v_dot) or nv + 3 n_c (on v_dot and f)."""
 
     name: str
     a: np.ndarray

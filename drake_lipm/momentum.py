@@ -59,7 +59,7 @@ def foot_momentum_gains(robot: RobotDescription) -> dict:
 
 
 def legs_momentum(gains: dict, yaw: np.ndarray, com_vel: np.ndarray, foot_vel: dict) -> np.ndarray:
-    """(n, 3) angular momentum about the CoM of planned motions: CoM velocity (n, 3) and sole velocities (n, 3) per side.
+    """(n, 3) angular momentum about the CoM from CoM velocities (n, 3) and sole velocities (n, 3) per side.
 
     ``yaw`` (n,) is the base heading; the gains act in the base frame.
     """

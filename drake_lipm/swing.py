@@ -2,11 +2,11 @@
 
 Horizontal position and yaw follow the quintic s(v) = 10v^3 - 15v^4 + 6v^5 with v = u / f_h
 (u = elapsed / duration): they arrive at the fraction f_h of the swing (``horizontal_fraction``,
-0.8 by default), so the last part of the descent is vertical and a foot that touches down a little
-early does not land sliding. The height follows the sextic z(u) = 64 h u^3 (1 - u)^3, which peaks at h for u = 1/2 and, like
-s(u), has zero first and second derivatives at lift-off and touchdown, so the foot arrives with
-zero vertical speed (Kajita 2001 section 4.2: the swing tip arrives at the foothold at the
-expected touchdown time).
+``gait.swing_horizontal_fraction``), so the last part of the descent is vertical and a foot that touches
+down a little early does not land sliding. The height follows z(u) proportional to u^3 (1 - u)^5
+(:data:`LIFT_POWERS`): apex h at u = 3/8, zero first and second derivatives at lift-off and touchdown,
+so the foot arrives with zero vertical speed after a slow final approach (Kajita 2001 section 4.2:
+the swing tip arrives at the foothold at the expected touchdown time).
 """
 
 from __future__ import annotations

@@ -146,7 +146,6 @@ def summarize(
     final = [float(com_x[-1]), float(com_y[-1])]
     yaw_final = float(_column(rows, cols, "base_yaw_rad")[-1])
     heading_error = math.atan2(math.sin(yaw_final - planned_final_yaw), math.cos(yaw_final - planned_final_yaw))
-    duration = float(t[-1] - t[0]) if len(t) > 1 else 0.0
     speed_from, speed_to = 0, len(t) - 1
     interval = walking_interval(step_rows) if step_rows else None
     if interval is not None:

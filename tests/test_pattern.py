@@ -1,0 +1,172 @@
+"""The walking pattern against independent oracles: ODE integration, Kajita's closed form, ZmpPlanner, geometry."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from drake_lipm.footsteps import GaitParameters, closing_footstep, plan_footsteps
+from drake_lipm.momentum import foot_momentum_gains, legs_momentum
+from drake_lipm.pattern import PHASE_DS, PatternSettings, WalkingPattern
+from drake_lipm.robot import load_robot
+from drake_lipm.swing import lift_profile, swing_trajectory
+from drake_lipm.zmp_lipm import lipm_from_zmp
+
+TC = math.sqrt(0.542 / 9.81)
+
+
+def _gait(steps=10, turn=0.0, length=0.2, ss=0.4, ds=0.1):
+    return GaitParameters(steps, length, 0.12, turn, ss, ds, 0.542)
+
+
+def _pattern(gait, compensate=False, gains=None):
+    plan = plan_footsteps(gait, (0.0, 0.0, 0.0), 0.5)
+    footsteps = closing_footstep(plan.footsteps, gait.step_width_m, 0.5, gait.single_support_s)
+    settings = PatternSettings(compensate_momentum=compensate)
+    return plan, WalkingPattern(gait, footsteps, [0.0, 0.0], settings, 56.0, gains)
+
+
+def test_lipm_from_zmp_agrees_with_numerical_integration_and_implies_its_zmp():
+    dt = 0.002
+    t = np.arange(0, 3.0 + 1e-9, dt)
+    zmp = np.stack([np.interp(t, [0, 1, 1.3, 2, 3], [0, 0, 0.1, 0.1, 0.12]), 0.03 * np.sin(4 * t)], axis=1)
+    c, cd, cdd, xi = lipm_from_zmp(zmp, dt, TC, np.array([0.0, 0.0]))
+    assert np.max(np.abs(c - cdd * TC**2 - zmp)) < 1e-12  # implied ZMP is the given ZMP
+    w2 = 1.0 / TC**2
+
+    def rhs(tt, y):
+        p = [np.interp(tt, t, zmp[:, 0]), np.interp(tt, t, zmp[:, 1])]
+        return [y[2], y[3], w2 * (y[0] - p[0]), w2 * (y[1] - p[1])]
+
+    # the unstable LIPM integrated forward from the solution's own initial state follows it for a while
+    sol = solve_ivp(rhs, (0, 1.5), [c[0, 0], c[0, 1], cd[0, 0], cd[0, 1]], t_eval=t[t <= 1.5], rtol=1e-11, atol=1e-13)
+    n = sol.y.shape[1]
+    assert np.max(np.abs(sol.y[0] - c[:n, 0])) < 1e-5
+    assert np.max(np.abs(sol.y[1] - c[:n, 1])) < 1e-5
+    # velocity by finite differences of the position
+    assert np.max(np.abs(np.gradient(c[:, 0], dt)[5:-5] - cd[5:-5, 0])) < 2e-3
+
+
+def test_uncompensated_pattern_follows_kajitas_closed_form_supports_mid_walk():
+    gait = _gait(steps=12)
+    plan, pat = _pattern(gait)
+    for support in plan.supports[3:9]:
+        k = pat.index(support.t_start_s)
+        assert np.allclose(pat.com[k], support.com_start_m, atol=2e-3)
+        assert np.allclose(pat.com_vel[k], support.vel_start_mps, atol=1.5e-2)
+        # single support is eq. 41 about the sole: the LIPM ZMP sits on the sole centre
+        foot = plan.footsteps[support.footstep]
+        mid = pat.index(0.5 * (support.t_start_s + support.t_end_s))
+        assert np.allclose(pat.zmp_lipm[mid], [foot.x_m, foot.y_m], atol=1e-9)
+
+
+def test_pattern_starts_and_ends_at_rest_over_the_feet():
+    for turn in (0.0, math.pi / 10):
+        gait = _gait(steps=20, turn=turn)
+        _, pat = _pattern(gait)
+        assert np.allclose(pat.com_vel[0], 0.0, atol=1e-9)
+        assert np.allclose(pat.com[0], 0.0, atol=1e-12)
+        assert np.linalg.norm(pat.com_vel[-1]) < 0.01
+        assert np.linalg.norm(pat.com[-1] - pat.final_stand_xy()) < 3e-3
+    assert np.linalg.norm(pat.final_stand_xy()) < 1e-9  # the circle's closing step ends where it started
+
+
+def _inside_convex(point, polygon, tol=1e-9):
+    from scipy.spatial import ConvexHull
+
+    hull = ConvexHull(polygon)
+    return np.all(hull.equations[:, :2] @ point + hull.equations[:, 2] <= tol)
+
+
+def _sole(x, y, yaw, half_l=0.105, half_w=0.05):
+    c, s = math.cos(yaw), math.sin(yaw)
+    return [
+        (x + c * a - s * b, y + s * a + c * b)
+        for a, b in [(half_l, half_w), (-half_l, half_w), (-half_l, -half_w), (half_l, -half_w)]
+    ]
+
+
+@pytest.mark.parametrize("turn", [0.0, math.pi / 8])
+def test_planned_multibody_zmp_stays_in_the_support_polygon(turn):
+    robot = load_robot("kajita_humanoid")
+    gait = _gait(steps=8, turn=turn)
+    _, pat = _pattern(gait, compensate=True, gains=foot_momentum_gains(robot))
+    for k in range(0, len(pat.t), 7):
+        polygon = []
+        for side in ("left", "right"):
+            f = pat.feet[side]
+            if f["stance"][k]:
+                polygon += _sole(f["pos"][k, 0], f["pos"][k, 1], f["yaw"][k])
+        assert _inside_convex(pat.zmp_ref[k], np.array(polygon)), pat.t[k]
+        if pat.phase[k] != PHASE_DS:
+            assert len(polygon) == 4
+
+
+def test_compensated_plan_is_consistent_and_shifts_the_lipm_zmp_by_the_momentum_rate():
+    robot = load_robot("kajita_humanoid")
+    gains = foot_momentum_gains(robot)
+    _, pat = _pattern(_gait(steps=6), compensate=True, gains=gains)
+    implied = pat.com - pat.com_acc * TC**2
+    assert np.max(np.abs(implied - pat.zmp_lipm)) < 1e-10
+    shift = pat.zmp_ref - pat.zmp_lipm
+    expected = np.stack([-pat.momentum_rate[:, 1], pat.momentum_rate[:, 0]], axis=1) / (56.0 * 9.81)
+    assert np.allclose(shift[100:-100], expected[100:-100], atol=1e-9)
+    assert 0.03 < np.max(np.abs(shift[:, 0])) < 0.2  # the swing leg matters (drake-notes: +-130 mm)
+
+
+def test_momentum_model_against_drake_for_a_leg_motion():
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    from drake_lipm.robot import make_model_plant, nominal_positions
+
+    robot = load_robot("kajita_humanoid")
+    gains = foot_momentum_gains(robot)
+    plant, model = make_model_plant(robot)
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, model, nominal_positions(plant, model, robot))
+    world = plant.world_frame()
+    # move the left sole at (0.3, 0.1, 0.2) m/s relative to a base translating at (0.2, -0.1, 0)
+    frame = plant.GetFrameByName("left_sole", model)
+    jac = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, frame, np.zeros(3), world, world)
+    cols = [i for i in range(6, plant.num_velocities()) if np.any(np.abs(jac[:, i]) > 1e-12)]
+    rel = np.array([0.3, 0.1, 0.2])
+    qdot = np.linalg.lstsq(jac[:, cols], np.concatenate([np.zeros(3), rel]), rcond=None)[0]
+    v = np.zeros(plant.num_velocities())
+    v[cols] = qdot
+    v[3:6] = [0.2, -0.1, 0.0]
+    plant.SetVelocities(ctx, model, v)
+    com = plant.CalcCenterOfMassPositionInWorld(ctx)
+    h = plant.CalcSpatialMomentumInWorldAboutPoint(ctx, [model], com).rotational()
+    com_vel = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)
+    feet = {"left": (v[3:6] + rel)[None, :], "right": v[3:6][None, :].copy()}
+    model_h = legs_momentum(gains, np.zeros(1), com_vel[None, :], feet)[0]
+    assert np.allclose(model_h, h, atol=1e-9)
+
+
+def test_swing_starts_and_ends_at_rest_and_reaches_its_apex():
+    t = np.linspace(0, 0.4, 4001)
+    pos, vel, acc, yaw, yaw_rate, yaw_acc = swing_trajectory((0, 0, 0), (0.4, 0.05, 0), 0.0, 0.3, 0.4, 0.04, t)
+    assert np.allclose(pos[0], 0) and np.allclose(pos[-1], [0.4, 0.05, 0])
+    for a in (vel[0], vel[-1], acc[0], acc[-1]):
+        assert np.allclose(a, 0, atol=1e-9)
+    assert yaw[-1] == pytest.approx(0.3) and yaw_rate[-1] == pytest.approx(0.0, abs=1e-9)
+    assert np.max(pos[:, 2]) == pytest.approx(0.04, rel=1e-4)
+    dt = t[1] - t[0]
+    assert np.allclose(np.gradient(pos[:, 0], dt)[2:-2], vel[2:-2, 0], atol=2e-4)
+    assert np.allclose(np.gradient(vel[:, 2], dt)[2:-2], acc[2:-2, 2], atol=2e-2)
+    z, dz, _ = lift_profile(np.array([0.95]), 0.04)
+    assert z[0] > 0 and dz[0] < 0
+
+
+def test_pattern_agrees_with_drakes_zmp_planner():
+    from pydrake.planning import ZmpPlanner
+    from pydrake.trajectories import PiecewisePolynomial
+
+    gait = _gait(steps=10)
+    _, pat = _pattern(gait)
+    planner = ZmpPlanner()
+    zmp = PiecewisePolynomial.FirstOrderHold(pat.t[::10], pat.zmp_lipm[::10].T)
+    planner.Plan(zmp, np.array([0.0, 0.0, 0.0, 0.0]), 0.542, 9.81, np.eye(2), 1e-5 * np.eye(2))
+    errors = [np.linalg.norm(planner.get_nominal_com(t).ravel() - pat.com[pat.index(t)]) for t in pat.t[::50]]
+    assert max(errors) < 0.01

@@ -1,0 +1,102 @@
+"""Diagram-level walking tests: short runs of the full stack, asserting what physically happened."""
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from sims.run import run_scenario
+
+FAST = ["planner.final_stand_s=0.5"]
+
+
+def _timeseries(out_dir):
+    with open(out_dir / "timeseries.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    return {k: np.array([float(r[k]) if r[k] not in ("",) and k != "phase" else np.nan for r in rows]) for k in rows[0]}
+
+
+def _steps(out_dir):
+    with open(out_dir / "steps.csv") as handle:
+        return list(csv.DictReader(handle))
+
+
+def _walk(tmp_path, scenario, overrides, name="run"):
+    result = run_scenario(scenario, "kajita_humanoid", tmp_path / name, FAST + overrides, quiet=True)
+    return result, _timeseries(tmp_path / name), _steps(tmp_path / name)
+
+
+def test_forward_walk_takes_every_step_where_planned_without_slipping(tmp_path):
+    result, ts, steps = _walk(tmp_path, "forward", ["gait.steps=4"])
+    s = result.summary
+    assert s["status"] == "ok" and result.exit_status == 0
+    assert s["steps_planned"] == 5 and s["steps_completed"] == 5  # 4 steps and the closing step
+    assert s["qp_failures"] == 0
+    assert np.nanmax(np.abs(ts["com_z_m"] - 0.542)) < 0.03
+    for row in steps:
+        assert float(row["slip_m"]) < 2e-3
+        assert abs(float(row["slip_yaw_rad"])) < 0.01
+        landed = np.hypot(
+            float(row["touchdown_x_m"]) - float(row["planned_x_m"]),
+            float(row["touchdown_y_m"]) - float(row["planned_y_m"]),
+        )
+        assert landed < 0.01, row
+    # the robot went forward by 4 steps plus the closing step's half step, and ended over its feet
+    assert s["final_com_xy_m"][0] == pytest.approx(0.8, abs=0.05)
+    assert abs(s["final_com_xy_m"][1]) < 0.01
+    # the CoM followed its reference
+    assert np.nanmax(np.hypot(ts["com_x_m"] - ts["com_ref_x_m"], ts["com_y_m"] - ts["com_ref_y_m"])) < 0.01
+    ratio = np.concatenate([ts["lf_friction_ratio"], ts["rf_friction_ratio"]])
+    assert np.mean(ratio > 1.0) < 0.005  # at most a tick at a touchdown impact (see README, known limits)
+
+
+def test_short_circle_turns_by_the_planned_heading(tmp_path):
+    result, ts, steps = _walk(tmp_path, "circle", ["gait.steps=6"])
+    s = result.summary
+    assert s["status"] == "ok" and s["steps_completed"] == 7
+    assert abs(s["heading_error_rad"]) < 0.03
+    yaws = [float(r["touchdown_yaw_rad"]) for r in steps[2:]]
+    planned = [float(r["planned_yaw_rad"]) for r in steps[2:]]
+    assert np.allclose(np.angle(np.exp(1j * (np.array(yaws) - planned))), 0.0, atol=0.02)
+    assert s["max_slip_m"] < 2e-3
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        ["gait.step_length_m=0.1", "gait.single_support_s=0.7"],
+        ["gait.step_length_m=0.15", "gait.single_support_s=0.5"],
+        ["gait.turn_per_step_rad=0.3927"],  # pi/8
+        ["gait.turn_per_step_rad=0.3927", "ground.mu=0.4", "controller.mu=0.4"],
+    ],
+    ids=["short-slow", "medium", "turn-pi/8", "turn-pi/8-mu0.4"],
+)
+def test_parameter_sweep_walks_end_ok_with_little_slip(tmp_path, overrides):
+    scenario = "circle" if any("turn" in o for o in overrides) else "forward"
+    result, _, steps = _walk(tmp_path, scenario, ["gait.steps=5"] + overrides)
+    s = result.summary
+    assert s["status"] == "ok", s["reason"]
+    assert s["qp_failures"] == 0
+    assert max(float(r["slip_m"]) for r in steps) <= 5e-3
+
+
+@pytest.mark.xfail(reason="known limit: 0.3 s single supports fall (README, known limits)", strict=False)
+def test_fast_single_support_known_limit(tmp_path):
+    result, _, _ = _walk(
+        tmp_path, "circle", ["gait.steps=5", "gait.single_support_s=0.3", "gait.turn_per_step_rad=0.3927"]
+    )
+    assert result.summary["status"] == "ok"
+
+
+def test_walking_summary_reports_speed_and_touchdowns_from_contact(tmp_path):
+    result, ts, steps = _walk(tmp_path, "forward", ["gait.steps=6"])
+    s = result.summary
+    # mean speed over the walk, step_length / (T_s + T_dbl) = 0.4 m/s in the steady part
+    assert s["mean_speed_mps"] == pytest.approx(0.4, rel=0.2)
+    for row in steps[2:]:
+        t_down = float(row["t_touchdown_s"])
+        i = int(round(t_down / 0.001))
+        foot = "lf_" if row["foot"] == "left" else "rf_"
+        assert ts[foot + "contact"][i] == 1 and ts[foot + "contact"][i - 2] == 0
+    assert math.isfinite(s["tick_us_median"]) and s["qp_solve_us_median"] > 0
