@@ -213,6 +213,12 @@ def plan_footsteps(gait: GaitParameters, start_xy_yaw=(0.0, 0.0, 0.0), t_first_s
     return FootstepPlan(gait, footsteps, supports)
 
 
+def beside(x_m: float, y_m: float, yaw_rad: float, side: str, step_width_m: float):
+    """World (x, y) of a ``side`` foot standing ``step_width_m`` beside a foot at (x, y) with heading ``yaw_rad``."""
+    sign = 1.0 if side == "left" else -1.0
+    return x_m - math.sin(yaw_rad) * sign * step_width_m, y_m + math.cos(yaw_rad) * sign * step_width_m
+
+
 def closing_footstep(footsteps: list, step_width_m: float, period_s: float, single_support_s: float) -> list:
     """The footsteps with one closing step added: the trailing foot set down beside the last one.
 
@@ -224,10 +230,7 @@ def closing_footstep(footsteps: list, step_width_m: float, period_s: float, sing
     """
     last, trailing = footsteps[-1], footsteps[-2]
     side = trailing.side
-    sign = 1.0 if side == "left" else -1.0
-    c, s = math.cos(last.yaw_rad), math.sin(last.yaw_rad)
-    x = last.x_m - s * sign * step_width_m
-    y = last.y_m + c * sign * step_width_m
+    x, y = beside(last.x_m, last.y_m, last.yaw_rad, side, step_width_m)
     t_lift = None if last.t_touchdown_s is None else last.t_touchdown_s + period_s - single_support_s
     out = list(footsteps)
     out[-2] = dataclasses.replace(trailing, t_liftoff_s=t_lift)

@@ -30,7 +30,7 @@ from pydrake.systems.framework import LeafSystem
 
 from drake_lipm import references as refs
 from drake_lipm.config import RunConfig
-from drake_lipm.footsteps import GaitParameters, closing_footstep, place_next_foot, plan_footsteps
+from drake_lipm.footsteps import Footstep, GaitParameters, beside, closing_footstep, place_next_foot, plan_footsteps
 from drake_lipm.lipm import lipm_transition
 from drake_lipm.momentum import foot_momentum_gains
 from drake_lipm.pattern import SIDES, PatternSettings, WalkingPattern, moved_footstep
@@ -90,8 +90,6 @@ class PlacementPlanner(LeafSystem):
             footsteps = closing_footstep(plan.footsteps, self.gait.step_width_m, period, self.gait.single_support_s)
             self.planned_final_yaw_rad = heading + plan.final_yaw_rad
         else:
-            from drake_lipm.footsteps import Footstep
-
             footsteps = [Footstep(0, "left", 0, 0, 0, None, None), Footstep(1, "right", 0, 0, 0, None, None)]
             self.planned_final_yaw_rad = heading
         for i, side in enumerate(SIDES):
@@ -177,7 +175,6 @@ class PlacementPlanner(LeafSystem):
         out[s["momentum"]] = pat.momentum[k]
         out[s["momentum_rate"]] = pat.momentum_rate[k]
         out[s["base_yaw"]] = [pat.base_yaw[k], pat.base_yaw_rate[k], pat.base_yaw_acc[k]]
-        phase = pat.phase[k]
         for side in SIDES:
             f = pat.feet[side]
             stance = bool(f["stance"][k])
@@ -262,10 +259,8 @@ class PlacementPlanner(LeafSystem):
         self._touch[swing.side] = None
         self.events.append((t, "liftoff", swing.side, j - 1))
         if j + 1 == len(fs) - 1 and self.gait.steps > 0:  # the closing step: beside the real last foot
-            sign = 1.0 if fs[j + 1].side == "left" else -1.0
-            c, s_ = math.cos(ps[2]), math.sin(ps[2])
-            w = self.gait.step_width_m
-            fs[j + 1] = moved_footstep(fs[j + 1], ps[0] - s_ * sign * w, ps[1] + c * sign * w, ps[2])
+            x, y = beside(ps[0], ps[1], ps[2], fs[j + 1].side, self.gait.step_width_m)
+            fs[j + 1] = moved_footstep(fs[j + 1], x, y, ps[2])
         elif self._config.planner.replan_footsteps:
             plant, ctx = self._plant, self._ctx
             com = plant.CalcCenterOfMassPositionInWorld(ctx)[:2]
