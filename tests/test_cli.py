@@ -138,6 +138,10 @@ BAD_INPUTS = [
     (["run", "stand", "--set", "gait.lateral_alpha=1.2"], "gait.lateral_alpha"),
     (["run", "stand", "--set", "gait.lateral_alpha=0"], "gait.lateral_alpha"),
     (["run", "stand", "--set", "planner.kind=magic"], "planner.kind"),
+    (["run", "forward", "--set", "planner.touchdown_height_m=0"], "planner.touchdown_height_m"),
+    (["run", "forward", "--set", "gait.swing_horizontal_fraction=0.2"], "gait.swing_horizontal_fraction"),
+    (["run", "forward", "--set", "controller.weight_com=0"], "controller.weight_com"),
+    (["run", "forward", "--set", "planner.initial_stand_s=0.05"], "planner.initial_stand_s"),
     (["run", "stand", "--set", "nokey"], "KEY=VALUE"),
 ]
 
