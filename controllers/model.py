@@ -1,4 +1,17 @@
-"""The controller's own model of the robot: plant queries a whole-body controller needs, in numpy."""
+"""The controller's own model of the robot: plant queries a whole-body controller needs, in numpy.
+
+The floating base is Drake's quaternion floating joint, whose velocities are v = [w_W, v_W, joints]
+(the base's angular and translational velocity in the world frame). That makes a few quantities
+free once M(q) and C(q, v) v are known (drake-notes; checked against Drake's own queries in
+``tests/test_wbc_qp.py``):
+
+* the CoM Jacobian is rows 3-5 of M divided by the total mass m, and the CoM bias acceleration
+  Jdot_com v is rows 3-5 of C v over m (the translational base rows of the dynamics are Newton's
+  law for the whole robot: m c_dd = sum of external forces);
+* the generalized gravity force is tau_g = J_com^T m g = g_z M[5, :];
+* rows 0-5 of M v are the robot's spatial momentum about the base origin in the world frame, so the
+  angular momentum about the CoM is L_Bo - (c - p_Bo) x P.
+"""
 
 from __future__ import annotations
 
@@ -26,15 +39,39 @@ class RobotModel:
         self.soles = {s: plant.GetFrameByName(f.sole_frame, self.model) for s, f in robot.feet.items()}
         self._points = robot.contact_points_m.T.copy()
         self._world = plant.world_frame()
+        self.gravity_z = float(plant.gravity_field().gravity_vector()[2])
+        base = plant.GetBodyByName(robot.base_body, self.model)
+        if (
+            not base.is_floating_base_body()
+            or not base.has_quaternion_dofs()
+            or base.floating_velocities_start_in_v() != 0
+        ):
+            raise ValueError(f"{robot.name}: the base must be a quaternion floating body first in v")
+        self._origin = np.zeros(3)
+        self._v = np.zeros(self.nv)
+        self._base_position = np.zeros(3)
 
     def set_state(self, x: np.ndarray) -> None:
         """Set q and v (the plant's state vector layout)."""
         self.plant.SetPositionsAndVelocities(self.context, x)
+        self._base_position = x[4:7]
+        self._v = x[self.nq :]
 
     def dynamics(self):
-        """(M, C v - tau_g)."""
+        """(M, C v - tau_g, C v), with tau_g from the floating-base identity (module text)."""
         plant, ctx = self.plant, self.context
-        return plant.CalcMassMatrix(ctx), plant.CalcBiasTerm(ctx) - plant.CalcGravityGeneralizedForces(ctx)
+        mass_matrix = plant.CalcMassMatrix(ctx)
+        cv = plant.CalcBiasTerm(ctx)
+        return mass_matrix, cv - self.gravity_z * mass_matrix[5], cv
+
+    def com_terms(self, mass_matrix: np.ndarray, cv: np.ndarray):
+        """(p_WCcm, Jdot_com v, v_com, L about the CoM) from M and C v; J_com is M[3:6] / m (module text)."""
+        com = self.plant.CalcCenterOfMassPositionInWorld(self.context)
+        momentum = mass_matrix[:6] @ self._v
+        ax, ay, az = (com - self._base_position).tolist()
+        lx, ly, lz, px, py, pz = momentum.tolist()
+        l_com = np.array([lx - (ay * pz - az * py), ly - (az * px - ax * pz), lz - (ax * py - ay * px)])
+        return com, cv[3:6] / self.mass_kg, momentum[3:] / self.mass_kg, l_com
 
     def corner_jacobian(self, side: str):
         """Stacked translational Jacobian of one foot's sole corners, world frame, (3 n_c, nv)."""
@@ -46,17 +83,14 @@ class RobotModel:
     def sole_terms(self, side: str):
         """(J, Jdot v, J v) of one sole frame's spatial velocity [w; v] in the world frame."""
         plant, ctx, frame = self.plant, self.context, self.soles[side]
-        origin = np.zeros(3)
-        jac = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, frame, origin, self._world, self._world)
-        acc = plant.CalcBiasSpatialAcceleration(ctx, JacobianWrtVariable.kV, frame, origin, self._world, self._world)
-        bias = np.concatenate([acc.rotational(), acc.translational()])
-        return jac, bias, jac @ plant.GetVelocities(ctx)
-
-    def com_terms(self):
-        """(p_WCcm, J_com, Jdot_com v, v_com)."""
-        plant, ctx = self.plant, self.context
-        jac = plant.CalcJacobianCenterOfMassTranslationalVelocity(ctx, JacobianWrtVariable.kV, self._world, self._world)
-        bias = plant.CalcBiasCenterOfMassTranslationalAcceleration(
-            ctx, JacobianWrtVariable.kV, self._world, self._world
+        jac = plant.CalcJacobianSpatialVelocity(
+            ctx, JacobianWrtVariable.kV, frame, self._origin, self._world, self._world
         )
-        return plant.CalcCenterOfMassPositionInWorld(ctx), jac, np.asarray(bias), jac @ plant.GetVelocities(ctx)
+        acc = plant.CalcBiasSpatialAcceleration(
+            ctx, JacobianWrtVariable.kV, frame, self._origin, self._world, self._world
+        )
+        return jac, acc.get_coeffs(), jac @ self._v
+
+    def sole_pose(self, side: str) -> np.ndarray:
+        """[R | p] (3 x 4) of a sole frame in the world."""
+        return self.soles[side].CalcPoseInWorld(self.context).GetAsMatrix34()

@@ -1,4 +1,4 @@
-"""The whole-body QP, assembled apart from its solver (pure numpy).
+"""The whole-body QP, assembled apart from its solver (pure numpy, preallocated).
 
 Decision variables x = [v_dot (nv), f (3 per active sole-corner contact point)]. The joint torques
 are eliminated: only the 6 floating-base rows of the dynamics
@@ -19,7 +19,13 @@ Constraints:
 Because every corner's normal force is >= 0, each foot's CoP is a convex combination of its corners
 and so lies inside its sole.
 
-Cost: sum over tasks of w ||A x - b||^2 (stacked, one A^T A), plus force regularization.
+Cost: sum over tasks of w ||A x - b||^2, stacked (each row pre-scaled by sqrt w) so that the cost
+is one A^T A and one A^T b, plus force regularization.
+
+:class:`WbcQpBuffers` holds every array of one contact configuration, allocated once: the
+constant parts (friction rows, f_min, torque-limit signs, regularization) are written at
+construction, and a control tick writes only M, the Jacobian blocks and right-hand sides.
+:func:`build_wbc_qp` is the one-shot form of the same assembly.
 """
 
 from __future__ import annotations
@@ -30,6 +36,9 @@ import math
 import numpy as np
 
 from drake_lipm.errors import DrakeLipmError
+
+NO_BOUND = 1e30
+EQUALITY = 5  # daqp's sense flag of an equality row
 
 
 class QpFailure(DrakeLipmError):
@@ -53,23 +62,49 @@ class Task:
 
 @dataclasses.dataclass
 class WbcQp:
-    """min 1/2 x^T P x + q^T x  s.t.  A x = b,  G x <= h."""
+    """min 1/2 x^T P x + q^T x  s.t.  A x = b,  G x <= h.
+
+    ``constraints`` = [A; G] and ``upper`` = [b; h] are the stacked arrays a dense solver takes
+    (``a``, ``g``, ``b``, ``h`` are views into them); ``sense`` marks the equality rows.
+    """
 
     p: np.ndarray
     q: np.ndarray
-    a: np.ndarray
-    b: np.ndarray
-    g: np.ndarray
-    h: np.ndarray
+    constraints: np.ndarray
+    upper: np.ndarray
+    lower: np.ndarray
+    sense: np.ndarray
+    n_eq: int
     nv: int
     n_contacts: int
-    torque_map: tuple
-    """(T_vdot, T_f, t0): tau = T_vdot v_dot + T_f f + t0."""
+    torque_rows: np.ndarray
+    """tau = torque_rows @ x + torque_offset."""
+    torque_offset: np.ndarray
 
     @property
     def n_var(self) -> int:
         """Number of decision variables."""
         return self.p.shape[0]
+
+    @property
+    def a(self) -> np.ndarray:
+        """Equality matrix."""
+        return self.constraints[: self.n_eq]
+
+    @property
+    def b(self) -> np.ndarray:
+        """Equality right-hand side."""
+        return self.upper[: self.n_eq]
+
+    @property
+    def g(self) -> np.ndarray:
+        """Inequality matrix (G x <= h)."""
+        return self.constraints[self.n_eq :]
+
+    @property
+    def h(self) -> np.ndarray:
+        """Inequality bound."""
+        return self.upper[self.n_eq :]
 
 
 @dataclasses.dataclass
@@ -79,6 +114,122 @@ class WbcSolution:
     vdot: np.ndarray
     forces: np.ndarray
     tau: np.ndarray
+
+
+class WbcQpBuffers:
+    """Every array of the QP of one contact configuration, allocated once (see the module text).
+
+    A tick fills ``task_a`` / ``task_b`` (rows already scaled by sqrt of their weight; rows that a
+    task does not use stay as the caller left them), optionally calls :meth:`set_mu`, then
+    :meth:`assemble`.
+    """
+
+    def __init__(
+        self,
+        nv: int,
+        actuated_rows: np.ndarray,
+        n_contacts: int,
+        n_stance_rows: int,
+        n_task_rows: int,
+        mu,
+        f_min_N: float,
+        tau_limit: np.ndarray,
+        force_weight: float = 1e-5,
+    ):
+        self.nv = nv
+        self.n_contacts = n_contacts
+        n = nv + 3 * n_contacts
+        self.actuated_rows = np.asarray(actuated_rows)
+        self.base_rows = np.setdiff1d(np.arange(nv), self.actuated_rows)
+        n_base, n_u = len(self.base_rows), len(self.actuated_rows)
+        self._base_slice = slice(self.base_rows[0], self.base_rows[-1] + 1)
+        self._act_slice = slice(self.actuated_rows[0], self.actuated_rows[-1] + 1)
+        contiguous = np.array_equal(self.base_rows, np.arange(self.base_rows[0], self.base_rows[-1] + 1))
+        contiguous &= np.array_equal(self.actuated_rows, np.arange(self.actuated_rows[0], self.actuated_rows[-1] + 1))
+        if not contiguous:  # fancy indexing works for any layout, slices are faster
+            self._base_slice, self._act_slice = self.base_rows, self.actuated_rows
+        n_eq = n_base + n_stance_rows
+        self._friction = n_eq
+        self._torque = n_eq + 5 * n_contacts
+        n_con = self._torque + 2 * n_u
+        self.constraints = np.zeros((n_con, n))
+        self.upper = np.zeros(n_con)
+        self.lower = np.full(n_con, -NO_BOUND)
+        self.sense = np.zeros(n_con, dtype=np.intc)
+        self.sense[:n_eq] = EQUALITY
+        self._n_base = n_base
+        c, r0 = self.constraints, self._friction
+        for i in range(n_contacts):
+            col, r = nv + 3 * i, r0 + 5 * i
+            c[r, col], c[r + 1, col], c[r + 2, col + 1], c[r + 3, col + 1] = 1.0, -1.0, 1.0, -1.0
+            c[r + 4, col + 2] = -1.0
+            self.upper[r + 4] = -f_min_N
+        self._mu_rows = (r0 + 5 * np.arange(n_contacts)[:, None] + np.arange(4)[None, :]).ravel()
+        self._mu_cols = np.repeat(nv + 3 * np.arange(n_contacts) + 2, 4)
+        self.set_mu(mu)
+        self._tau_limit = np.asarray(tau_limit, dtype=float)
+        self.torque_offset = np.zeros(n_u)
+        self.task_a = np.zeros((n_task_rows, n))
+        self.task_b = np.zeros(n_task_rows)
+        self.p = np.zeros((n, n))
+        self.q = np.zeros(n)
+        self._regularization = np.zeros(n)
+        self._regularization[:nv] = 2e-8  # keeps P positive definite for the dense solvers
+        self._regularization[nv:] = 2.0 * force_weight
+        self._p_diagonal = self.p.reshape(-1)[:: n + 1]  # a view of P's diagonal
+        self.problem = WbcQp(
+            self.p,
+            self.q,
+            self.constraints,
+            self.upper,
+            self.lower,
+            self.sense,
+            n_eq,
+            nv,
+            n_contacts,
+            self.constraints[self._torque : self._torque + n_u],
+            self.torque_offset,
+        )
+
+    def set_mu(self, mu) -> None:
+        """Friction coefficient the pyramid uses: one value or one per corner."""
+        mu_in = np.broadcast_to(np.asarray(mu, dtype=float), (self.n_contacts,)) / math.sqrt(2.0)
+        self.constraints[self._mu_rows, self._mu_cols] = -np.repeat(mu_in, 4)
+
+    def assemble(
+        self,
+        mass_matrix: np.ndarray,
+        bias: np.ndarray,
+        contact_jacobian: np.ndarray,
+        stance_jacobian: np.ndarray,
+        stance_bias: np.ndarray,
+        stance_velocity: np.ndarray,
+        contact_gain: float,
+    ) -> WbcQp:
+        """Write the tick's constraint blocks and the cost; return the (shared) problem."""
+        nv, nb, c = self.nv, self._n_base, self.constraints
+        base, act = self._base_slice, self._act_slice
+        c[:nb, :nv] = mass_matrix[base]
+        np.negative(contact_jacobian[:, base].T, out=c[:nb, nv:])
+        np.negative(bias[base], out=self.upper[:nb])
+        n_eq = self.problem.n_eq
+        c[nb:n_eq, :nv] = stance_jacobian
+        np.multiply(stance_velocity, -contact_gain, out=self.upper[nb:n_eq])
+        self.upper[nb:n_eq] -= stance_bias
+        t, n_u = self._torque, len(self.actuated_rows)
+        c[t : t + n_u, :nv] = mass_matrix[act]
+        np.negative(contact_jacobian[:, act].T, out=c[t : t + n_u, nv:])
+        np.negative(c[t : t + n_u], out=c[t + n_u : t + 2 * n_u])
+        self.torque_offset[:] = bias[act]
+        np.subtract(self._tau_limit, self.torque_offset, out=self.upper[t : t + n_u])
+        np.add(self._tau_limit, self.torque_offset, out=self.upper[t + n_u : t + 2 * n_u])
+        a = self.task_a
+        np.matmul(a.T, a, out=self.p)
+        self.p *= 2.0
+        self._p_diagonal += self._regularization
+        np.matmul(a.T, self.task_b, out=self.q)
+        self.q *= -2.0
+        return self.problem
 
 
 def build_wbc_qp(
@@ -96,7 +247,7 @@ def build_wbc_qp(
     contact_gain: float = 20.0,
     force_weight: float = 1e-5,
 ) -> WbcQp:
-    """Assemble the QP.
+    """Assemble the QP once (the controller keeps :class:`WbcQpBuffers` and refills them).
 
     Args:
         mass_matrix: M(q), (nv, nv).
@@ -106,7 +257,7 @@ def build_wbc_qp(
         stance_jacobian: stacked spatial-velocity Jacobians of the stance soles, (6 n_feet, nv).
         stance_bias: their Jdot v, (6 n_feet,).
         stance_velocity: their J v, (6 n_feet,).
-        tasks: list of :class:`Task` on v_dot.
+        tasks: list of :class:`Task`.
         mu: friction coefficient the controller assumes, one value or one per corner.
         f_min_N: least normal force per stance corner, N.
         tau_limit: effort limits per actuator, N m or N.
@@ -114,71 +265,37 @@ def build_wbc_qp(
         force_weight: weight of ||f||^2, 1/N^2.
     """
     nv = mass_matrix.shape[0]
-    nf = contact_jacobian.shape[0]
-    n_c = nf // 3
-    n = nv + nf
-    base = np.setdiff1d(np.arange(nv), actuated_rows)
-    jt = contact_jacobian.T
-    # equalities: floating-base dynamics, then the stance soles' no-slip
-    ns = stance_jacobian.shape[0]
-    a_eq = np.zeros((len(base) + ns, n))
-    b_eq = np.zeros(len(base) + ns)
-    a_eq[: len(base), :nv] = mass_matrix[base]
-    a_eq[: len(base), nv:] = -jt[base]
-    b_eq[: len(base)] = -bias[base]
-    a_eq[len(base) :, :nv] = stance_jacobian
-    b_eq[len(base) :] = -stance_bias - contact_gain * stance_velocity
-    # inequalities: friction pyramid (4 rows) and f_z >= f_min per corner, then torque limits
-    mu_in = np.broadcast_to(np.asarray(mu, dtype=float), (n_c,)) / math.sqrt(2.0)
-    g = np.zeros((5 * n_c + 2 * len(actuated_rows), n))
-    h = np.zeros(g.shape[0])
-    for i in range(n_c):
-        c = nv + 3 * i
-        r = 5 * i
-        for k, (axis, sign) in enumerate(((0, 1), (0, -1), (1, 1), (1, -1))):
-            g[r + k, c + axis] = sign
-            g[r + k, c + 2] = -mu_in[i]
-        g[r + 4, c + 2] = -1.0
-        h[r + 4] = -f_min_N
-    t_vdot = mass_matrix[actuated_rows]
-    t_f = -jt[actuated_rows]
-    t0 = bias[actuated_rows]
-    r = 5 * n_c
-    m = len(actuated_rows)
-    g[r : r + m, :nv], g[r : r + m, nv:] = t_vdot, t_f
-    h[r : r + m] = tau_limit - t0
-    g[r + m :, :nv], g[r + m :, nv:] = -t_vdot, -t_f
-    h[r + m :] = tau_limit + t0
-    # cost
-    p = np.zeros((n, n))
-    q = np.zeros(n)
-    if tasks:
-        a_stack = np.zeros((sum(t.a.shape[0] for t in tasks), n))
-        b_stack = np.zeros(a_stack.shape[0])
-        r = 0
-        for t in tasks:
-            w = math.sqrt(t.weight)
-            a_stack[r : r + t.a.shape[0], : t.a.shape[1]] = w * t.a
-            b_stack[r : r + t.a.shape[0]] = w * t.b
-            r += t.a.shape[0]
-        p[:, :] = 2.0 * a_stack.T @ a_stack
-        q[:] = -2.0 * a_stack.T @ b_stack
-    p[nv:, nv:] += 2.0 * force_weight * np.eye(nf)
-    p[:nv, :nv] += 2e-8 * np.eye(nv)  # keeps P positive definite for the dense solvers
-    return WbcQp(p, q, a_eq, b_eq, g, h, nv, n_c, (t_vdot, t_f, t0))
+    rows = sum(t.a.shape[0] for t in tasks)
+    buffers = WbcQpBuffers(
+        nv,
+        actuated_rows,
+        contact_jacobian.shape[0] // 3,
+        stance_jacobian.shape[0],
+        rows,
+        mu,
+        f_min_N,
+        tau_limit,
+        force_weight,
+    )
+    r = 0
+    for t in tasks:
+        w = math.sqrt(t.weight)
+        buffers.task_a[r : r + t.a.shape[0], : t.a.shape[1]] = w * t.a
+        buffers.task_b[r : r + t.a.shape[0]] = w * t.b
+        r += t.a.shape[0]
+    return buffers.assemble(
+        mass_matrix, bias, contact_jacobian, stance_jacobian, stance_bias, stance_velocity, contact_gain
+    )
+
+
+def solution_from_x(problem: WbcQp, x: np.ndarray) -> WbcSolution:
+    """Split a solver's x into accelerations and forces, and recover the torques."""
+    tau = problem.torque_rows @ x + problem.torque_offset
+    return WbcSolution(x[: problem.nv], x[problem.nv :].reshape(-1, 3), tau)
 
 
 def solve_wbc_qp(problem: WbcQp, solver: str = "daqp") -> WbcSolution:
-    """Solve with qpsolvers; raise :class:`QpFailure` when the solver finds no solution."""
-    import qpsolvers
+    """Solve once with a backend of :mod:`controllers.qp_solvers`; raise :class:`QpFailure` if it fails."""
+    from controllers.qp_solvers import make_solver
 
-    try:
-        x = qpsolvers.solve_qp(problem.p, problem.q, problem.g, problem.h, problem.a, problem.b, solver=solver)
-    except Exception as err:  # a solver's own exception
-        raise QpFailure(f"whole-body QP: {solver} raised {err}", problem, "error") from err
-    if x is None or not np.all(np.isfinite(x)):
-        raise QpFailure(f"whole-body QP: {solver} found no solution (infeasible or failed)", problem, "infeasible")
-    vdot, f = x[: problem.nv], x[problem.nv :]
-    t_vdot, t_f, t0 = problem.torque_map
-    tau = t_vdot @ vdot + t_f @ f + t0
-    return WbcSolution(vdot, f.reshape(-1, 3), tau)
+    return solution_from_x(problem, make_solver(solver).solve(problem))

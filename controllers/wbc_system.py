@@ -15,7 +15,9 @@ Tasks (weights and gains are ``controller.*`` keys):
   * pelvis orientation: roll and pitch 0, yaw following the walking direction;
   * swing sole: position and yaw along the planned trajectory, sole kept flat;
   * posture regularization toward the nominal joint positions; force regularization.
-A support foot is held by the 6-row no-slip equality of :func:`controllers.wbc_qp.build_wbc_qp`.
+A support foot is held by the 6-row no-slip equality of :mod:`controllers.wbc_qp`. The QP of each
+set of support feet is allocated once (:class:`controllers.wbc_qp.WbcQpBuffers`); a tick writes
+only the changing blocks.
 
 A failed solve holds the previous torque for at most ``max_failed_ticks`` consecutive ticks; past
 that ``failed_reason`` is set and the runner ends the run ``failed``. Every failure is counted in
@@ -31,7 +33,8 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from controllers.model import RobotModel
-from controllers.wbc_qp import QpFailure, Task, build_wbc_qp, solve_wbc_qp
+from controllers.qp_solvers import make_solver
+from controllers.wbc_qp import QpFailure, WbcQpBuffers, solution_from_x
 from drake_lipm import references as refs
 from drake_lipm.config import ControllerConfig
 from drake_lipm.robot import RobotDescription
@@ -41,17 +44,54 @@ GRAVITY = 9.81
 N_DIAG = 3
 LANDING_S = 0.03
 LANDING_MU_FRACTION = 0.2
+# rows of the stacked task matrix: CoM 3, ZMP 2, momentum 3, pelvis 3, then 6 per swing sole, then posture
+ROW_COM, ROW_ZMP, ROW_MOMENTUM, ROW_BASE, ROW_SWING = 0, 3, 5, 8, 11
 
 
-def _rotation_error(r_desired: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """World-frame rotation vector (small-angle) that turns ``r`` toward ``r_desired``."""
-    e = r_desired @ r.T
-    return 0.5 * np.array([e[2, 1] - e[1, 2], e[0, 2] - e[2, 0], e[1, 0] - e[0, 1]])
+def yaw_orientation_error(yaw: float, rot) -> tuple:
+    """World-frame small-angle rotation vector turning ``rot`` (3 x 3, nested rows) toward Rz(``yaw``).
 
-
-def _yaw_rotation(yaw: float) -> np.ndarray:
+    It is the axial part of E = Rz(yaw) rot^T, (E_21 - E_12, E_02 - E_20, E_10 - E_01) / 2, written
+    out in floats (a control tick cannot afford numpy on 3 x 3 matrices).
+    """
     c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, _) = rot
+    return (
+        0.5 * (r12 - s * r20 - c * r21),
+        0.5 * (c * r20 - s * r21 - r02),
+        0.5 * (s * r00 + c * r01 - c * r10 + s * r11),
+    )
+
+
+class _Configuration:
+    """The preallocated QP and Jacobian buffers of one set of support feet."""
+
+    def __init__(self, stance: tuple, model: RobotModel, config: ControllerConfig, n_corner: int):
+        nv, n_u = model.nv, len(model.actuated_rows)
+        self.stance = stance
+        self.swing = tuple(side for side in SIDES if side not in stance)
+        n_c = n_corner * len(stance)
+        self.posture_row = ROW_SWING + 6 * len(self.swing)
+        self.buffers = WbcQpBuffers(
+            nv,
+            model.actuated_rows,
+            n_c,
+            6 * len(stance),
+            self.posture_row + n_u,
+            config.mu,
+            config.f_min_N,
+            model.tau_limit,
+            config.weight_force,
+        )
+        a = self.buffers.task_a
+        a[ROW_BASE : ROW_BASE + 3, :3] = math.sqrt(config.weight_base) * np.eye(3)
+        a[self.posture_row + np.arange(n_u), model.actuated_rows] = math.sqrt(config.weight_posture)
+        self.contact_jacobian = np.zeros((3 * n_c, nv))
+        self.stance_jacobian = np.zeros((6 * len(stance), nv))
+        self.stance_bias = np.zeros(6 * len(stance))
+        self.stance_velocity = np.zeros(6 * len(stance))
+        self.corners = np.zeros((n_c, 3))
+        self.mu = None
 
 
 class WholeBodyController(LeafSystem):
@@ -63,37 +103,37 @@ class WholeBodyController(LeafSystem):
         self._config = config
         m = self._model
         self._n_corner = robot.contact_points_m.shape[0]
+        self._points = robot.contact_points_m.T.copy()
         self._q_target = m.q_nominal[m.actuated_q]
-        self._posture_a = np.zeros((len(m.actuated_rows), m.nv))
-        self._posture_a[np.arange(len(m.actuated_rows)), m.actuated_rows] = 1.0
-        self._base_a = np.eye(m.nv)[:3]
         self._base_body = m.plant.GetBodyByName(robot.base_body, m.model)
         self._state = self.DeclareVectorInputPort("state", m.nq + m.nv)
         self._refs = self.DeclareVectorInputPort("references", refs.SIZE)
         n_u = len(m.actuated_rows)
         self._n_u = n_u
         self._n_diag = N_DIAG + 3 * self._n_corner * 2
-        self._out = self.DeclareDiscreteState(n_u + self._n_diag)  # torque, then diagnostics
+        # two state groups exposed as state output ports: no Python callback when the plant reads the torque
+        self._torque_state = self.DeclareDiscreteState(n_u)
+        self._diag_state = self.DeclareDiscreteState(self._n_diag)
         self.DeclarePeriodicDiscreteUpdateEvent(config.period_s, 0.0, self._update)
-        self.DeclareVectorOutputPort(
-            "torque",
-            n_u,
-            lambda c, o: o.SetFromVector(c.get_discrete_state(0).value()[:n_u]),
-            {self.discrete_state_ticket(self._out)},
-        )
-        self.DeclareVectorOutputPort(
-            "diagnostics",
-            self._n_diag,
-            lambda c, o: o.SetFromVector(c.get_discrete_state(0).value()[n_u:]),
-            {self.discrete_state_ticket(self._out)},
-        )
+        self.DeclareStateOutputPort("torque", self._torque_state)
+        self.DeclareStateOutputPort("diagnostics", self._diag_state)
+        self._solver = make_solver(config.solver)
+        self._configurations = {
+            stance: _Configuration(stance, m, config, self._n_corner)
+            for stance in (("left",), ("right",), ("left", "right"))
+        }
+        self._sqrt_w = {
+            name: math.sqrt(getattr(config, f"weight_{name}")) for name in ("com", "zmp", "momentum", "base", "swing")
+        }
+        self._sqrt_w["posture"] = math.sqrt(config.weight_posture)
+        self._ri = {name: sl.start for name, sl in refs.SLICES.items()}  # references: name -> first index
         self.qp_failures = 0
         self._consecutive_failures = 0
         self.failed_reason = ""
         self.last_problem = None
         self.last_solution = None
         self._touchdown_s = {}
-        self._stance_before = set(SIDES)
+        self._stance_before = SIDES
 
     @property
     def model(self) -> RobotModel:
@@ -125,124 +165,151 @@ class WholeBodyController(LeafSystem):
 
     def compute(self, x: np.ndarray, r: np.ndarray, t_s: float = 0.0):
         """One control tick from state and references: (torque, solve_us, forces (2 n_c, 3)). Raises QpFailure."""
-        m, cfg, s = self._model, self._config, refs.SLICES
+        m, cfg, w, ri = self._model, self._config, self._sqrt_w, self._ri
         m.set_state(x)
-        mass_matrix, bias = m.dynamics()
-        nv = m.nv
-        stance = [side for side in SIDES if r[s[f"{side}_stance"]][0] > 0.5] or list(SIDES)
-        for side in SIDES:
-            if side in stance and side not in self._stance_before:
+        mass_matrix, bias, cv = m.dynamics()
+        nv, nc = m.nv, self._n_corner
+        rl = r.tolist()
+        stance = tuple(side for side in SIDES if rl[ri[f"{side}_stance"]] > 0.5) or SIDES
+        for side in stance:
+            if side not in self._stance_before:
                 self._touchdown_s[side] = t_s
-        self._stance_before = set(stance)
-        soles = {side: m.sole_terms(side) for side in SIDES}
-        poses = {side: m.soles[side].CalcPoseInWorld(m.context) for side in SIDES}
-        jc = np.vstack([m.corner_jacobian(side) for side in stance])
-        n_f = jc.shape[0]
-        n = nv + n_f
-        com, j_com, com_bias, v_com = m.com_terms()
-        mg = m.mass_kg * GRAVITY
-        # CoM: LIPM acceleration + PD; height held
-        c_ref, cd_ref, cdd_ref = r[s["com"]], r[s["com_vel"]], r[s["com_acc"]]
-        feedback = cfg.com_kp * (c_ref - com) + cfg.com_kd * (cd_ref - v_com)
-        com_acc = cdd_ref + feedback
-        tasks = [Task("com", j_com, com_acc - com_bias, cfg.weight_com)]
-        # ZMP of the corner forces, and the moment of the forces about the CoM (angular-momentum rate)
-        zc = max(c_ref[2], 1e-3)
-        zmp_des = r[s["zmp"]] - feedback[:2] * zc / GRAVITY
-        corners = np.vstack(
-            [
-                (poses[side].rotation().matrix() @ m.robot.contact_points_m.T).T + poses[side].translation()
-                for side in stance
-            ]
-        )
-        a_zmp = np.zeros((2, n))
-        a_zmp[0, nv + 2 :: 3] = (corners[:, 0] - zmp_des[0]) / mg
-        a_zmp[1, nv + 2 :: 3] = (corners[:, 1] - zmp_des[1]) / mg
-        if cfg.weight_zmp > 0.0:
-            tasks.append(Task("zmp", a_zmp, np.zeros(2), cfg.weight_zmp))
-        if cfg.weight_momentum > 0.0:
-            h = m.plant.CalcSpatialMomentumInWorldAboutPoint(m.context, [m.model], com).rotational()
-            l_dot = r[s["momentum_rate"]] + cfg.momentum_kd * (r[s["momentum"]] - h)
-            a_l = np.zeros((3, n))
-            arm = corners - com
-            for i in range(arm.shape[0]):
-                ax, ay, az = arm[i]
-                a_l[:, nv + 3 * i : nv + 3 * i + 3] = np.array([[0.0, -az, ay], [az, 0.0, -ax], [-ay, ax, 0.0]]) / mg
-            tasks.append(Task("momentum", a_l, l_dot / mg, cfg.weight_momentum))
-        # pelvis orientation
-        yaw, yaw_rate, yaw_acc = r[s["base_yaw"]]
-        base_r = self._base_body.EvalPoseInWorld(m.context).rotation().matrix()
+        self._stance_before = stance
+        conf = self._configurations[stance]
+        buf = conf.buffers
+        ta, tb = buf.task_a, buf.task_b
         v = x[m.nq :]
-        err = _rotation_error(_yaw_rotation(yaw), base_r)
-        base_acc = cfg.base_kp * err + cfg.base_kd * (np.array([0.0, 0.0, yaw_rate]) - v[:3]) + [0.0, 0.0, yaw_acc]
-        tasks.append(Task("base_orientation", self._base_a, base_acc, cfg.weight_base))
-        # swing soles
-        for side in SIDES:
-            if side in stance:
-                continue
-            jac, jdot_v, jv = soles[side]
-            pose = poses[side]
-            yaw_ref = r[s[f"{side}_yaw"]]
-            rot_err = _rotation_error(_yaw_rotation(yaw_ref[0]), pose.rotation().matrix())
-            w_ref = np.array([0.0, 0.0, yaw_ref[1]])
-            ang = cfg.swing_kp * rot_err + cfg.swing_kd * (w_ref - jv[:3]) + [0.0, 0.0, yaw_ref[2]]
-            lin = (
-                r[s[f"{side}_acc"]]
-                + cfg.swing_kp * (r[s[f"{side}_pos"]] - pose.translation())
-                + cfg.swing_kd * (r[s[f"{side}_vel"]] - jv[3:])
+        for i, side in enumerate(stance):
+            pose = m.sole_pose(side)
+            conf.corners[i * nc : (i + 1) * nc] = (pose[:, :3] @ self._points).T + pose[:, 3]
+            conf.contact_jacobian[3 * i * nc : 3 * (i + 1) * nc] = m.corner_jacobian(side)
+            jac, jdot_v, jv = m.sole_terms(side)
+            conf.stance_jacobian[6 * i : 6 * i + 6] = jac
+            conf.stance_bias[6 * i : 6 * i + 6] = jdot_v
+            conf.stance_velocity[6 * i : 6 * i + 6] = jv
+        com, com_bias, v_com, momentum = m.com_terms(mass_matrix, cv)
+        mg = m.mass_kg * GRAVITY
+        # CoM: LIPM acceleration + PD; height held (J_com = M[3:6] / m)
+        i = ri["com"]
+        cx, cy, cz = com.tolist()
+        vx, vy, vz = v_com.tolist()
+        kp, kd = cfg.com_kp, cfg.com_kd
+        fb = (
+            kp * (rl[i] - cx) + kd * (rl[i + 3] - vx),
+            kp * (rl[i + 1] - cy) + kd * (rl[i + 4] - vy),
+            kp * (rl[i + 2] - cz) + kd * (rl[i + 5] - vz),
+        )
+        bx, by, bz = com_bias.tolist()
+        wc = w["com"]
+        np.multiply(mass_matrix[3:6], wc / m.mass_kg, out=ta[ROW_COM : ROW_COM + 3, :nv])
+        tb[ROW_COM : ROW_COM + 3] = (
+            wc * (rl[i + 6] + fb[0] - bx),
+            wc * (rl[i + 7] + fb[1] - by),
+            wc * (rl[i + 8] + fb[2] - bz),
+        )
+        # ZMP of the corner forces: sum_i f_zi (p_i - zmp) = 0, scaled by 1 / (m g); the CoM feedback
+        # shifts the ZMP the LIPM implies by -feedback z / g
+        h_over_g = max(rl[i + 2], 1e-3) / GRAVITY
+        j = ri["zmp"]
+        zx, zy = rl[j] - fb[0] * h_over_g, rl[j + 1] - fb[1] * h_over_g
+        k = w["zmp"] / mg
+        corners = conf.corners
+        ta[ROW_ZMP, nv + 2 :: 3] = k * (corners[:, 0] - zx)
+        ta[ROW_ZMP + 1, nv + 2 :: 3] = k * (corners[:, 1] - zy)
+        # angular-momentum rate about the CoM = moment of the corner forces
+        k = w["momentum"] / mg
+        j, jr = ri["momentum"], ri["momentum_rate"]
+        lx, ly, lz = momentum.tolist()
+        kl = cfg.momentum_kd
+        tb[ROW_MOMENTUM : ROW_MOMENTUM + 3] = (
+            k * (rl[jr] + kl * (rl[j] - lx)),
+            k * (rl[jr + 1] + kl * (rl[j + 1] - ly)),
+            k * (rl[jr + 2] + kl * (rl[j + 2] - lz)),
+        )
+        arm = corners - com
+        arm *= k
+        row = ROW_MOMENTUM
+        ta[row, nv + 1 :: 3], ta[row, nv + 2 :: 3] = -arm[:, 2], arm[:, 1]
+        ta[row + 1, nv::3], ta[row + 1, nv + 2 :: 3] = arm[:, 2], -arm[:, 0]
+        ta[row + 2, nv::3], ta[row + 2, nv + 1 :: 3] = -arm[:, 1], arm[:, 0]
+        # pelvis orientation (its angular Jacobian is [I 0] with zero bias)
+        j = ri["base_yaw"]
+        base_r = self._base_body.EvalPoseInWorld(m.context).GetAsMatrix34()[:, :3].tolist()
+        ex, ey, ez = yaw_orientation_error(rl[j], base_r)
+        wx, wy, wz = x[m.nq : m.nq + 3].tolist()
+        kp, kd, wb = cfg.base_kp, cfg.base_kd, w["base"]
+        tb[ROW_BASE : ROW_BASE + 3] = (
+            wb * (kp * ex - kd * wx),
+            wb * (kp * ey - kd * wy),
+            wb * (kp * ez + kd * (rl[j + 1] - wz) + rl[j + 2]),
+        )
+        # swing soles: position and yaw along the planned trajectory, kept flat
+        kp, kd, ws = cfg.swing_kp, cfg.swing_kd, w["swing"]
+        for n_swing, side in enumerate(conf.swing):
+            jac, jdot_v, jv = m.sole_terms(side)
+            pose = m.sole_pose(side)
+            jy, jp = ri[f"{side}_yaw"], ri[f"{side}_pos"]
+            ex, ey, ez = yaw_orientation_error(rl[jy], pose[:, :3].tolist())
+            px, py, pz = pose[:, 3].tolist()
+            jl = jv.tolist()
+            bl = jdot_v.tolist()
+            row = ROW_SWING + 6 * n_swing
+            np.multiply(jac, ws, out=ta[row : row + 6, :nv])
+            tb[row : row + 6] = (
+                ws * (kp * ex - kd * jl[0] - bl[0]),
+                ws * (kp * ey - kd * jl[1] - bl[1]),
+                ws * (kp * ez + kd * (rl[jy + 1] - jl[2]) + rl[jy + 2] - bl[2]),
+                ws * (rl[jp + 6] + kp * (rl[jp] - px) + kd * (rl[jp + 3] - jl[3]) - bl[3]),
+                ws * (rl[jp + 7] + kp * (rl[jp + 1] - py) + kd * (rl[jp + 4] - jl[4]) - bl[4]),
+                ws * (rl[jp + 8] + kp * (rl[jp + 2] - pz) + kd * (rl[jp + 5] - jl[5]) - bl[5]),
             )
-            tasks.append(Task(f"swing_{side}", jac, np.concatenate([ang, lin]) - jdot_v, cfg.weight_swing))
         # posture
         joint_acc = cfg.posture_kp * (self._q_target - x[m.actuated_q]) - cfg.posture_kd * v[m.actuated_rows]
-        tasks.append(Task("posture", self._posture_a, joint_acc, cfg.weight_posture))
-        mu = np.concatenate([np.full(self._n_corner, self._landing_mu(side, t_s, cfg.mu)) for side in stance])
-        problem = build_wbc_qp(
+        np.multiply(joint_acc, w["posture"], out=tb[conf.posture_row :])
+        mu = tuple(self._landing_mu(side, t_s, cfg.mu) for side in stance)
+        if mu != conf.mu:
+            buf.set_mu(np.repeat(mu, nc))
+            conf.mu = mu
+        problem = buf.assemble(
             mass_matrix,
             bias,
-            m.actuated_rows,
-            jc,
-            np.vstack([soles[side][0] for side in stance]),
-            np.concatenate([soles[side][1] for side in stance]),
-            np.concatenate([soles[side][2] for side in stance]),
-            tasks,
-            mu,
-            cfg.f_min_N,
-            m.tau_limit,
-            contact_gain=cfg.contact_gain,
-            force_weight=cfg.weight_force,
+            conf.contact_jacobian,
+            conf.stance_jacobian,
+            conf.stance_bias,
+            conf.stance_velocity,
+            cfg.contact_gain,
         )
         self.last_problem = problem
         t0 = time.perf_counter()
-        solution = solve_wbc_qp(problem, cfg.solver)
+        x_qp = self._solver.solve(problem)
         solve_us = (time.perf_counter() - t0) * 1e6
+        solution = solution_from_x(problem, x_qp)
         self.last_solution = solution
-        forces = np.zeros((2 * self._n_corner, 3))
+        forces = np.zeros((2 * nc, 3))
         for i, side in enumerate(stance):
             j = SIDES.index(side)
-            forces[j * self._n_corner : (j + 1) * self._n_corner] = solution.forces[
-                i * self._n_corner : (i + 1) * self._n_corner
-            ]
+            forces[j * nc : (j + 1) * nc] = solution.forces[i * nc : (i + 1) * nc]
         return solution.tau, solve_us, forces
 
     def _update(self, context, discrete_state):
         t_start = time.perf_counter()
         x = self._state.Eval(context)
         r = self._refs.Eval(context)
-        n_u = self._n_u
-        previous = context.get_discrete_state(0).value()
         try:
             tau, solve_us, forces = self.compute(x, r, context.get_time())
             status = 0
             self._consecutive_failures = 0
         except QpFailure as err:
-            tau, solve_us, status = previous[:n_u], float("nan"), 1
-            forces = previous[n_u + N_DIAG :]
+            tau = context.get_discrete_state(self._torque_state).value()
+            forces = context.get_discrete_state(self._diag_state).value()[N_DIAG:]
+            solve_us, status = float("nan"), 1
             self.qp_failures += 1
             self._consecutive_failures += 1
             if self._consecutive_failures > self._config.max_failed_ticks and not self.failed_reason:
                 self.failed_reason = (
                     f"{self._consecutive_failures} consecutive QP failures at t = {context.get_time():.3f} s: {err}"
                 )
+        discrete_state.get_mutable_vector(self._torque_state).SetFromVector(tau)
+        diag = discrete_state.get_mutable_vector(self._diag_state)
         tick_us = (time.perf_counter() - t_start) * 1e6
-        out = np.concatenate([tau, [status, solve_us, tick_us], np.ravel(forces)])
-        discrete_state.get_mutable_vector(0).SetFromVector(out)
+        diag.SetFromVector(np.concatenate([(status, solve_us, tick_us), np.ravel(forces)]))

@@ -116,7 +116,8 @@ class PlacementPlanner(LeafSystem):
         self.events = []
         """(t_s, kind, side, footstep index) for every lift-off and touchdown the planner saw."""
         self._state = self.DeclareVectorInputPort("state", self._nq + self._nv)
-        self._refs = self.DeclareDiscreteState(self._reference_at(0, {s: None for s in SIDES}))
+        self._build_table()
+        self._refs = self.DeclareDiscreteState(self._reference_at(0, {}))
         self.DeclarePeriodicDiscreteUpdateEvent(config.controller.period_s, 0.0, self._update)
         self.DeclareStateOutputPort("references", self._refs)
         self.DeclareAbstractOutputPort("footsteps", lambda: AbstractValue.Make([]), self._calc_footsteps)
@@ -159,53 +160,59 @@ class PlacementPlanner(LeafSystem):
         return np.array([p[0], p[1], _yaw(pose.rotation().matrix())])
 
     def _lowest_corner_m(self, side: str) -> float:
-        pose = self._soles[side].CalcPoseInWorld(self._ctx)
-        rot, p = pose.rotation().matrix(), pose.translation()
-        return float(np.min(rot[2] @ self._points + p[2]))
+        pose = self._soles[side].CalcPoseInWorld(self._ctx).GetAsMatrix34()
+        return float((pose[2, :3] @ self._points).min()) + float(pose[2, 3])
 
     # ---------------------------------------------------------------- the tick
-    def _reference_at(self, k: int, override: dict) -> np.ndarray:
-        pat = self.pattern
-        out = refs.empty()
-        s = refs.SLICES
-        out[s["com"]] = [pat.com[k, 0], pat.com[k, 1], self.gait.com_height_m]
-        out[s["com_vel"]] = [pat.com_vel[k, 0], pat.com_vel[k, 1], 0.0]
-        out[s["com_acc"]] = [pat.com_acc[k, 0], pat.com_acc[k, 1], 0.0]
-        out[s["zmp"]] = pat.zmp_ref[k]
-        out[s["momentum"]] = pat.momentum[k]
-        out[s["momentum_rate"]] = pat.momentum_rate[k]
-        out[s["base_yaw"]] = [pat.base_yaw[k], pat.base_yaw_rate[k], pat.base_yaw_acc[k]]
+    def _build_table(self) -> None:
+        """The references of every sample of the current pattern, one row each (rebuilt at every replan)."""
+        pat, s = self.pattern, refs.SLICES
+        n = len(pat.t)
+        table = np.zeros((n, refs.SIZE))
+        table[:, s["com"]] = np.column_stack([pat.com, np.full(n, self.gait.com_height_m)])
+        table[:, s["com_vel"].start : s["com_vel"].start + 2] = pat.com_vel
+        table[:, s["com_acc"].start : s["com_acc"].start + 2] = pat.com_acc
+        table[:, s["zmp"]] = pat.zmp_ref
+        table[:, s["momentum"]] = pat.momentum
+        table[:, s["momentum_rate"]] = pat.momentum_rate
+        table[:, s["base_yaw"]] = np.column_stack([pat.base_yaw, pat.base_yaw_rate, pat.base_yaw_acc])
+        self._landing = {}
         for side in SIDES:
             f = pat.feet[side]
-            stance = bool(f["stance"][k])
-            pos, vel, acc = f["pos"][k].copy(), f["vel"][k].copy(), f["acc"][k].copy()
-            yaw = [f["yaw"][k], f["yaw_rate"][k], f["yaw_acc"][k]]
-            mode = override.get(side)
-            if mode is not None:
-                kind, value = mode
-                landing = self._landing_index(side, k)
-                pos, yaw = f["pos"][landing].copy(), [f["yaw"][landing], 0.0, 0.0]
-                vel, acc = np.zeros(3), np.zeros(3)
-                if kind == "landed":
-                    stance = True
-                else:  # late: keep descending
-                    stance = False
-                    pos[2] -= LATE_DESCENT_MPS * value
-                    vel[2] = -LATE_DESCENT_MPS
-            out[s[f"{side}_stance"]] = 1.0 if stance else 0.0
-            out[s[f"{side}_pos"]], out[s[f"{side}_vel"]], out[s[f"{side}_acc"]] = pos, vel, acc
-            out[s[f"{side}_yaw"]] = yaw
-        left, right = out[s["left_stance"]][0] > 0.5, out[s["right_stance"]][0] > 0.5
-        phase = 0 if (left and right) else (1 if left else 2)
-        out[s["phase"]] = phase
-        return out
+            table[:, s[f"{side}_stance"].start] = f["stance"]
+            for name in ("pos", "vel", "acc"):
+                table[:, s[f"{side}_{name}"]] = f[name]
+            table[:, s[f"{side}_yaw"]] = np.column_stack([f["yaw"], f["yaw_rate"], f["yaw_acc"]])
+            # index of the first support sample at or after each sample: where a swing lands
+            idx = np.where(np.asarray(f["stance"], dtype=bool), np.arange(n), n - 1)
+            self._landing[side] = np.minimum.accumulate(idx[::-1])[::-1]
+        left = table[:, s["left_stance"].start] > 0.5
+        right = table[:, s["right_stance"].start] > 0.5
+        table[:, s["phase"].start] = np.where(left & right, 0, np.where(left, 1, 2))
+        self._table = table
 
-    def _landing_index(self, side: str, k: int) -> int:
-        stance = self.pattern.feet[side]["stance"]
-        j = k
-        while j < len(stance) - 1 and not stance[j]:
-            j += 1
-        return j
+    def _reference_at(self, k: int, override: dict) -> np.ndarray:
+        out = self._table[k].copy()
+        if not override:
+            return out
+        s, pat = refs.SLICES, self.pattern
+        for side, (kind, value) in override.items():
+            f = pat.feet[side]
+            landing = self._landing[side][k]
+            pos = f["pos"][landing].copy()
+            vel = np.zeros(3)
+            if kind == "landed":
+                stance = 1.0
+            else:  # late: keep descending
+                stance = 0.0
+                pos[2] -= LATE_DESCENT_MPS * value
+                vel[2] = -LATE_DESCENT_MPS
+            out[s[f"{side}_stance"]] = stance
+            out[s[f"{side}_pos"]], out[s[f"{side}_vel"]], out[s[f"{side}_acc"]] = pos, vel, 0.0
+            out[s[f"{side}_yaw"]] = (f["yaw"][landing], 0.0, 0.0)
+        left, right = out[s["left_stance"]][0] > 0.5, out[s["right_stance"]][0] > 0.5
+        out[s["phase"]] = 0 if (left and right) else (1 if left else 2)
+        return out
 
     def _update(self, context, discrete_state):
         t = context.get_time()
@@ -279,3 +286,4 @@ class PlacementPlanner(LeafSystem):
                 delta *= MAX_CORRECTION_M / norm
             fs[j + 1] = moved_footstep(target, target.x_m + delta[0], target.y_m + delta[1])
         pat.replan(t, fs, pat.com[k])
+        self._build_table()

@@ -114,20 +114,20 @@ class MetricsLogger(LeafSystem):
         plant.SetPositionsAndVelocities(ctx, x)
         com = plant.CalcCenterOfMassPositionInWorld(ctx)
         vcom = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)
-        qw, qx, qy, qz = x[0:4]
+        qw, qx, qy, qz = x[0:4].tolist()
         base_yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
         per_foot = {s: [0.0, 0.0, 0.0, 0.0, 0.0] for s in SIDES}  # fn, fx, fy, max slip, contact
-        zmp_num = np.zeros(2)
-        zmp_den = 0.0
+        zmp_x = zmp_y = zmp_den = 0.0
         results = self._contacts.Eval(context)
+        foot_body = self._foot_body
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
             a, b = int(info.bodyA_index()), int(info.bodyB_index())
-            force = np.asarray(info.contact_force())  # on body B
-            if a in self._foot_body:
-                side, force = self._foot_body[a], -force
-            elif b in self._foot_body:
-                side = self._foot_body[b]
+            fx, fy, fz = info.contact_force().tolist()  # on body B
+            if a in foot_body:
+                side, fx, fy, fz = foot_body[a], -fx, -fy, -fz
+            elif b in foot_body:
+                side = foot_body[b]
             else:
                 other = b if a == 0 else a
                 if not self.fall_reason:
@@ -135,15 +135,16 @@ class MetricsLogger(LeafSystem):
                     self.fall_reason = f"body {name} touched the ground at t = {context.get_time():.3f} s"
                 continue
             entry = per_foot[side]
-            entry[0] += force[2]
-            entry[1] += force[0]
-            entry[2] += force[1]
+            entry[0] += fz
+            entry[1] += fx
+            entry[2] += fy
             entry[3] = max(entry[3], info.slip_speed())
             entry[4] = 1.0
-            p = np.asarray(info.contact_point())
-            zmp_num += force[2] * p[:2]
-            zmp_den += force[2]
-        zmp = zmp_num / zmp_den if zmp_den > 1e-6 else np.array([math.nan, math.nan])
+            px, py, _ = info.contact_point().tolist()
+            zmp_x += fz * px
+            zmp_y += fz * py
+            zmp_den += fz
+        zmp = (zmp_x / zmp_den, zmp_y / zmp_den) if zmp_den > 1e-6 else (math.nan, math.nan)
         if self._references.HasValue(context):
             r = self._references.Eval(context)
             sl = refs.SLICES
@@ -156,13 +157,14 @@ class MetricsLogger(LeafSystem):
             qp = (int(diag[0]), float(diag[1]), float(diag[2]))
         else:
             qp = ("", "", "")
+        cx, cy, cz = com.tolist()
         row = [
             context.get_time(),
-            com[0],
-            com[1],
-            com[2],
-            vcom[0],
-            vcom[1],
+            cx,
+            cy,
+            cz,
+            float(vcom[0]),
+            float(vcom[1]),
             ref[0],
             ref[1],
             zmp[0],
@@ -172,12 +174,11 @@ class MetricsLogger(LeafSystem):
             base_yaw,
         ]
         for side in SIDES:
-            pose = self._soles[side].CalcPoseInWorld(ctx)
-            p = pose.translation()
+            pose = self._soles[side].CalcPoseInWorld(ctx).GetAsMatrix34()
             fn, fx, fy, slip, contact = per_foot[side]
             ft = math.hypot(fx, fy)
             ratio = ft / (self._mu * fn) if fn >= LOAD_FRACTION * self._weight_N else 0.0
-            row += [p[0], p[1], p[2], yaw_of_rotation(pose.rotation().matrix()), int(contact), fn, ft, slip, ratio]
+            row += [*pose[:, 3].tolist(), yaw_of_rotation(pose), int(contact), fn, ft, slip, ratio]
         row += [PHASE_NAMES[int(ref[4])], *qp]
         self.rows.append(row)
         if not self.fall_reason and com[2] < self._fall_com_z:

@@ -20,13 +20,14 @@ def _standing_qp(model, seed=0, f_min=5.0, com_acc=(0.3, -0.2, 0.1), tau_scale=1
     x = np.concatenate([model.q_nominal, rng.normal(0, 0.05, model.nv)])
     x[model.nq : model.nq + 6] *= 0.2
     model.set_state(x)
-    m, bias = model.dynamics()
+    m, bias, cv = model.dynamics()
     jc = np.vstack([model.corner_jacobian(s) for s in ("left", "right")])
     soles = [model.sole_terms(s) for s in ("left", "right")]
     js = np.vstack([t[0] for t in soles])
     jdv = np.concatenate([t[1] for t in soles])
     jv = np.concatenate([t[2] for t in soles])
-    _, j_com, com_bias, _ = model.com_terms()
+    _, com_bias, _, _ = model.com_terms(m, cv)
+    j_com = m[3:6] / model.mass_kg
     posture = np.zeros((12, model.nv))
     posture[np.arange(12), model.actuated_rows] = 1.0
     tasks = [
@@ -108,3 +109,103 @@ def test_problem_size_in_double_support(model):
     qp, _ = _standing_qp(model)
     assert qp.n_var == 18 + 24 and qp.a.shape[0] == 6 + 12 and qp.g.shape[0] == 5 * 8 + 24
     assert np.linalg.eigvalsh(qp.p).min() > 0  # positive definite for the dense solvers
+
+
+@pytest.mark.parametrize("robot_name", ["kajita_humanoid", "meltran_v"])
+def test_floating_base_identities_match_drakes_own_queries(robot_name):
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    model = RobotModel(load_robot(robot_name))
+    plant, ctx, world = model.plant, model.context, model.plant.world_frame()
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        q = model.q_nominal.copy()
+        quat = rng.normal(size=4)
+        q[:4] = quat / np.linalg.norm(quat)
+        q[4:7] += rng.normal(0, 0.1, 3)
+        q[7:] += rng.normal(0, 0.2, model.nq - 7)
+        x = np.concatenate([q, rng.normal(0, 1.0, model.nv)])
+        model.set_state(x)
+        m, bias, cv = model.dynamics()
+        com, com_bias, v_com, momentum = model.com_terms(m, cv)
+        j_com = plant.CalcJacobianCenterOfMassTranslationalVelocity(ctx, JacobianWrtVariable.kV, world, world)
+        assert np.allclose(m[3:6] / model.mass_kg, j_com, atol=1e-12)
+        assert np.allclose(
+            com_bias,
+            plant.CalcBiasCenterOfMassTranslationalAcceleration(ctx, JacobianWrtVariable.kV, world, world),
+            atol=1e-10,
+        )
+        assert np.allclose(bias, plant.CalcBiasTerm(ctx) - plant.CalcGravityGeneralizedForces(ctx), atol=1e-10)
+        assert np.allclose(v_com, plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx), atol=1e-12)
+        h = plant.CalcSpatialMomentumInWorldAboutPoint(ctx, com)
+        assert np.allclose(momentum, h.rotational(), atol=1e-10)
+
+
+def test_refilled_buffers_give_the_same_problem_as_fresh_ones(model):
+    from controllers.wbc_qp import WbcQpBuffers
+
+    # one set of buffers assembled for two different states must equal a fresh assembly of the second
+    first, _ = _standing_qp(model, 5)
+    second, _ = _standing_qp(model, 6, com_acc=(-0.4, 0.3, 0.2))
+    buffers = WbcQpBuffers(model.nv, model.actuated_rows, 8, 12, 3 + 3 + 12, MU, 5.0, model.tau_limit)
+    for seed, com_acc in ((5, (0.3, -0.2, 0.1)), (6, (-0.4, 0.3, 0.2))):
+        rng = np.random.default_rng(seed)
+        x = np.concatenate([model.q_nominal, rng.normal(0, 0.05, model.nv)])
+        x[model.nq : model.nq + 6] *= 0.2
+        model.set_state(x)
+        m, bias, cv = model.dynamics()
+        jc = np.vstack([model.corner_jacobian(s) for s in ("left", "right")])
+        soles = [model.sole_terms(s) for s in ("left", "right")]
+        _, com_bias, _, _ = model.com_terms(m, cv)
+        a, b = buffers.task_a, buffers.task_b
+        a[:] = 0.0
+        a[0:3, : model.nv] = 10.0 * m[3:6] / model.mass_kg
+        b[0:3] = 10.0 * (np.asarray(com_acc) - com_bias)
+        a[3:6, :3] = np.sqrt(10.0) * np.eye(3)
+        b[3:6] = 0.0
+        a[6 + np.arange(12), model.actuated_rows] = np.sqrt(0.1)
+        b[6:] = np.sqrt(0.1) * rng.normal(0, 1.0, 12)
+        problem = buffers.assemble(
+            m,
+            bias,
+            jc,
+            np.vstack([t[0] for t in soles]),
+            np.concatenate([t[1] for t in soles]),
+            np.concatenate([t[2] for t in soles]),
+            20.0,
+        )
+    for name in ("p", "q", "a", "b", "g", "h"):
+        assert np.allclose(getattr(problem, name), getattr(second, name), atol=1e-12), name
+    assert not np.allclose(first.q, second.q)
+
+
+def test_persistent_osqp_workspace_agrees_with_daqp_across_updates(model):
+    from controllers.qp_solvers import OsqpSolver
+    from controllers.wbc_qp import solution_from_x
+
+    solver = OsqpSolver()
+    for seed in (0, 1, 2):  # one workspace, updated with each new problem's numbers
+        qp, _ = _standing_qp(model, seed)
+        ref = solve_wbc_qp(qp, "daqp")
+        x = solver.solve(qp)
+        sol = solution_from_x(qp, x)
+        assert np.allclose(sol.vdot, ref.vdot, atol=1e-3)
+        assert np.allclose(sol.forces, ref.forces, atol=0.5)
+        assert np.all(qp.g @ x <= qp.h + 1e-3 * np.maximum(1.0, np.abs(qp.h)))
+    bad, _ = _standing_qp(model, 0, f_min=5000.0, tau_scale=0.01)
+    with pytest.raises(QpFailure):
+        solver.solve(bad)
+
+
+def test_yaw_orientation_error_is_the_small_angle_rotation_vector():
+    from scipy.spatial.transform import Rotation
+
+    from controllers.wbc_system import yaw_orientation_error
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        yaw = rng.uniform(-np.pi, np.pi)
+        delta = rng.normal(0, 1e-3, 3)
+        r = Rotation.from_rotvec(-delta) * Rotation.from_euler("z", yaw)  # rot = exp(-delta) Rz(yaw)
+        err = yaw_orientation_error(yaw, r.as_matrix().tolist())
+        assert np.allclose(err, delta, atol=1e-8)  # the rotation that turns rot back to Rz(yaw)

@@ -1,0 +1,138 @@
+"""Backends for the dense whole-body QP (:class:`controllers.wbc_qp.WbcQp`), chosen by ``controller.solver``.
+
+* ``daqp`` (default, chosen by measurement: see the README's figures): ``daqp.solve`` called
+  directly on the stacked constraint arrays, without a wrapper's copies (drake-notes: ~5 us of
+  qpsolvers' 40 us per call is wrapper);
+* ``osqp``: one persistent OSQP workspace per contact configuration, set up on the first call with
+  a dense sparsity pattern and then only updated (P, A, bounds) and warm-started from the previous
+  solution;
+* ``quadprog`` and ``proxqp``: through qpsolvers.
+
+Every backend returns x or raises :class:`controllers.wbc_qp.QpFailure`; none returns zeros.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controllers.wbc_qp import NO_BOUND, QpFailure, WbcQp
+
+SOLVERS = ("daqp", "osqp", "quadprog", "proxqp")
+
+
+class DaqpSolver:
+    """``daqp.solve`` on [A; G] x with sense flags (equalities marked, bounds -1e30 below)."""
+
+    name = "daqp"
+
+    def __init__(self):
+        import daqp
+
+        self._solve = daqp.solve
+
+    def solve(self, problem: WbcQp) -> np.ndarray:
+        """Return x; raise QpFailure when daqp reports no optimum."""
+        x, _, exitflag, _ = self._solve(
+            problem.p, problem.q, problem.constraints, problem.upper, problem.lower, problem.sense
+        )
+        if exitflag <= 0 or not np.all(np.isfinite(x)):
+            status = "infeasible" if exitflag in (-1, -2) else f"daqp exit flag {exitflag}"
+            raise QpFailure(f"whole-body QP: daqp found no solution ({status})", problem, "infeasible")
+        return x
+
+
+class OsqpSolver:
+    """A persistent, warm-started OSQP workspace per problem (one per contact configuration)."""
+
+    name = "osqp"
+
+    def __init__(self, eps: float = 1e-7, max_iter: int = 20000):
+        self._eps = eps
+        self._max_iter = max_iter
+        self._workspaces = {}
+
+    def _setup(self, problem: WbcQp):
+        import osqp
+        from scipy import sparse
+
+        n, m = problem.n_var, problem.constraints.shape[0]
+        rows, cols = np.triu_indices(n)
+        order = np.lexsort((rows, cols))  # CSC order: by column, then row
+        rows, cols = rows[order], cols[order]
+        p = sparse.csc_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
+        a = sparse.csc_matrix(np.ones((m, n)))
+        solver = osqp.OSQP()
+        l_bound, u_bound = self._bounds(problem)
+        solver.setup(
+            p,
+            problem.q,
+            a,
+            l_bound,
+            u_bound,
+            eps_abs=self._eps,
+            eps_rel=self._eps,
+            max_iter=self._max_iter,
+            polishing=True,
+            warm_starting=True,
+            verbose=False,
+        )
+        workspace = (solver, rows, cols)
+        self._workspaces[id(problem)] = (problem, workspace)
+        return workspace
+
+    @staticmethod
+    def _bounds(problem: WbcQp):
+        lower = problem.lower.copy()
+        lower[: problem.n_eq] = problem.upper[: problem.n_eq]
+        lower[lower <= -NO_BOUND] = -np.inf
+        return lower, problem.upper
+
+    def solve(self, problem: WbcQp) -> np.ndarray:
+        """Update the workspace with this tick's numbers and solve; raise QpFailure unless solved."""
+        entry = self._workspaces.get(id(problem))
+        solver, rows, cols = entry[1] if entry is not None and entry[0] is problem else self._setup(problem)
+        l_bound, u_bound = self._bounds(problem)
+        solver.update(
+            Px=problem.p[rows, cols],
+            q=problem.q,
+            Ax=problem.constraints.ravel(order="F"),
+            l=l_bound,
+            u=u_bound,
+        )
+        result = solver.solve(raise_error=False)
+        status = str(result.info.status)
+        if "solved" not in status.lower() or "inaccurate" in status.lower() or not np.all(np.isfinite(result.x)):
+            raise QpFailure(f"whole-body QP: osqp ended {status!r}", problem, "infeasible")
+        return np.array(result.x)
+
+
+class QpsolversSolver:
+    """Any dense backend of qpsolvers (a wrapper's copies per call; for comparison)."""
+
+    def __init__(self, name: str):
+        self.name = name
+
+    def solve(self, problem: WbcQp) -> np.ndarray:
+        """Return x; raise QpFailure when the backend finds none."""
+        import qpsolvers
+
+        try:
+            x = qpsolvers.solve_qp(problem.p, problem.q, problem.g, problem.h, problem.a, problem.b, solver=self.name)
+        except Exception as err:  # a solver's own exception
+            raise QpFailure(f"whole-body QP: {self.name} raised {err}", problem, "error") from err
+        if x is None or not np.all(np.isfinite(x)):
+            raise QpFailure(
+                f"whole-body QP: {self.name} found no solution (infeasible or failed)", problem, "infeasible"
+            )
+        return x
+
+
+def make_solver(name: str):
+    """The backend called ``name`` (one of :data:`SOLVERS`)."""
+    if name == "daqp":
+        return DaqpSolver()
+    if name == "osqp":
+        return OsqpSolver()
+    if name in SOLVERS:
+        return QpsolversSolver(name)
+    raise ValueError(f"unknown whole-body QP solver {name!r} (known: {', '.join(SOLVERS)})")
