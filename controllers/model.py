@@ -80,16 +80,21 @@ class RobotModel:
             ctx, JacobianWrtVariable.kV, frame, self._points, self._world, self._world
         )
 
+    def sole_jacobian(self, side: str):
+        """(J, Jdot v) of one sole frame's spatial velocity [w; v] in the world frame."""
+        plant, ctx, frame, world = self.plant, self.context, self.soles[side], self._world
+        jac = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, frame, self._origin, world, world)
+        acc = plant.CalcBiasSpatialAcceleration(ctx, JacobianWrtVariable.kV, frame, self._origin, world, world)
+        return jac, acc.get_coeffs()
+
     def sole_terms(self, side: str):
         """(J, Jdot v, J v) of one sole frame's spatial velocity [w; v] in the world frame."""
-        plant, ctx, frame = self.plant, self.context, self.soles[side]
-        jac = plant.CalcJacobianSpatialVelocity(
-            ctx, JacobianWrtVariable.kV, frame, self._origin, self._world, self._world
-        )
-        acc = plant.CalcBiasSpatialAcceleration(
-            ctx, JacobianWrtVariable.kV, frame, self._origin, self._world, self._world
-        )
-        return jac, acc.get_coeffs(), jac @ self._v
+        jac, bias = self.sole_jacobian(side)
+        return jac, bias, jac @ self._v
+
+    def corner_positions(self, side: str) -> np.ndarray:
+        """World positions of one foot's sole corners, (3, n_c)."""
+        return self.plant.CalcPointsPositions(self.context, self.soles[side], self._points, self._world)
 
     def sole_pose(self, side: str) -> np.ndarray:
         """[R | p] (3 x 4) of a sole frame in the world."""

@@ -21,24 +21,56 @@ SOLVERS = ("daqp", "osqp", "quadprog", "proxqp")
 
 
 class DaqpSolver:
-    """``daqp.solve`` on [A; G] x with sense flags (equalities marked, bounds -1e30 below)."""
+    """``daqp.solve`` on [A; G] x with sense flags (equalities marked, bounds -1e30 below).
+
+    With ``screen_torque_limits`` it first solves without the torque-limit rows (the last rows of
+    the problem) and keeps that solution when its torques are within the limits: the optimum of a
+    relaxation that is feasible for the full problem is the full problem's optimum, so this is exact;
+    otherwise it solves again with every row. The limits are rarely active, and 24 fewer rows save
+    about a tenth of the solve.
+    """
 
     name = "daqp"
 
-    def __init__(self):
+    def __init__(self, screen_torque_limits: bool = True):
         import daqp
 
         self._solve = daqp.solve
+        self._screen = screen_torque_limits
+        self.full_solves = 0
+        """Screened solves whose torques broke a limit and were solved again with every row."""
 
-    def solve(self, problem: WbcQp) -> np.ndarray:
-        """Return x; raise QpFailure when daqp reports no optimum."""
+    def _call(self, problem: WbcQp, rows: int) -> np.ndarray:
         x, _, exitflag, _ = self._solve(
-            problem.p, problem.q, problem.constraints, problem.upper, problem.lower, problem.sense
+            problem.p,
+            problem.q,
+            problem.constraints[:rows],
+            problem.upper[:rows],
+            problem.lower[:rows],
+            problem.sense[:rows],
         )
         if exitflag <= 0 or not np.all(np.isfinite(x)):
             status = "infeasible" if exitflag in (-1, -2) else f"daqp exit flag {exitflag}"
             raise QpFailure(f"whole-body QP: daqp found no solution ({status})", problem, "infeasible")
         return x
+
+    def solve(self, problem: WbcQp) -> np.ndarray:
+        """Return x; raise QpFailure when daqp reports no optimum."""
+        n_rows = problem.constraints.shape[0]
+        if not self._screen or problem.first_torque_row >= n_rows:
+            return self._call(problem, n_rows)
+        try:
+            x = self._call(problem, problem.first_torque_row)
+        except QpFailure:
+            return self._call(problem, n_rows)  # the relaxation failed: let the full problem say why
+        n_u = problem.torque_rows.shape[0]
+        torque = problem.torque_rows @ x
+        t = problem.first_torque_row
+        limit_hi, limit_lo = problem.upper[t : t + n_u], problem.upper[t + n_u : t + 2 * n_u]
+        if np.all(torque <= limit_hi + 1e-9) and np.all(-torque <= limit_lo + 1e-9):
+            return x
+        self.full_solves += 1
+        return self._call(problem, n_rows)
 
 
 class OsqpSolver:

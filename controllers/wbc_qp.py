@@ -15,7 +15,9 @@ Constraints:
     stabilizing term, inconsistent when the foot rotates, which makes the QP infeasible);
   * friction pyramid per corner |f_x|, |f_y| <= (mu / sqrt 2) f_z: the pyramid inscribed in the true
     cone, so ||f_t|| <= mu f_z holds for every feasible force; f_z >= f_min;
-  * |tau| <= the URDF effort limits.
+  * |tau| <= the URDF effort limits;
+  * in double support, optionally, a cap on one foot's total normal force (the controller caps the
+    foot the plan is unloading, so that lift-off does not remove a load the QP still put there).
 Because every corner's normal force is >= 0, each foot's CoP is a convex combination of its corners
 and so lies inside its sole.
 
@@ -80,6 +82,8 @@ class WbcQp:
     torque_rows: np.ndarray
     """tau = torque_rows @ x + torque_offset."""
     torque_offset: np.ndarray
+    first_torque_row: int
+    """The torque-limit rows come last, from this row: a solver may first solve without them."""
 
     @property
     def n_var(self) -> int:
@@ -150,7 +154,9 @@ class WbcQpBuffers:
             self._base_slice, self._act_slice = self.base_rows, self.actuated_rows
         n_eq = n_base + n_stance_rows
         self._friction = n_eq
-        self._torque = n_eq + 5 * n_contacts
+        n_feet = n_stance_rows // 6
+        self._caps = n_eq + 5 * n_contacts
+        self._torque = self._caps + (n_feet if n_feet > 1 else 0)  # torque-limit rows last (screened solves)
         n_con = self._torque + 2 * n_u
         self.constraints = np.zeros((n_con, n))
         self.upper = np.zeros(n_con)
@@ -167,6 +173,10 @@ class WbcQpBuffers:
         self._mu_rows = (r0 + 5 * np.arange(n_contacts)[:, None] + np.arange(4)[None, :]).ravel()
         self._mu_cols = np.repeat(nv + 3 * np.arange(n_contacts) + 2, 4)
         self.set_mu(mu)
+        per_foot = n_contacts // max(n_feet, 1)
+        for k in range(self._torque - self._caps):  # one foot's total normal force <= its cap
+            self.constraints[self._caps + k, nv + 3 * per_foot * k + 2 : nv + 3 * per_foot * (k + 1) : 3] = 1.0
+            self.upper[self._caps + k] = NO_BOUND
         self._tau_limit = np.asarray(tau_limit, dtype=float)
         self.torque_offset = np.zeros(n_u)
         self.task_a = np.zeros((n_task_rows, n))
@@ -189,7 +199,19 @@ class WbcQpBuffers:
             n_contacts,
             self.constraints[self._torque : self._torque + n_u],
             self.torque_offset,
+            self._torque,
         )
+
+    def set_load_caps(self, caps_N) -> None:
+        """Upper bounds on each support foot's total normal force (N; NO_BOUND for none), double support only."""
+        self.upper[self._caps : self._torque] = caps_N
+
+    def set_foot_mu(self, mu_per_foot) -> None:
+        """Friction coefficient per support foot (each foot's corners consecutive, equal counts)."""
+        rows, cols = self._mu_rows, self._mu_cols
+        per = len(rows) // len(mu_per_foot)
+        for k, mu in enumerate(mu_per_foot):
+            self.constraints[rows[k * per : (k + 1) * per], cols[k * per : (k + 1) * per]] = -mu / math.sqrt(2.0)
 
     def set_mu(self, mu) -> None:
         """Friction coefficient the pyramid uses: one value or one per corner."""

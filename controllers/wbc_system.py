@@ -34,7 +34,7 @@ from pydrake.systems.framework import LeafSystem
 
 from controllers.model import RobotModel
 from controllers.qp_solvers import make_solver
-from controllers.wbc_qp import QpFailure, WbcQpBuffers, solution_from_x
+from controllers.wbc_qp import NO_BOUND, QpFailure, WbcQpBuffers, solution_from_x
 from drake_lipm import references as refs
 from drake_lipm.config import ControllerConfig
 from drake_lipm.robot import RobotDescription
@@ -42,8 +42,9 @@ from drake_lipm.robot import RobotDescription
 SIDES = ("left", "right")
 GRAVITY = 9.81
 N_DIAG = 3
-LANDING_S = 0.03
-LANDING_MU_FRACTION = 0.2
+MU_FLOOR_FRACTION = 0.2
+FULL_LOAD_SHARE = 0.3
+LOAD_CAP_FACTOR = 1.5
 # rows of the stacked task matrix: CoM 3, ZMP 2, momentum 3, pelvis 3, then 6 per swing sole, then posture
 ROW_COM, ROW_ZMP, ROW_MOMENTUM, ROW_BASE, ROW_SWING = 0, 3, 5, 8, 11
 
@@ -132,8 +133,8 @@ class WholeBodyController(LeafSystem):
         self.failed_reason = ""
         self.last_problem = None
         self.last_solution = None
-        self._touchdown_s = {}
-        self._stance_before = SIDES
+        self.input_log = None
+        """None, or a list that receives (state, references, t_s) of every tick (benchmark replay)."""
 
     @property
     def model(self) -> RobotModel:
@@ -156,12 +157,22 @@ class WholeBodyController(LeafSystem):
         """qp_status, qp_solve_us, tick_us, desired corner forces."""
         return self.GetOutputPort("diagnostics")
 
-    def _landing_mu(self, side: str, t_s: float, mu: float) -> float:
-        """The friction the QP may use on a support foot: ramped up over LANDING_S after its touchdown."""
-        t_down = self._touchdown_s.get(side)
-        if t_down is None or LANDING_S <= 0.0:
-            return mu
-        return mu * min(1.0, LANDING_MU_FRACTION + (1.0 - LANDING_MU_FRACTION) * (t_s - t_down) / LANDING_S)
+    @staticmethod
+    def load_share_mu(mu: float, share: float) -> float:
+        """The friction the QP may use on a support foot carrying ``share`` of the planned load.
+
+        A foot about to lift off or just landed carries little weight; letting the QP use the
+        whole cone there puts its tangential force at the edge of sliding while its normal force
+        changes fastest. So the pyramid is scaled from MU_FLOOR_FRACTION of ``mu`` at no load
+        up to the full ``mu`` at FULL_LOAD_SHARE of the load.
+        """
+        return mu * min(1.0, MU_FLOOR_FRACTION + (1.0 - MU_FLOOR_FRACTION) * max(0.0, share) / FULL_LOAD_SHARE)
+
+    def _load_caps(self, share_left: float, weight_N: float) -> tuple:
+        """Caps on the feet's normal forces: the lighter foot may carry at most LOAD_CAP_FACTOR x its planned share."""
+        floor = 4.0 * self._config.f_min_N * self._n_corner / 4.0 + 1.0
+        light = max(floor, LOAD_CAP_FACTOR * min(share_left, 1.0 - share_left) * weight_N)
+        return (light, NO_BOUND) if share_left < 0.5 else (NO_BOUND, light)
 
     def compute(self, x: np.ndarray, r: np.ndarray, t_s: float = 0.0):
         """One control tick from state and references: (torque, solve_us, forces (2 n_c, 3)). Raises QpFailure."""
@@ -171,22 +182,15 @@ class WholeBodyController(LeafSystem):
         nv, nc = m.nv, self._n_corner
         rl = r.tolist()
         stance = tuple(side for side in SIDES if rl[ri[f"{side}_stance"]] > 0.5) or SIDES
-        for side in stance:
-            if side not in self._stance_before:
-                self._touchdown_s[side] = t_s
-        self._stance_before = stance
         conf = self._configurations[stance]
         buf = conf.buffers
         ta, tb = buf.task_a, buf.task_b
         v = x[m.nq :]
         for i, side in enumerate(stance):
-            pose = m.sole_pose(side)
-            conf.corners[i * nc : (i + 1) * nc] = (pose[:, :3] @ self._points).T + pose[:, 3]
+            conf.corners[i * nc : (i + 1) * nc] = m.corner_positions(side).T
             conf.contact_jacobian[3 * i * nc : 3 * (i + 1) * nc] = m.corner_jacobian(side)
-            jac, jdot_v, jv = m.sole_terms(side)
-            conf.stance_jacobian[6 * i : 6 * i + 6] = jac
-            conf.stance_bias[6 * i : 6 * i + 6] = jdot_v
-            conf.stance_velocity[6 * i : 6 * i + 6] = jv
+            conf.stance_jacobian[6 * i : 6 * i + 6], conf.stance_bias[6 * i : 6 * i + 6] = m.sole_jacobian(side)
+        np.matmul(conf.stance_jacobian, v, out=conf.stance_velocity)
         com, com_bias, v_com, momentum = m.com_terms(mass_matrix, cv)
         mg = m.mass_kg * GRAVITY
         # CoM: LIPM acceleration + PD; height held (J_com = M[3:6] / m)
@@ -246,7 +250,8 @@ class WholeBodyController(LeafSystem):
         # swing soles: position and yaw along the planned trajectory, kept flat
         kp, kd, ws = cfg.swing_kp, cfg.swing_kd, w["swing"]
         for n_swing, side in enumerate(conf.swing):
-            jac, jdot_v, jv = m.sole_terms(side)
+            jac, jdot_v = m.sole_jacobian(side)
+            jv = jac @ v
             pose = m.sole_pose(side)
             jy, jp = ri[f"{side}_yaw"], ri[f"{side}_pos"]
             ex, ey, ez = yaw_orientation_error(rl[jy], pose[:, :3].tolist())
@@ -266,9 +271,17 @@ class WholeBodyController(LeafSystem):
         # posture
         joint_acc = cfg.posture_kp * (self._q_target - x[m.actuated_q]) - cfg.posture_kd * v[m.actuated_rows]
         np.multiply(joint_acc, w["posture"], out=tb[conf.posture_row :])
-        mu = tuple(self._landing_mu(side, t_s, cfg.mu) for side in stance)
+        if len(stance) == 2:  # the planned ZMP's position between the sole centres gives each foot's share
+            (lx, ly, _), (rx, ry, _) = conf.corners.reshape(2, nc, 3).mean(axis=1).tolist()
+            j = ri["zmp"]
+            dx, dy = lx - rx, ly - ry
+            share = min(1.0, max(0.0, ((rl[j] - rx) * dx + (rl[j + 1] - ry) * dy) / max(dx * dx + dy * dy, 1e-12)))
+            mu = (self.load_share_mu(cfg.mu, share), self.load_share_mu(cfg.mu, 1.0 - share))
+            buf.set_load_caps(self._load_caps(share, mg))
+        else:
+            mu = (cfg.mu,)
         if mu != conf.mu:
-            buf.set_mu(np.repeat(mu, nc))
+            buf.set_foot_mu(mu)
             conf.mu = mu
         problem = buf.assemble(
             mass_matrix,
@@ -295,6 +308,8 @@ class WholeBodyController(LeafSystem):
         t_start = time.perf_counter()
         x = self._state.Eval(context)
         r = self._refs.Eval(context)
+        if self.input_log is not None:
+            self.input_log.append((x.copy(), r.copy(), context.get_time()))
         try:
             tau, solve_us, forces = self.compute(x, r, context.get_time())
             status = 0

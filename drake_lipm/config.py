@@ -64,8 +64,11 @@ class PlannerConfig:
     """Correct each next foothold by eq. 42 from the measured CoM state at lift-off."""
     compensate_momentum: bool = True
     """Shift the LIPM's ZMP by the legs' model-predicted angular-momentum rate (drake_lipm.momentum)."""
-    touchdown_height_m: float = 0.0001
-    """A swinging foot lands when a sole corner is this close to the ground (after 60 % of the swing)."""
+    touchdown_height_m: float = 0.0
+    """A swinging foot lands when a sole corner is this close to (or, negative, this deep into) the ground.
+
+    Checked after 60 % of the swing. 0 is the moment the contact begins: a positive margin declares a
+    support a few ms before it exists, and the QP then pushes on air (measured: the foot lands rotating)."""
 
 
 @dataclasses.dataclass
@@ -240,7 +243,7 @@ def validate_config(config: RunConfig) -> None:
     )
     require("planner.initial_stand_s", p.initial_stand_s >= 0.0, "must be >= 0 s")
     require("planner.final_stand_s", p.final_stand_s >= 0.0, "must be >= 0 s")
-    require("planner.touchdown_height_m", 0.0 < p.touchdown_height_m <= 0.05, "must be in (0, 0.05] m")
+    require("planner.touchdown_height_m", -0.001 <= p.touchdown_height_m <= 0.05, "must be in [-0.001, 0.05] m")
     require("controller.period_s", 1e-4 <= c.period_s <= 0.05, "must be in [1e-4, 0.05] s")
     require("controller.mu", c.mu > 0.0, "mu must be > 0")
     require("controller.max_failed_ticks", c.max_failed_ticks >= 0, "must be >= 0")

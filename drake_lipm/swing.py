@@ -3,10 +3,10 @@
 Horizontal position and yaw follow the quintic s(v) = 10v^3 - 15v^4 + 6v^5 with v = u / f_h
 (u = elapsed / duration): they arrive at the fraction f_h of the swing (``horizontal_fraction``,
 ``gait.swing_horizontal_fraction``), so the last part of the descent is vertical and a foot that touches
-down a little early does not land sliding. The height follows z(u) proportional to u^3 (1 - u)^5
-(:data:`LIFT_POWERS`): apex h at u = 3/8, zero first and second derivatives at lift-off and touchdown,
-so the foot arrives with zero vertical speed after a slow final approach (Kajita 2001 section 4.2:
-the swing tip arrives at the foothold at the expected touchdown time).
+down a little early does not land sliding. The height follows z(u) proportional to u^3 (1 - u)^4
+(:data:`LIFT_POWERS`): apex h at u = 3/7, zero first and second derivatives at lift-off and touchdown,
+so the foot arrives with zero vertical speed (Kajita 2001 section 4.2: the swing tip arrives at the
+foothold at the expected touchdown time).
 """
 
 from __future__ import annotations
@@ -23,10 +23,14 @@ def quintic_blend(u):
     return s, ds, dds
 
 
-LIFT_POWERS = (3, 5)
-"""z(u) proportional to u^3 (1 - u)^5: zero velocity and acceleration at lift-off and touchdown, a quick
-rise (apex at u = 3/8) and a slow final approach (about 2 cm/s at 0.2 mm above the ground for a 4 cm
-lift in 0.4 s, against 3.5 cm/s for the symmetric u^3 (1 - u)^3)."""
+LIFT_POWERS = (3, 4)
+"""z(u) proportional to u^3 (1 - u)^4: zero velocity and acceleration at lift-off and touchdown.
+
+A compromise measured on the circle and on 0.25 m steps (README): u^3 (1 - u)^5 approaches slowly but
+spends its last 50 ms within 0.2 mm of the ground, so 0.3 mm of tracking error lands the foot 50 ms
+early while it still moves sideways at 0.1 m/s (first contact ticks at 2-3 times the friction the
+ground gives); the symmetric u^3 (1 - u)^3 stays up longer but comes down at 12 cm/s 2 mm above the
+ground, and a slightly tilted foot then slams in (7.7 mm slip on 0.25 m steps)."""
 
 
 def lift_profile(u, height_m: float):

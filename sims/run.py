@@ -193,9 +193,18 @@ def summarize(
 
 
 def run_scenario(
-    scenario_name: str, robot_name: str = "kajita_humanoid", out_dir=None, overrides=(), quiet: bool = False
+    scenario_name: str,
+    robot_name: str = "kajita_humanoid",
+    out_dir=None,
+    overrides=(),
+    quiet: bool = False,
+    record_controller_inputs: bool = False,
 ) -> RunResult:
-    """Run one scenario and write its files; raises a :class:`DrakeLipmError` for bad input."""
+    """Run one scenario and write its files; raises a :class:`DrakeLipmError` for bad input.
+
+    With ``record_controller_inputs`` the whole-body controller keeps every tick's (state,
+    references, time) in ``result.controller.input_log`` (the benchmark replays them).
+    """
     scenario = load_scenario(scenario_name)
     robot = load_robot(robot_name)
     config = resolve_config(scenario, robot_name, list(overrides))
@@ -203,6 +212,8 @@ def run_scenario(
     _prepare_out_dir(out_dir)
     sim = build_simulation(robot, config, _make_controller(robot, config), _make_logger(robot, config))
     duration = config.sim.duration_s or sim.planner.duration_s
+    if record_controller_inputs and hasattr(sim.controller, "input_log"):
+        sim.controller.input_log = []
     wall, sim_time = _simulate(sim, duration, config, quiet, f"{scenario_name} {robot_name}")
     logger = sim.logger
     failed = getattr(sim.controller, "failed_reason", "")

@@ -16,7 +16,7 @@ import numpy as np
 
 from sims.metrics import FOOT_PREFIX
 
-GAP_S = 0.01
+GAP_S = 0.03
 
 
 def _segments(t: np.ndarray, contact: np.ndarray):

@@ -48,7 +48,8 @@ def test_forward_walk_takes_every_step_where_planned_without_slipping(tmp_path):
     # the CoM followed its reference
     assert np.nanmax(np.hypot(ts["com_x_m"] - ts["com_ref_x_m"], ts["com_y_m"] - ts["com_ref_y_m"])) < 0.01
     ratio = np.concatenate([ts["lf_friction_ratio"], ts["rf_friction_ratio"]])
-    assert np.mean(ratio > 1.0) < 0.005  # at most a tick at a touchdown impact (see README, known limits)
+    assert np.nanmax(ratio) <= 1.0  # foot-level friction never reaches the ground's (outputs.md)
+    assert s["max_friction_ratio"] == pytest.approx(np.nanmax(ratio))
 
 
 def test_short_circle_turns_by_the_planned_heading(tmp_path):
@@ -69,8 +70,10 @@ def test_short_circle_turns_by_the_planned_heading(tmp_path):
         ["gait.step_length_m=0.15", "gait.single_support_s=0.5"],
         ["gait.turn_per_step_rad=0.3927"],  # pi/8
         ["gait.turn_per_step_rad=0.3927", "ground.mu=0.4", "controller.mu=0.4"],
+        ["gait.step_length_m=0.25", "gait.single_support_s=0.5"],
+        ["gait.step_length_m=0.15", "gait.single_support_s=0.3"],
     ],
-    ids=["short-slow", "medium", "turn-pi/8", "turn-pi/8-mu0.4"],
+    ids=["short-slow", "medium", "turn-pi/8", "turn-pi/8-mu0.4", "long-0.25", "fast-ss-0.3"],
 )
 def test_parameter_sweep_walks_end_ok_with_little_slip(tmp_path, overrides):
     scenario = "circle" if any("turn" in o for o in overrides) else "forward"
@@ -81,10 +84,20 @@ def test_parameter_sweep_walks_end_ok_with_little_slip(tmp_path, overrides):
     assert max(float(r["slip_m"]) for r in steps) <= 5e-3
 
 
-@pytest.mark.xfail(reason="known limit: 0.3 s single supports fall (README, known limits)", strict=False)
+def test_a_pi_over_8_circle_closes(tmp_path):
+    result, _, steps = _walk(tmp_path, "circle", ["gait.steps=16", "gait.turn_per_step_rad=0.3927"])
+    s = result.summary
+    assert s["status"] == "ok" and s["steps_completed"] == 17
+    assert s["closure_error_m"] <= 0.05 and abs(s["heading_error_rad"]) <= 0.03
+    assert max(float(r["slip_m"]) for r in steps) <= 5e-3
+
+
+@pytest.mark.xfail(reason="known limit: 0.3 s single supports with pi/8 turns (README, known limits)", strict=False)
 def test_fast_single_support_known_limit(tmp_path):
     result, _, _ = _walk(
-        tmp_path, "circle", ["gait.steps=5", "gait.single_support_s=0.3", "gait.turn_per_step_rad=0.3927"]
+        tmp_path,
+        "circle",
+        ["gait.steps=5", "gait.single_support_s=0.3", "gait.step_length_m=0.15", "gait.turn_per_step_rad=0.3927"],
     )
     assert result.summary["status"] == "ok"
 

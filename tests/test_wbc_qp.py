@@ -107,7 +107,7 @@ def test_an_infeasible_qp_is_reported_not_hidden(model):
 
 def test_problem_size_in_double_support(model):
     qp, _ = _standing_qp(model)
-    assert qp.n_var == 18 + 24 and qp.a.shape[0] == 6 + 12 and qp.g.shape[0] == 5 * 8 + 24
+    assert qp.n_var == 18 + 24 and qp.a.shape[0] == 6 + 12 and qp.g.shape[0] == 5 * 8 + 24 + 2
     assert np.linalg.eigvalsh(qp.p).min() > 0  # positive definite for the dense solvers
 
 
@@ -209,3 +209,21 @@ def test_yaw_orientation_error_is_the_small_angle_rotation_vector():
         r = Rotation.from_rotvec(-delta) * Rotation.from_euler("z", yaw)  # rot = exp(-delta) Rz(yaw)
         err = yaw_orientation_error(yaw, r.as_matrix().tolist())
         assert np.allclose(err, delta, atol=1e-8)  # the rotation that turns rot back to Rz(yaw)
+
+
+def test_screened_daqp_solve_equals_the_full_solve_with_and_without_active_torque_limits(model):
+    from controllers.qp_solvers import DaqpSolver
+
+    screened, full = DaqpSolver(screen_torque_limits=True), DaqpSolver(screen_torque_limits=False)
+    active_cases = 0
+    for seed, scale in ((0, 1.0), (1, 1.0), (2, 0.15), (3, 0.1)):
+        qp, _ = _standing_qp(model, seed, com_acc=(2.0, 1.0, 0.5), tau_scale=scale)
+        before = screened.full_solves
+        x_s, x_f = screened.solve(qp), full.solve(qp)
+        assert np.allclose(x_s, x_f, atol=1e-7)
+        tau = qp.torque_rows @ x_f + qp.torque_offset
+        assert np.all(np.abs(tau) <= scale * model.tau_limit + 1e-6)
+        binding = np.any(np.abs(tau) >= scale * model.tau_limit - 1e-6)
+        assert (screened.full_solves > before) == binding
+        active_cases += binding
+    assert active_cases >= 1  # the low limits did bind, so the re-solve path was exercised
