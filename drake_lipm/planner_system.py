@@ -40,6 +40,7 @@ LATE_DESCENT_MPS = 0.02
 LATE_LIMIT_S = 0.1
 EARLY_FRACTION = 0.6
 MAX_CORRECTION_M = 0.1
+LANDING_HEIGHT_M = 0.002
 
 
 def gait_parameters(robot: RobotDescription, config: RunConfig) -> GaitParameters:
@@ -160,7 +161,10 @@ class PlacementPlanner(LeafSystem):
         return np.array([p[0], p[1], _yaw(pose.rotation().matrix())])
 
     def _lowest_corner_m(self, side: str) -> float:
+        """Height of the lowest sole corner, or +inf while the sole centre is above LANDING_HEIGHT_M (a scuff)."""
         pose = self._soles[side].CalcPoseInWorld(self._ctx).GetAsMatrix34()
+        if pose[2, 3] > LANDING_HEIGHT_M:
+            return math.inf
         return float((pose[2, :3] @ self._points).min()) + float(pose[2, 3])
 
     # ---------------------------------------------------------------- the tick
