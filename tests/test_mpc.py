@@ -1,0 +1,140 @@
+"""The LIPM MPC against independent oracles: ZmpPlanner, sole geometry (ConvexHull), its own constraints."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial import ConvexHull
+
+from drake_lipm.footsteps import GaitParameters, closing_footstep, plan_footsteps
+from drake_lipm.mpc import LipmMpc, MpcInfeasible, MpcSettings
+from drake_lipm.mpc_walk import MpcWalk, WalkTiming, simulate_ideal_lipm
+
+ZC = 0.542
+SOLE = (0.21, 0.10)
+
+
+def _footsteps(steps=10, turn=0.0):
+    gait = GaitParameters(steps, 0.2, 0.12, turn, 0.4, 0.1, ZC)
+    plan = plan_footsteps(gait, (0.0, 0.0, 0.0), 1.0)
+    return closing_footstep(plan.footsteps, 0.12, 0.5, 0.4)
+
+
+def _walk(adapt=True, steps=10, turn=0.0, solver="daqp", **weights):
+    mpc = LipmMpc(MpcSettings(com_height_m=ZC, sole_length_m=SOLE[0], sole_width_m=SOLE[1], **weights))
+    return MpcWalk(mpc, _footsteps(steps, turn), WalkTiming(0.4, 0.1, 1.0, 1.0), adapt=adapt, solver=solver)
+
+
+def _sole_corners(x, y, yaw, margin=0.0):
+    hx, hy = SOLE[0] / 2 - margin, SOLE[1] / 2 - margin
+    c, s = math.cos(yaw), math.sin(yaw)
+    local = np.array([[hx, hy], [hx, -hy], [-hx, -hy], [-hx, hy]])
+    return local @ np.array([[c, s], [-s, c]]) + [x, y]
+
+
+def _inside_hull(point, corners, tol=1e-6):
+    hull = ConvexHull(corners)
+    return np.all(hull.equations[:, :2] @ point + hull.equations[:, 2] <= tol)
+
+
+def test_with_fixed_footsteps_the_mpc_com_follows_zmp_planner():
+    from pydrake.planning import ZmpPlanner
+    from pydrake.trajectories import PiecewisePolynomial
+
+    walk = _walk(adapt=False, weight_velocity=0.0, weight_jerk=1e-6)
+    out = simulate_ideal_lipm(walk, (0.0, 0.0))
+    ts = np.arange(0.0, walk.duration_s + 1e-9, 0.01)
+    a, b, s = walk.supports(ts)
+    desired = (1 - s)[:, None] * walk.footholds[a] + s[:, None] * walk.footholds[b]
+    planner = ZmpPlanner()
+    planner.Plan(PiecewisePolynomial.FirstOrderHold(ts, desired.T), np.zeros(4), ZC, 9.81, np.eye(2), 1e-5 * np.eye(2))
+    errors = [np.linalg.norm(planner.get_nominal_com(t).ravel() - c) for t, c in zip(out["t"], out["com"])]
+    assert max(errors) < 0.01  # measured 0.5 mm
+    # both keep the ZMP in the support polygon of the planned contacts
+    for t, zmp in zip(out["t"][1:], out["zmp"]):
+        sup = walk.support_at(t)
+        feet = {sup.a, sup.b}
+        corners = np.vstack([_sole_corners(*walk.footholds[i], walk.nominal[i].yaw_rad) for i in feet])
+        assert _inside_hull(zmp, corners, tol=1e-6)
+        z_planner = planner.get_nominal_com(t).ravel() - planner.get_nominal_comdd(t).ravel() * ZC / 9.81
+        assert _inside_hull(z_planner, corners, tol=2e-3)
+
+
+def test_every_solution_meets_its_constraints_and_the_zmp_stays_in_the_soles():
+    walk = _walk(adapt=True, turn=math.pi / 10)
+    state = np.zeros((3, 2))
+    t = 0.0
+    checked = 0
+    while t < walk.duration_s - 1e-9:
+        solution, feet, first = walk.plan(t, state)
+        assert walk.last_qp.violation(solution.u) <= 1e-7
+        # independent check of the ZMP region: inside the hull of the support soles (with the margin)
+        a, b, s = walk.supports(t + walk.mpc.settings.sample_s * np.arange(1, walk.mpc.settings.horizon + 1))
+        for k, zmp in enumerate(solution.zmp):
+            feet_k = {int(a[k]), int(b[k])}
+            corners = np.vstack([_sole_corners(*walk.footholds[i], walk.nominal[i].yaw_rad, 0.01) for i in feet_k])
+            assert _inside_hull(zmp, corners, tol=1e-6)
+        # free footholds stay in their box: sideways between 0.08 and 0.25 m on their own side
+        for i, foot in enumerate(feet):
+            if foot.free:
+                prev = walk.nominal[first + i - 1]
+                d = walk.footholds[first + i] - walk.footholds[first + i - 1]
+                c, s_ = math.cos(prev.yaw_rad), math.sin(prev.yaw_rad)
+                lateral = (-s_ * d[0] + c * d[1]) * (1.0 if foot.side == "left" else -1.0)
+                assert 0.08 - 1e-7 <= lateral <= 0.25 + 1e-7
+        state = np.array([solution.com[0], solution.com_vel[0], solution.com_acc[0]])
+        t += walk.mpc.settings.sample_s
+        checked += 1
+    assert checked > 50
+
+
+def test_undisturbed_adaptive_walk_keeps_its_footholds():
+    walk = _walk(adapt=True)
+    simulate_ideal_lipm(walk, (0.0, 0.0))
+    nominal = np.array([[f.x_m, f.y_m] for f in walk.nominal])
+    assert np.max(np.linalg.norm(walk.footholds - nominal, axis=1)) < 0.015
+
+
+def _recovers(adapt, impulse_Ns, direction):
+    walk = _walk(adapt=adapt)
+    force = impulse_Ns / 0.2 * np.array([math.cos(direction), math.sin(direction)])
+    try:
+        out = simulate_ideal_lipm(walk, (0.0, 0.0), push=(force, 2.2, 0.2), t_end_s=walk.duration_s + 1.0)
+    except MpcInfeasible:
+        return False
+    final = 0.5 * (walk.footholds[-1] + walk.footholds[-2])
+    return np.linalg.norm(out["com"][-1] - final) < 0.05 and np.linalg.norm(out["com_vel"][-1]) < 0.05
+
+
+@pytest.mark.parametrize(
+    "impulse_Ns, direction", [(20.0, 0.0), (20.0, math.pi), (8.0, math.pi / 2), (8.0, -math.pi / 2)]
+)
+def test_footstep_adaptation_recovers_from_pushes_on_the_ideal_lipm(impulse_Ns, direction):
+    # a push at mid single support of the third step; "recovered" = the CoM ends at rest over the feet
+    assert _recovers(True, impulse_Ns, direction)
+
+
+def test_fixed_footsteps_do_not_recover_from_the_same_forward_push():
+    assert not _recovers(False, 20.0, 0.0)
+
+
+@pytest.mark.parametrize("solver", ["daqp", "quadprog"])
+def test_an_infeasible_problem_is_reported_not_hidden(solver):
+    # the ZMP constraints hold only at the samples and nothing ends the horizon, so the MPC stays feasible
+    # even while the CoM diverges (drake-notes); make one row contradictory: lower bound above upper
+    walk = _walk(adapt=True)
+    feet, support, velocity, _ = walk.horizon(2.25)
+    qp = walk.mpc.build(np.zeros((3, 2)), feet, support, velocity)
+    qp.lower[3], qp.h[3] = 1.0, 0.0
+    with pytest.raises(MpcInfeasible):
+        walk.mpc.solve(qp, solver)
+
+
+def test_quadprog_agrees_with_daqp():
+    walk = _walk(adapt=True)
+    feet, support, velocity, _ = walk.horizon(2.25)
+    state = np.array([[0.35, -0.02], [0.45, 0.1], [0.5, -0.3]])
+    qp = walk.mpc.build(state, feet, support, velocity)
+    u_daqp = walk.mpc.solve(qp, "daqp")
+    u_quadprog = walk.mpc.solve(qp, "quadprog")
+    assert np.allclose(u_daqp, u_quadprog, atol=1e-5 * max(1.0, np.abs(u_daqp).max()))
