@@ -271,11 +271,8 @@ class WholeBodyController(LeafSystem):
         # posture
         joint_acc = cfg.posture_kp * (self._q_target - x[m.actuated_q]) - cfg.posture_kd * v[m.actuated_rows]
         np.multiply(joint_acc, w["posture"], out=tb[conf.posture_row :])
-        if len(stance) == 2:  # the planned ZMP's position between the sole centres gives each foot's share
-            (lx, ly, _), (rx, ry, _) = conf.corners.reshape(2, nc, 3).mean(axis=1).tolist()
-            j = ri["zmp"]
-            dx, dy = lx - rx, ly - ry
-            share = min(1.0, max(0.0, ((rl[j] - rx) * dx + (rl[j + 1] - ry) * dy) / max(dx * dx + dy * dy, 1e-12)))
+        if len(stance) == 2:  # each foot's planned share of the load (references: left_load_share)
+            share = min(1.0, max(0.0, rl[ri["left_load_share"]]))
             mu = (self.load_share_mu(cfg.mu, share), self.load_share_mu(cfg.mu, 1.0 - share))
             buf.set_load_caps(self._load_caps(share, mg))
         else:

@@ -24,8 +24,8 @@ Constraints at every sample k = 1..N (the ZMP only at the samples, as in Wieber'
 Cost (each term a weighted least-squares row block, stacked once): jerk, the CoM velocity averaged
 over one step period minus the commanded velocity (so the lateral sway of walking costs nothing),
 ZMP minus the planned support centre ((1 - s) p_a + s p_b), each free
-foothold minus its nominal place relative to the foot before it, and a weak pull of each free
-foothold to its nominal absolute place (so that a long walk does not drift).
+foothold minus its nominal place relative to the foot before it, and a pull of each free foothold to
+its nominal absolute place (so that a long walk does not drift).
 """
 
 from __future__ import annotations
@@ -62,7 +62,9 @@ class MpcSettings:
     velocity_window: int = 5
     """Samples over which the CoM velocity is averaged before it is compared with the command (one step
     period: the lateral sway of walking averages out, so tracking does not narrow the steps)."""
-    weight_zmp: float = 1.0
+    weight_zmp: float = 10.0
+    """ZMP (the multibody one: pendulum ZMP + momentum shift) minus the support centre. At 1 the MPC
+    let it run to the toe at lift-off (4 m/s) and the humanoid's stance foot rocked on the circle."""
     weight_step: float = 1.0
     """Each free foothold's forward displacement from the foot before it minus the nominal one."""
     weight_step_lateral: float = 10.0
@@ -183,10 +185,13 @@ class LipmMpc:
             self._average[k, k0 : k0 + w] = 1.0 / w
 
     # ---------------------------------------------------------------- assembly
-    def build(self, state: np.ndarray, feet: list, support: list, velocity: np.ndarray) -> MpcQp:
+    def build(self, state: np.ndarray, feet: list, support, velocity: np.ndarray, zmp_offset=None) -> MpcQp:
         """The QP for the CoM ``state`` (3, 2), footholds ``feet``, per-sample ``support`` and ``velocity`` (N, 2).
 
-        ``support`` is a list of :class:`SupportSample` or a tuple of arrays (a, b, s).
+        ``support`` is a list of :class:`SupportSample` or a tuple of arrays (a, b, s). ``zmp_offset``
+        (N, 2) is added to the pendulum's ZMP before it meets the support region and the centring cost:
+        the shift the legs' planned angular momentum gives the multibody ZMP (drake_lipm.momentum), so
+        that the ZMP the robot produces, not the pendulum's, is kept in the soles.
 
         The ZMP rows are two-sided: each pair of opposite normals n, -n of a sole is one row
         -h(n) <= n . (z - centre) <= h(n), so a single-support sample has 2 rows and a double-support
@@ -214,6 +219,8 @@ class LipmMpc:
         sa = 1.0 - sb
         zu = self._u["zmp"]
         zmp0 = self._s["zmp"] @ state  # (n, 2)
+        if zmp_offset is not None:
+            zmp0 = zmp0 + zmp_offset
         centre0 = sa[:, None] * fixed_xy[ia] + sb[:, None] * fixed_xy[ib]
         # one row per (sample, normal): normal, bound (float arithmetic: 16 samples x 2-4 rows per tick)
         k_rows, normal_rows, bound_rows = [], [], []

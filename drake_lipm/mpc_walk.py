@@ -55,6 +55,9 @@ class MpcWalk:
         self.footholds = np.array([[f.x_m, f.y_m] for f in footsteps], dtype=float)
         self.n_feet = len(footsteps)
         self.solves = 0
+        self.frozen = set()
+        """Indices of footholds kept fixed even if not yet landed (a swing too far along to retarget)."""
+        self.adapt_closing_step = True
         nominal_xy = self.footholds.copy()
         # nominal displacement of each foot from the one before it, in that foot's frame
         self._steps = [(0.0, 0.0)]
@@ -84,31 +87,21 @@ class MpcWalk:
         return self.timing.initial_stand_s + (j - 1) * self.timing.period_s
 
     def support_at(self, t: float) -> SupportSample:
-        """The support at time t, in foot indices of the whole walk."""
-        tm = self.timing
-        last = self.n_feet - 1
-        t0 = tm.initial_stand_s
-        if t < t0:  # both feet; the ZMP moves onto foot 1 during the last double-support time
-            s = 0.5 + 0.5 * min(1.0, max(0.0, (t - (t0 - tm.double_support_s)) / tm.double_support_s))
-            return SupportSample(0, 1, s)
-        k = int((t - t0) // tm.period_s)
-        j = 1 + k
-        if j >= last:  # final stand: the ZMP between the last two feet
-            return SupportSample(last - 1, last, 0.5)
-        phase = t - self.liftoff_s(j)
-        if phase < tm.single_support_s:
-            return SupportSample(j, j, 0.0)
-        s = (phase - tm.single_support_s) / tm.double_support_s
-        if j + 1 == last:  # the closing step's double support goes only halfway
-            return SupportSample(j, last, 0.5 * min(1.0, s))
-        return SupportSample(j, j + 1, min(1.0, s))
+        """The support at time t, in foot indices of the whole walk (see :meth:`supports`)."""
+        a, b, s = self.supports(np.array([t]))
+        return SupportSample(int(a[0]), int(b[0]), float(s[0]))
 
     def supports(self, times: np.ndarray):
-        """(a, b, s) arrays of :meth:`support_at` for many times at once."""
+        """(a, b, s) arrays: the support at each time, foot a to foot b a fraction s of the way.
+
+        Initial stand: both feet, the ZMP between them, moving onto foot 1 during the last double-support
+        time; single support j: (j, j, 0); the double support after it: (j, j + 1, 0 -> 1), only
+        halfway for the closing step; the final stand: halfway between the last two feet.
+        """
         tm = self.timing
         last = self.n_feet - 1
         t0 = tm.initial_stand_s
-        times = np.asarray(times, dtype=float)
+        times = np.asarray(times, dtype=float) + 1e-9  # a sample on a phase boundary belongs to the next phase
         k = np.floor((times - t0) / tm.period_s).astype(int)
         j = 1 + k
         phase = times - t0 - k * tm.period_s
@@ -145,7 +138,8 @@ class MpcWalk:
         feet = []
         for i in range(first, last + 1):
             f = self.nominal[i]
-            free = self.adapt and i > landed and i > first
+            free = self.adapt and i > landed and i > first and i not in self.frozen
+            free = free and (self.adapt_closing_step or i < self.n_feet - 1)
             x, y = self.footholds[i]
             feet.append(MpcFoot(f.side, float(x), float(y), f.yaw_rad, free, (f.x_m, f.y_m), self._steps[i]))
         support = (a[1:] - first, b[1:] - first, s[1:])
@@ -156,10 +150,13 @@ class MpcWalk:
             velocity = np.array([self.velocity_command(tk) for tk in times[1:]])
         return feet, support, velocity, first
 
-    def plan(self, t: float, state: np.ndarray):
-        """Solve the MPC at time t from the CoM ``state`` (3, 2); store and return (solution, feet, first)."""
+    def plan(self, t: float, state: np.ndarray, zmp_offset=None):
+        """Solve the MPC at time t from the CoM ``state`` (3, 2); store and return (solution, feet, first).
+
+        ``zmp_offset`` (N, 2): see :meth:`drake_lipm.mpc.LipmMpc.build`.
+        """
         feet, support, velocity, first = self.horizon(t)
-        qp = self.mpc.build(state, feet, support, velocity)
+        qp = self.mpc.build(state, feet, support, velocity, zmp_offset)
         u = self.mpc.solve(qp, self.solver)
         solution = self.mpc.solution(qp, u, state)
         k = 0

@@ -193,6 +193,11 @@ class PlacementPlanner(LeafSystem):
         left = table[:, s["left_stance"].start] > 0.5
         right = table[:, s["right_stance"].start] > 0.5
         table[:, s["phase"].start] = np.where(left & right, 0, np.where(left, 1, 2))
+        # the planned ZMP's place on the line between the sole centres: the left foot's share of the load
+        pl, pr = pat.feet["left"]["pos"][:, :2], pat.feet["right"]["pos"][:, :2]
+        d = pl - pr
+        share = np.einsum("ij,ij->i", pat.zmp_ref - pr, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-12)
+        table[:, s["left_load_share"].start] = np.clip(share, 0.0, 1.0)
         self._table = table
 
     def _reference_at(self, k: int, override: dict) -> np.ndarray:
@@ -253,7 +258,12 @@ class PlacementPlanner(LeafSystem):
                 elif planned_stance:
                     late = t - (start + self.gait.single_support_s)
                     override[side] = ("late", max(0.0, late))
-        discrete_state.get_mutable_vector(0).SetFromVector(self._reference_at(k, override))
+        out = self._finish_references(t, k, self._reference_at(k, override))
+        discrete_state.get_mutable_vector(0).SetFromVector(out)
+
+    def _finish_references(self, t: float, k: int, out: np.ndarray) -> np.ndarray:
+        """A hook for a planner that makes its CoM and ZMP references differently (the MPC)."""
+        return out
 
     def _lift_off(self, t: float, k: int, x: np.ndarray) -> None:
         """Start of single support j: swing from the real foot pose, correct the foothold by eq. 42."""

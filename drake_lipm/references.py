@@ -4,6 +4,9 @@ All quantities in the world frame, SI units. Per foot: ``stance`` (1 when the fo
 after touchdown detection), sole-centre position, velocity, acceleration, yaw, yaw rate, yaw
 acceleration. ``zmp`` is the multibody ZMP the controller should produce; ``momentum`` and
 ``momentum_rate`` the planned angular momentum of the legs about the CoM (N m s, N m).
+``left_load_share`` is the share of the weight the plan puts on the left foot in double support
+(0..1; the right foot carries the rest): the controller scales each foot's friction and caps the
+unloading foot's normal force with it.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ _FIELDS = [
     ("momentum_rate", 3),
     ("base_yaw", 3),
     ("phase", 1),
+    ("left_load_share", 1),
 ]
 _FOOT_FIELDS = [("stance", 1), ("pos", 3), ("vel", 3), ("acc", 3), ("yaw", 3)]
 

@@ -50,9 +50,12 @@ def _make_controller(robot: RobotDescription, config: RunConfig):
     """A builder callback adding planner and controller, wired state -> planner -> controller -> torque."""
 
     def make(builder, plant, model):
-        from drake_lipm.planner_system import PlacementPlanner
+        if config.planner.kind == "mpc":
+            from drake_lipm.mpc_planner import MpcPlanner as Planner
+        else:
+            from drake_lipm.planner_system import PlacementPlanner as Planner
 
-        planner = builder.AddSystem(PlacementPlanner(robot, config))
+        planner = builder.AddSystem(Planner(robot, config))
         planner.set_name("planner")
         builder.Connect(plant.get_state_output_port(model), planner.get_state_input_port())
         if config.controller.kind == "pd":

@@ -113,3 +113,17 @@ def test_walking_summary_reports_speed_and_touchdowns_from_contact(tmp_path):
         foot = "lf_" if row["foot"] == "left" else "rf_"
         assert ts[foot + "contact"][i] == 1 and ts[foot + "contact"][i - 2] == 0
     assert math.isfinite(s["tick_us_median"]) and s["qp_solve_us_median"] > 0
+
+
+def test_the_mpc_planner_walks_forward_and_reports_its_solves(tmp_path):
+    result, ts, steps = _walk(tmp_path, "forward", ["gait.steps=4", "planner.kind=mpc"])
+    s = result.summary
+    assert s["status"] == "ok" and s["steps_completed"] == 5 and s["qp_failures"] == 0
+    assert max(float(r["slip_m"]) for r in steps) <= 2e-3
+    assert s["max_friction_ratio"] <= 1.0
+    assert np.nanmax(np.abs(ts["com_z_m"] - 0.542)) < 0.03
+    assert s["final_com_xy_m"][0] == pytest.approx(0.8, abs=0.05)
+    planner = result.planner
+    assert len(planner.solve_us) >= 40  # 10 Hz over the walk, plus every lift-off and touchdown
+    # the CoM reference is the MPC's: the logged reference follows its plan, not the closed-form pattern
+    assert np.nanmax(np.abs(ts["com_ref_x_m"] - planner.pattern.com[: len(ts["t_s"]), 0])) > 1e-3
