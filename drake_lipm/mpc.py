@@ -172,6 +172,9 @@ class LipmMpc:
         ratio = settings.com_height_m / GRAVITY
         self._s["zmp"] = self._s["pos"] - ratio * self._s["acc"]
         self._u["zmp"] = self._u["pos"] - ratio * self._u["acc"]
+        names = ("pos", "vel", "acc", "zmp")
+        self._s_all = np.vstack([self._s[k] for k in names])  # (4 n, 3): every prediction at once
+        self._u_all = np.vstack([self._u[k] for k in names])
         half = np.array(
             [settings.sole_length_m / 2 - settings.zmp_margin_m, settings.sole_width_m / 2 - settings.zmp_margin_m]
         )
@@ -316,11 +319,9 @@ class LipmMpc:
         """Predicted trajectories of a solver's ``u``."""
         n, m = self.settings.horizon, qp.n_free
         jerk = np.column_stack([u[:n], u[n : 2 * n]])
-        out = {}
-        for name in ("pos", "vel", "acc", "zmp"):
-            out[name] = np.column_stack([self._s[name] @ state[:, ax] + self._u[name] @ jerk[:, ax] for ax in range(2)])
+        pred = self._s_all @ state + self._u_all @ jerk  # (4 n, 2)
         footholds = np.column_stack([u[2 * n : 2 * n + m], u[2 * n + m :]])
-        return MpcSolution(jerk, out["pos"], out["vel"], out["acc"], out["zmp"], footholds, u)
+        return MpcSolution(jerk, pred[:n], pred[n : 2 * n], pred[2 * n : 3 * n], pred[3 * n :], footholds, u)
 
     def solve(self, qp: MpcQp, solver: str = "daqp"):
         """U for ``qp``; raise :class:`MpcInfeasible` when the solver finds none or breaks a constraint."""

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 
 import numpy as np
 
@@ -55,6 +56,9 @@ class MpcWalk:
         self.footholds = np.array([[f.x_m, f.y_m] for f in footsteps], dtype=float)
         self.n_feet = len(footsteps)
         self.solves = 0
+        self.last_qp = None
+        self.timings_us = []
+        """(tick, solve) wall times of every :meth:`plan`, us: the tick is horizon + assembly + solve."""
         self.frozen = set()
         """Indices of footholds kept fixed even if not yet landed (a swing too far along to retarget)."""
         self.adapt_closing_step = True
@@ -155,9 +159,12 @@ class MpcWalk:
 
         ``zmp_offset`` (N, 2): see :meth:`drake_lipm.mpc.LipmMpc.build`.
         """
+        start = time.perf_counter()
         feet, support, velocity, first = self.horizon(t)
         qp = self.mpc.build(state, feet, support, velocity, zmp_offset)
+        solve_start = time.perf_counter()
         u = self.mpc.solve(qp, self.solver)
+        solve_end = time.perf_counter()
         solution = self.mpc.solution(qp, u, state)
         k = 0
         for i, foot in enumerate(feet):
@@ -166,6 +173,7 @@ class MpcWalk:
                 k += 1
         self.solves += 1
         self.last_qp = qp
+        self.timings_us.append(((time.perf_counter() - start) * 1e6, (solve_end - solve_start) * 1e6))
         return solution, feet, first
 
 

@@ -9,7 +9,7 @@ the controller's own cost. The same ticks measured inside the simulation loop ar
 ``wbc_tick_in_sim_us_median`` and ``wbc_qp_solve_in_sim_us_median``; they are about 1.7 times
 larger on this machine, because the plant's step between two ticks evicts the controller's code and
 data from the caches (README, performance). The QP size is read in double support. The MPC figures
-are null until the MPC exists (issue 4).
+come from :func:`measure_mpc`.
 """
 
 from __future__ import annotations
@@ -42,6 +42,39 @@ def replay_ticks(robot_name: str, config, inputs: list) -> tuple:
     return np.array(ticks), np.array(solves)
 
 
+def measure_mpc(steps: int = 10) -> dict:
+    """The LIPM MPC's update (horizon + assembly + solve) and solve, medians over a closed-loop walk.
+
+    The walk is the humanoid's forward gait on the ideal LIPM (:func:`drake_lipm.mpc_walk.simulate_ideal_lipm`),
+    footstep adaptation on, 1.6 s horizon (16 x 0.1 s), with a 20 N s push at mid single support so
+    that the footholds move.
+    """
+    from drake_lipm.footsteps import GaitParameters, closing_footstep, plan_footsteps
+    from drake_lipm.mpc import LipmMpc, MpcSettings
+    from drake_lipm.mpc_walk import MpcWalk, WalkTiming, simulate_ideal_lipm
+    from drake_lipm.robot import load_robot
+
+    robot = load_robot("kajita_humanoid")
+    zc = robot.nominal_com_height_m
+    gait = GaitParameters(steps, 0.2, robot.nominal_step_width_m, 0.0, 0.4, 0.1, zc)
+    footsteps = closing_footstep(plan_footsteps(gait, (0.0, 0.0, 0.0), 1.0).footsteps, gait.step_width_m, 0.5, 0.4)
+    settings = MpcSettings(com_height_m=zc, sole_length_m=robot.sole_length_m, sole_width_m=robot.sole_width_m)
+    walk = MpcWalk(LipmMpc(settings), footsteps, WalkTiming(0.4, 0.1, 1.0, 1.0), adapt=True)
+    for _ in range(2):  # the first pass warms the caches
+        walk.timings_us.clear()
+        walk.footholds[:] = [[f.x_m, f.y_m] for f in footsteps]
+        simulate_ideal_lipm(walk, (0.0, 0.0), push=(np.array([100.0, 0.0]), 2.2, 0.2))
+    ticks = np.array([t for t, _ in walk.timings_us])
+    solves = np.array([s for _, s in walk.timings_us])
+    return {
+        "mpc_solve_us_median": float(np.median(solves)),
+        "mpc_tick_us_median": float(np.median(ticks)),
+        "mpc_n_var": int(walk.last_qp.n_var) if walk.last_qp is not None else None,
+        "mpc_updates": int(len(ticks)),
+        "mpc_solver": walk.solver,
+    }
+
+
 def measure(steps: int = 10) -> dict:
     """Walk the humanoid ``steps`` steps forward and return the figures of outputs.md."""
     from sims.run import run_scenario
@@ -56,14 +89,15 @@ def measure(steps: int = 10) -> dict:
     config = resolve_config(load_scenario("forward"), "kajita_humanoid", overrides)
     ticks, solves = replay_ticks("kajita_humanoid", config, result.controller.input_log)
     problem = result.controller.last_problem
+    mpc = measure_mpc(steps)
     return {
+        "mpc_solve_us_median": mpc.pop("mpc_solve_us_median"),
+        "mpc_tick_us_median": mpc.pop("mpc_tick_us_median"),
         "wbc_qp_solve_us_median": float(np.median(solves)),
         "wbc_tick_us_median": float(np.median(ticks)),
         "wbc_tick_us_p90": float(np.percentile(ticks, 90)),
         "wbc_qp_solve_in_sim_us_median": s["qp_solve_us_median"],
         "wbc_tick_in_sim_us_median": s["tick_us_median"],
-        "mpc_solve_us_median": None,
-        "mpc_tick_us_median": None,
         "realtime_factor": s["realtime_factor"],
         "realtime_scenario": f"forward (kajita_humanoid, {steps} steps, 1 kHz whole-body QP)",
         "ticks_replayed": int(len(ticks)),
@@ -73,6 +107,7 @@ def measure(steps: int = 10) -> dict:
         "n_in": int(problem.g.shape[0]),
         "solver": s["config"]["controller"]["solver"],
         "qp_failures": s["qp_failures"],
+        **mpc,
     }
 
 
