@@ -51,7 +51,7 @@ class PlannerConfig:
     kind: str = "placement"
     """``placement`` (the papers' foot-placement law, closed-form LIPM phases) or ``mpc``."""
     solver: str = "daqp"
-    """The MPC's dense QP backend (``daqp`` or ``quadprog``; a persistent sparse OSQP form is not built yet)."""
+    """The MPC's QP backend: ``daqp`` or ``quadprog`` (condensed, dense) or ``osqp`` (lifted, sparse, persistent)."""
     placement_weight_position: float = 1.0
     """Weight a of the error norm N (Kajita 2001 eq. 42), 1/m^2."""
     placement_weight_velocity: float = 1.0
@@ -180,7 +180,7 @@ class RunConfig:
 CHOICES = {
     "gait.exchange": ("timed", "energy"),
     "planner.kind": ("placement", "mpc"),
-    "planner.solver": ("daqp", "quadprog"),
+    "planner.solver": ("daqp", "quadprog", "osqp"),
     "controller.kind": ("wbc", "pd"),
     "controller.solver": ("daqp", "proxqp", "quadprog", "osqp"),
     "sim.contact_approximation": ("lagged", "sap", "similar", "tamsi"),

@@ -38,6 +38,12 @@ import numpy as np
 from drake_lipm.errors import DrakeLipmError
 
 GRAVITY = 9.81
+NO_BOUND = 1e30
+LIFTED_FOOT_SLOTS = 4
+CONSTRAINT_TOLERANCE = {"daqp": 1e-6, "quadprog": 1e-6, "osqp": 1e-4}
+"""Largest constraint violation a solver's answer may have (m for the ZMP and box rows): the dense
+solvers are exact to about 1e-12; OSQP's first-order iterations stop at eps 1e-6 (its polished
+answers reach 1e-9, unpolished ones stay within 1e-4 = 0.1 mm)."""
 
 
 class MpcInfeasible(DrakeLipmError):
@@ -112,6 +118,21 @@ class MpcQp:
     h: np.ndarray
     lower: np.ndarray
     n_free: int
+    n_states: int = 0
+    """Leading variables that are states (the lifted, sparse form; 0 when condensed)."""
+    foot_slots: int | None = None
+    """Foothold variables per axis (>= n_free in the lifted form, whose unused slots are pinned at 0)."""
+
+    input_scale: float = 1.0
+    """The lifted form's inputs are jerk x sample time (acceleration steps, better scaled for OSQP)."""
+
+    def condensed_u(self, z: np.ndarray) -> np.ndarray:
+        """The [jerks, footholds] part of a solution (jerks in m/s^3 in both forms)."""
+        u = np.array(z[self.n_states :], dtype=float)
+        if self.n_states:
+            n_jerk = self.n_states // 3
+            u[:n_jerk] /= self.input_scale
+        return u
 
     def violation(self, u: np.ndarray) -> float:
         """Largest constraint violation at u (0 when feasible)."""
@@ -181,6 +202,8 @@ class LipmMpc:
         if np.any(half <= 0):
             raise ValueError("the ZMP margin leaves no sole")
         self._half = half
+        self._osqp = None
+        self._lifted_masks = None
         w = max(1, min(settings.velocity_window, n))
         self._average = np.zeros((n, n))
         for k in range(n):
@@ -188,7 +211,9 @@ class LipmMpc:
             self._average[k, k0 : k0 + w] = 1.0 / w
 
     # ---------------------------------------------------------------- assembly
-    def build(self, state: np.ndarray, feet: list, support, velocity: np.ndarray, zmp_offset=None) -> MpcQp:
+    def build(
+        self, state: np.ndarray, feet: list, support, velocity: np.ndarray, zmp_offset=None, lifted: bool = False
+    ) -> MpcQp:
         """The QP for the CoM ``state`` (3, 2), footholds ``feet``, per-sample ``support`` and ``velocity`` (N, 2).
 
         ``support`` is a list of :class:`SupportSample` or a tuple of arrays (a, b, s). ``zmp_offset``
@@ -199,6 +224,10 @@ class LipmMpc:
         The ZMP rows are two-sided: each pair of opposite normals n, -n of a sole is one row
         -h(n) <= n . (z - centre) <= h(n), so a single-support sample has 2 rows and a double-support
         sample 4 (2 when both soles have the same yaw).
+
+        ``lifted`` keeps the states as variables, u = [X (6 N: per axis, per sample c, c_dot, c_ddot),
+        jerks, footholds], with the dynamics as the first 6 N rows (lower = upper): the sparse form for
+        OSQP. Otherwise the states are eliminated (the condensed, dense form).
         """
         cfg = self.settings
         n = cfg.horizon
@@ -214,22 +243,34 @@ class LipmMpc:
         if free and free[0] == 0:
             raise ValueError("the first foothold of the horizon must be a foot on the ground")
         m = len(free)
-        n_var = 2 * n + 2 * m
+        n_x = 6 * n if lifted else 0  # state columns before the jerks
+        n_eq = 6 * n if lifted else 0
+        # the lifted form keeps fixed shapes for a persistent workspace: LIFTED_FOOT_SLOTS foothold
+        # slots (unused ones pinned at 0) and 4 ZMP rows per sample (unused ones unbounded)
+        slots = max(m, LIFTED_FOOT_SLOTS) if lifted else m
+        n_var = n_x + 2 * n + 2 * slots
+        jx, jy = n_x, n_x + n  # first jerk column of each axis
         col = np.full(len(feet), -1)
-        col[free] = 2 * n + np.arange(m)
+        col[free] = n_x + 2 * n + np.arange(m)
         fixed_xy = np.array([[0.0, 0.0] if f.free else [f.x_m, f.y_m] for f in feet])
         half = self._half
         sa = 1.0 - sb
+        ratio = cfg.com_height_m / GRAVITY
         zu = self._u["zmp"]
-        zmp0 = self._s["zmp"] @ state  # (n, 2)
+        zmp0 = np.zeros((n, 2)) if lifted else self._s["zmp"] @ state  # (n, 2)
         if zmp_offset is not None:
             zmp0 = zmp0 + zmp_offset
         centre0 = sa[:, None] * fixed_xy[ia] + sb[:, None] * fixed_xy[ib]
+
+        def state_col(axis: int, k, part: int):
+            return axis * 3 * n + 3 * np.asarray(k) + part
+
         # one row per (sample, normal): normal, bound (float arithmetic: 16 samples x 2-4 rows per tick)
         k_rows, normal_rows, bound_rows = [], [], []
         trig = [(math.cos(f.yaw_rad), math.sin(f.yaw_rad)) for f in feet]
         hx, hy = float(half[0]), float(half[1])
         for k, (fa, fb, wa, wb) in enumerate(zip(ia.tolist(), ib.tolist(), sa.tolist(), sb.tolist())):
+            before = len(k_rows)
             ca, sa_ = trig[fa]
             if fa != fb and abs(feet[fa].yaw_rad - feet[fb].yaw_rad) > 1e-9:
                 cb, sb_ = trig[fb]
@@ -243,62 +284,95 @@ class LipmMpc:
                 k_rows += [k, k]
                 normal_rows += [(ca, sa_), (-sa_, ca)]
                 bound_rows += [hx, hy]
+            if lifted:
+                pad = 4 - (len(k_rows) - before)
+                k_rows += [k] * pad
+                normal_rows += [(0.0, 0.0)] * pad
+                bound_rows += [NO_BOUND] * pad
         krow = np.array(k_rows)
         nrm = np.array(normal_rows)
         bound = np.array(bound_rows)
         n_zmp = len(krow)
-        g = np.zeros((n_zmp + 2 * m, n_var))
-        g[:n_zmp, :n] = nrm[:, 0:1] * zu[krow]
-        g[:n_zmp, n : 2 * n] = nrm[:, 1:2] * zu[krow]
-        rows = np.arange(n_zmp)
+        g = np.zeros((n_eq + n_zmp + 2 * slots, n_var))
+        upper = np.zeros(len(g))
+        lower = np.zeros(len(g))
+        if lifted:  # dynamics: X_k - A X_{k-1} - B j_k = 0, X_{-1} = the measured state
+            t = cfg.sample_s
+            a_dyn = np.array([[1.0, t, t * t / 2], [0.0, 1.0, t], [0.0, 0.0, 1.0]])
+            b_dyn = np.array([t**3 / 6, t * t / 2, t])
+            for axis, j0 in ((0, jx), (1, jy)):
+                for k in range(n):
+                    rows3 = state_col(axis, k, np.arange(3))  # the rows share the state's index
+                    g[rows3, rows3] = 1.0
+                    if k > 0:
+                        g[np.ix_(rows3, state_col(axis, k - 1, np.arange(3)))] = -a_dyn
+                    else:
+                        upper[rows3] = lower[rows3] = a_dyn @ state[:, axis]
+                    g[rows3, j0 + k] = -b_dyn / t  # the lifted form's input is the acceleration step j T
+        zr = n_eq + np.arange(n_zmp)
+        if lifted:
+            for axis in range(2):
+                g[zr, state_col(axis, krow, 0)] = nrm[:, axis]
+                g[zr, state_col(axis, krow, 2)] = -ratio * nrm[:, axis]
+        else:
+            g[zr, jx : jx + n] = nrm[:, 0:1] * zu[krow]
+            g[zr, jy : jy + n] = nrm[:, 1:2] * zu[krow]
         for foot_index, weight in ((ia, sa), (ib, sb)):
             c = col[foot_index][krow]
             w = weight[krow]
             sel = (c >= 0) & (w != 0.0)  # rows are unique here, so fancy += is exact
-            g[rows[sel], c[sel]] -= nrm[sel, 0] * w[sel]
-            g[rows[sel], c[sel] + m] -= nrm[sel, 1] * w[sel]
+            g[zr[sel], c[sel]] -= nrm[sel, 0] * w[sel]
+            g[zr[sel], c[sel] + slots] -= nrm[sel, 1] * w[sel]
         offset = np.einsum("rd,rd->r", nrm, (zmp0 - centre0)[krow])
-        upper = np.concatenate([bound - offset, np.zeros(2 * m)])
-        lower = np.concatenate([-bound - offset, np.zeros(2 * m)])
+        upper[zr] = bound - offset
+        lower[zr] = -bound - offset
         # cost rows: ZMP to the support centre, velocity, jerk, then 4 per free foothold
         w_z, w_v, w_j = math.sqrt(cfg.weight_zmp), math.sqrt(cfg.weight_velocity), math.sqrt(cfg.weight_jerk)
-        a_mat = np.zeros((6 * n + 4 * m, n_var))
-        b_vec = np.zeros(6 * n + 4 * m)
-        a_mat[:n, :n] = w_z * zu
-        a_mat[n : 2 * n, n : 2 * n] = w_z * zu
+        a_mat = np.zeros((6 * n + 4 * slots, n_var))
+        b_vec = np.zeros(6 * n + 4 * slots)
+        ks = np.arange(n)
+        for axis, j0 in ((0, jx), (1, jy)):
+            rows_z = axis * n + ks
+            if lifted:
+                a_mat[rows_z, state_col(axis, ks, 0)] = w_z
+                a_mat[rows_z, state_col(axis, ks, 2)] = -w_z * ratio
+            else:
+                a_mat[rows_z, j0 : j0 + n] = w_z * zu
         for foot_index, weight in ((ia, sa), (ib, sb)):
             c = col[foot_index]
             sel = (c >= 0) & (weight != 0.0)
             k_sel = np.flatnonzero(sel)
             a_mat[k_sel, c[sel]] -= w_z * weight[sel]
-            a_mat[n + k_sel, c[sel] + m] -= w_z * weight[sel]
+            a_mat[n + k_sel, c[sel] + slots] -= w_z * weight[sel]
         b_vec[:n] = w_z * (centre0[:, 0] - zmp0[:, 0])
         b_vec[n : 2 * n] = w_z * (centre0[:, 1] - zmp0[:, 1])
         # velocity: the moving average over velocity_window samples (rows past the end repeat the last window)
         avg = self._average
-        vel0 = avg @ (self._s["vel"] @ state)
-        uv = avg @ self._u["vel"]
+        vel0 = np.zeros((n, 2)) if lifted else avg @ (self._s["vel"] @ state)
         v_cmd = avg @ velocity
-        a_mat[2 * n : 3 * n, :n] = w_v * uv
-        a_mat[3 * n : 4 * n, n : 2 * n] = w_v * uv
-        b_vec[2 * n : 3 * n] = w_v * (v_cmd[:, 0] - vel0[:, 0])
-        b_vec[3 * n : 4 * n] = w_v * (v_cmd[:, 1] - vel0[:, 1])
-        a_mat[4 * n + np.arange(2 * n), np.arange(2 * n)] = w_j
+        for axis, j0 in ((0, jx), (1, jy)):
+            rows_v = 2 * n + axis * n + ks
+            if lifted:
+                a_mat[np.ix_(rows_v, state_col(axis, ks, 1))] = w_v * avg
+            else:
+                a_mat[rows_v, j0 : j0 + n] = w_v * (avg @ self._u["vel"])
+            b_vec[rows_v] = w_v * (v_cmd[:, axis] - vel0[:, axis])
+        a_mat[4 * n + np.arange(2 * n), jx + np.arange(2 * n)] = w_j / cfg.sample_s if lifted else w_j
         # free footholds: box in the previous foot's frame, nominal displacement, nominal place
         w_s, w_l, w_a = math.sqrt(cfg.weight_step), math.sqrt(cfg.weight_step_lateral), math.sqrt(cfg.weight_anchor)
         r0 = 6 * n
         for k, i in enumerate(free):
             fwd, lat = _rot(feet[i - 1].yaw_rad).T  # the previous foot's x and y axes in the world
             d_coef = np.zeros((2, n_var))  # p_i - p_prev
-            d_coef[0, col[i]], d_coef[1, col[i] + m] = 1.0, 1.0
+            d_coef[0, col[i]], d_coef[1, col[i] + slots] = 1.0, 1.0
             if col[i - 1] >= 0:
-                d_coef[0, col[i - 1]], d_coef[1, col[i - 1] + m] = -1.0, -1.0
+                d_coef[0, col[i - 1]], d_coef[1, col[i - 1] + slots] = -1.0, -1.0
             d0 = -fixed_xy[i - 1]
             f_coef, l_coef = fwd @ d_coef, lat @ d_coef
             f0, l0 = float(fwd @ d0), float(lat @ d0)
             sigma = 1.0 if feet[i].side == "left" else -1.0
             step_x, step_y = feet[i].step_xy
-            row = n_zmp + 2 * k
+            row = n_eq + n_zmp + 2 * k
             g[row], g[row + 1] = f_coef, sigma * l_coef
             lower[row], upper[row] = step_x - cfg.step_box_m - f0, step_x + cfg.step_box_m - f0
             lower[row + 1], upper[row + 1] = cfg.lateral_min_m - sigma * l0, cfg.lateral_max_m - sigma * l0
@@ -307,39 +381,148 @@ class LipmMpc:
             b_vec[r0 + 4 * k] = w_s * (step_x - f0)
             b_vec[r0 + 4 * k + 1] = w_l * (step_y - l0)
             a_mat[r0 + 4 * k + 2, col[i]] = w_a
-            a_mat[r0 + 4 * k + 3, col[i] + m] = w_a
+            a_mat[r0 + 4 * k + 3, col[i] + slots] = w_a
             b_vec[r0 + 4 * k + 2] = w_a * feet[i].nominal_xy[0]
             b_vec[r0 + 4 * k + 3] = w_a * feet[i].nominal_xy[1]
+        for k in range(m, slots):  # unused slots of the lifted form: pinned at 0
+            row = n_eq + n_zmp + 2 * k
+            g[row, n_x + 2 * n + k], g[row + 1, n_x + 2 * n + slots + k] = 1.0, 1.0
         p = 2.0 * a_mat.T @ a_mat
         p[np.diag_indices(n_var)] += 1e-9
         q = -2.0 * a_mat.T @ b_vec
-        return MpcQp(p, q, g, upper, lower, m)
+        return MpcQp(p, q, g, upper, lower, m, n_eq, slots, cfg.sample_s if lifted else 1.0)
 
     def solution(self, qp: MpcQp, u: np.ndarray, state: np.ndarray) -> MpcSolution:
-        """Predicted trajectories of a solver's ``u``."""
+        """Predicted trajectories of a solver's ``u`` (either form)."""
+        u = qp.condensed_u(u)
         n, m = self.settings.horizon, qp.n_free
+        slots = qp.foot_slots if qp.foot_slots is not None else m
         jerk = np.column_stack([u[:n], u[n : 2 * n]])
         pred = self._s_all @ state + self._u_all @ jerk  # (4 n, 2)
-        footholds = np.column_stack([u[2 * n : 2 * n + m], u[2 * n + m :]])
+        footholds = np.column_stack([u[2 * n : 2 * n + m], u[2 * n + slots : 2 * n + slots + m]])
         return MpcSolution(jerk, pred[:n], pred[n : 2 * n], pred[2 * n : 3 * n], pred[3 * n :], footholds, u)
 
     def solve(self, qp: MpcQp, solver: str = "daqp"):
-        """U for ``qp``; raise :class:`MpcInfeasible` when the solver finds none or breaks a constraint."""
-        if solver == "daqp":
+        """U for ``qp``; raise :class:`MpcInfeasible` when the solver finds none or breaks a constraint.
+
+        ``osqp`` expects the lifted form (``build(..., lifted=True)``) and keeps one persistent,
+        warm-started workspace (:class:`OsqpWorkspace`); ``daqp`` and ``quadprog`` solve either form densely.
+        """
+        if solver == "osqp":
+            if self._osqp is None:
+                self._osqp = OsqpWorkspace(*self.lifted_pattern())
+            u, ok = self._osqp.solve(qp)
+        elif solver == "daqp":
             import daqp
 
-            u, _, flag, _ = daqp.solve(qp.p, qp.q, qp.g, qp.h, qp.lower, np.zeros(len(qp.h), dtype=np.intc))
+            u, _, flag, _ = daqp.solve(qp.p, qp.q, qp.g, qp.h, qp.lower, self._sense(qp))
             ok = flag > 0
         else:
             import qpsolvers
 
+            eq = slice(0, qp.n_states)
+            rows = slice(qp.n_states, None)
             u = qpsolvers.solve_qp(
-                qp.p, qp.q, np.vstack([qp.g, -qp.g]), np.concatenate([qp.h, -qp.lower]), solver=solver
+                qp.p,
+                qp.q,
+                np.vstack([qp.g[rows], -qp.g[rows]]),
+                np.concatenate([qp.h[rows], -qp.lower[rows]]),
+                qp.g[eq] if qp.n_states else None,
+                qp.h[eq] if qp.n_states else None,
+                solver=solver,
             )
             ok = u is not None
         if not ok or not np.all(np.isfinite(u)):
             raise MpcInfeasible(f"LIPM MPC: {solver} found no solution")
         violation = qp.violation(u)
-        if violation > 1e-6:
+        if violation > CONSTRAINT_TOLERANCE.get(solver, 1e-6):
             raise MpcInfeasible(f"LIPM MPC: {solver} returned a point violating a constraint by {violation:.2e}")
         return u
+
+    def lifted_pattern(self):
+        """(upper-triangular P mask, constraint mask) of every lifted problem: its structural nonzeros."""
+        if self._lifted_masks is not None:
+            return self._lifted_masks
+        n, slots = self.settings.horizon, LIFTED_FOOT_SLOTS
+        n_x, n_var = 6 * n, 8 * n + 2 * slots
+        feet = np.arange(n_x + 2 * n, n_var)
+        mask_a = np.zeros((n_x + 4 * n + 2 * slots, n_var), dtype=bool)
+        cost = np.zeros((6 * n + 4 * slots, n_var), dtype=bool)
+        for axis in range(2):
+            for k in range(n):
+                base = axis * 3 * n + 3 * k
+                rows3 = base + np.arange(3)
+                mask_a[np.ix_(rows3, rows3)] = True
+                if k > 0:
+                    mask_a[np.ix_(rows3, rows3 - 3)] = True
+                mask_a[rows3, n_x + axis * n + k] = True
+                cost[axis * n + k, [base, base + 2]] = True  # ZMP rows
+                cost[2 * n + axis * n + k, axis * 3 * n + 3 * np.arange(n) + 1] = True  # averaged velocity
+            cost[axis * n : (axis + 1) * n, feet] = True
+        for k in range(n):
+            rows = n_x + 4 * k + np.arange(4)
+            for axis in range(2):
+                mask_a[np.ix_(rows, axis * 3 * n + 3 * k + np.array([0, 2]))] = True
+            mask_a[np.ix_(rows, feet)] = True
+        mask_a[n_x + 4 * n :, feet] = True
+        cost[4 * n + np.arange(2 * n), n_x + np.arange(2 * n)] = True
+        cost[6 * n :, feet] = True
+        structural = (cost.astype(float).T @ cost.astype(float)) > 0
+        mask_p = np.triu(structural | np.eye(n_var, dtype=bool))
+        self._lifted_masks = (mask_p, mask_a)
+        return self._lifted_masks
+
+    @staticmethod
+    def _sense(qp: MpcQp) -> np.ndarray:
+        sense = np.zeros(len(qp.h), dtype=np.intc)
+        sense[: qp.n_states] = 5  # equality rows (daqp)
+        return sense
+
+
+class OsqpWorkspace:
+    """One persistent OSQP workspace for the lifted MPC.
+
+    It is set up once with the structural sparsity pattern (:meth:`LipmMpc.lifted_pattern`), then
+    only updated and warm-started from the last solution.
+    """
+
+    def __init__(self, mask_p: np.ndarray, mask_a: np.ndarray, eps: float = 1e-6, max_iter: int = 20000):
+        self._eps, self._max_iter = eps, max_iter
+        self._p_index = np.nonzero(mask_p.T)[::-1]  # (rows, cols) in column-major order: CSC data order
+        self._a_index = np.nonzero(mask_a.T)[::-1]
+        self._shapes = (mask_p.shape, mask_a.shape)
+        self._solver = None
+        self.setups = 0
+
+    def solve(self, qp: MpcQp):
+        """(u, solved) for the lifted ``qp``; raises ValueError if ``qp`` has a nonzero off the pattern."""
+        px, ax = qp.p[self._p_index], qp.g[self._a_index]
+        if qp.g.shape != self._shapes[1] or np.count_nonzero(qp.g) != np.count_nonzero(ax):
+            raise ValueError("the lifted MPC problem does not fit the workspace's sparsity pattern")
+        if self._solver is None:
+            import osqp
+            from scipy import sparse
+
+            self._solver = osqp.OSQP()
+            self._solver.setup(
+                sparse.csc_matrix((px, self._p_index), shape=self._shapes[0]),
+                qp.q,
+                sparse.csc_matrix((ax, self._a_index), shape=self._shapes[1]),
+                qp.lower,
+                qp.h,
+                eps_abs=self._eps,
+                eps_rel=self._eps,
+                max_iter=self._max_iter,
+                eps_prim_inf=1e-9,  # at the default 1e-5 it called a pushed turning walk infeasible
+                eps_dual_inf=1e-9,
+                polishing=True,
+                warm_starting=True,
+                verbose=False,
+            )
+            self.setups += 1
+        else:
+            self._solver.update(Px=px, q=qp.q, Ax=ax, l=qp.lower, u=qp.h)
+        result = self._solver.solve(raise_error=False)
+        status = str(result.info.status).lower()
+        self.last_status = status
+        return np.array(result.x), "solved" in status and "inaccurate" not in status

@@ -33,7 +33,7 @@ import numpy as np
 
 from drake_lipm import references as refs
 from drake_lipm.config import RunConfig
-from drake_lipm.mpc import GRAVITY, LipmMpc, MpcSettings, step_state
+from drake_lipm.mpc import GRAVITY, LipmMpc, MpcInfeasible, MpcSettings, step_state
 from drake_lipm.mpc_walk import MpcWalk, WalkTiming
 from drake_lipm.pattern import SIDES, moved_footstep
 from drake_lipm.planner_system import PlacementPlanner
@@ -43,6 +43,7 @@ from drake_lipm.swing import quintic_blend
 MOVE_TOLERANCE_M = 0.002
 FREEZE_FRACTION = 0.6
 DCM_DEADBAND_M = 0.02
+MAX_FAILED_SOLVES = 2
 
 
 class MpcPlanner(PlacementPlanner):
@@ -64,6 +65,10 @@ class MpcPlanner(PlacementPlanner):
         self._events_seen = 0
         self.solve_us = []
         """Wall time of every MPC update (assembly + solve), us."""
+        self.mpc_failures = 0
+        """MPC solves that failed (the previous plan was kept)."""
+        self.failed_reason = ""
+        self._consecutive_failures = 0
         self.dcm_error_m = 0.0
         """The measured divergent component of motion's distance from the plan at the last solve."""
 
@@ -85,7 +90,7 @@ class MpcPlanner(PlacementPlanner):
 
     def _planned(self, t: float) -> np.ndarray:
         t0, state, jerk = self._plan
-        return step_state(state, jerk, min(t - t0, self.walk.mpc.settings.sample_s))
+        return step_state(state, jerk, t - t0)
 
     def _sync_landed(self, t: float) -> None:
         """Footholds on the ground (and the closing step) are where the pattern has them."""
@@ -112,7 +117,18 @@ class MpcPlanner(PlacementPlanner):
         idx = [pat.index(t + dt * (k + 1)) for k in range(n)]
         offset = pat.zmp_ref[idx] - pat.zmp_lipm[idx]  # the momentum shift of the multibody ZMP
         state = self._measured_state(t)
-        solution, _, _ = self.walk.plan(t, state, offset)
+        try:
+            solution, _, _ = self.walk.plan(t, state, offset)
+        except MpcInfeasible as err:
+            # keep following the previous plan (constant jerk) and count; past the limit the run fails
+            self.mpc_failures += 1
+            self._consecutive_failures += 1
+            if self._consecutive_failures > MAX_FAILED_SOLVES and not self.failed_reason:
+                self.failed_reason = f"{self._consecutive_failures} consecutive MPC failures at t = {t:.3f} s: {err}"
+            if self._plan is None:
+                raise
+            return
+        self._consecutive_failures = 0
         self._plan = (t, state, solution.jerk[0])
         self._move_footholds(t)
         self.solve_us.append((time.perf_counter() - start) * 1e6)

@@ -161,7 +161,7 @@ class MpcWalk:
         """
         start = time.perf_counter()
         feet, support, velocity, first = self.horizon(t)
-        qp = self.mpc.build(state, feet, support, velocity, zmp_offset)
+        qp = self.mpc.build(state, feet, support, velocity, zmp_offset, lifted=self.solver == "osqp")
         solve_start = time.perf_counter()
         u = self.mpc.solve(qp, self.solver)
         solve_end = time.perf_counter()

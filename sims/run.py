@@ -110,7 +110,11 @@ def _simulate(sim, duration_s: float, config: RunConfig, quiet: bool, label: str
     next_progress = config.sim.progress_interval_s
     wall_start = time.perf_counter()
     t = 0.0
-    while t < duration_s - 1e-12 and not sim.logger.fall_reason and not getattr(sim.controller, "failed_reason", ""):
+
+    def failed():
+        return getattr(sim.controller, "failed_reason", "") or getattr(sim.planner, "failed_reason", "")
+
+    while t < duration_s - 1e-12 and not sim.logger.fall_reason and not failed():
         t = min(duration_s, t + chunk)
         simulator.AdvanceTo(t)
         if not quiet and t + 1e-12 >= next_progress:
@@ -219,7 +223,7 @@ def run_scenario(
         sim.controller.input_log = []
     wall, sim_time = _simulate(sim, duration, config, quiet, f"{scenario_name} {robot_name}")
     logger = sim.logger
-    failed = getattr(sim.controller, "failed_reason", "")
+    failed = getattr(sim.controller, "failed_reason", "") or getattr(sim.planner, "failed_reason", "")
     footsteps = sim.planner.footsteps
     steps = make_step_rows(TIMESERIES_COLUMNS, logger.rows, footsteps)
     steps_planned = sim.planner.steps_planned
@@ -246,6 +250,9 @@ def run_scenario(
         steps_planned,
         steps_completed,
     )
+    if hasattr(sim.planner, "mpc_failures"):  # the MPC planner's own figures
+        summary["mpc_failures"] = sim.planner.mpc_failures
+        summary["mpc_update_us_median"] = sim.planner.mpc_solve_us_median
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f".{out_dir.name}.tmp-"))
     try:

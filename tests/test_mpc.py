@@ -138,3 +138,31 @@ def test_quadprog_agrees_with_daqp():
     u_daqp = walk.mpc.solve(qp, "daqp")
     u_quadprog = walk.mpc.solve(qp, "quadprog")
     assert np.allclose(u_daqp, u_quadprog, atol=1e-5 * max(1.0, np.abs(u_daqp).max()))
+
+
+def test_the_lifted_sparse_form_has_the_condensed_optimum_and_fits_its_pattern():
+    walk = _walk(adapt=True, turn=math.pi / 10)
+    rng = np.random.default_rng(1)
+    mask_p, mask_a = walk.mpc.lifted_pattern()
+    for t in np.arange(0.0, walk.duration_s, 0.3):
+        feet, support, velocity, _ = walk.horizon(t)
+        state = rng.normal(0.0, [[0.05, 0.03], [0.2, 0.1], [0.5, 0.5]])
+        condensed = walk.mpc.build(state, feet, support, velocity)
+        lifted = walk.mpc.build(state, feet, support, velocity, lifted=True)
+        assert lifted.g.shape == mask_a.shape
+        assert not np.any((lifted.g != 0) & ~mask_a) and not np.any(np.triu(lifted.p != 0) & ~mask_p)
+        u_c = walk.mpc.solve(condensed, "daqp")
+        u_l = walk.mpc.solve(lifted, "daqp")
+        a, b = walk.mpc.solution(condensed, u_c, state), walk.mpc.solution(lifted, u_l, state)
+        assert np.allclose(a.jerk, b.jerk, atol=1e-4) and np.allclose(a.footholds, b.footholds, atol=1e-6)
+        assert np.allclose(a.com, b.com, atol=1e-7)
+
+
+def test_the_persistent_osqp_workspace_walks_like_daqp():
+    out = {}
+    for solver in ("daqp", "osqp"):
+        walk = _walk(adapt=True, solver=solver)
+        out[solver] = simulate_ideal_lipm(walk, (0.0, 0.0), push=(np.array([100.0, 0.0]), 2.2, 0.2))["com"]
+        if solver == "osqp":
+            assert walk.mpc._osqp.setups == 1  # one setup, then updates only
+    assert np.max(np.abs(out["daqp"] - out["osqp"])) < 1e-5
