@@ -152,6 +152,28 @@ class SimConfig:
 
 
 @dataclasses.dataclass
+class CommandConfig:
+    """A walking-velocity command that changes during the run (drake_lipm.velocity_command; MPC planner)."""
+
+    enabled: bool = False
+    """Walk the profile below instead of ``gait.steps`` steps of ``gait.step_length_m``."""
+    speed_mps: float = 0.3
+    """Forward speed along the heading, m/s."""
+    start_s: float = 1.0
+    """Stand until this time (the first lift-off)."""
+    ramp_s: float = 1.0
+    """Time to reach the speed, and to come back to 0."""
+    turn_start_s: float = 4.0
+    """When the turn starts."""
+    turn_duration_s: float = 2.0
+    """How long it turns."""
+    turn_rate_radps: float = 0.4
+    """Heading rate while turning, rad/s."""
+    stop_s: float = 7.0
+    """When the speed starts ramping back to 0."""
+
+
+@dataclasses.dataclass
 class PushConfig:
     """An external push on the pelvis (the base body), constant over its duration."""
 
@@ -175,6 +197,7 @@ class RunConfig:
     ground: GroundConfig = dataclasses.field(default_factory=GroundConfig)
     sim: SimConfig = dataclasses.field(default_factory=SimConfig)
     push: PushConfig = dataclasses.field(default_factory=PushConfig)
+    command: CommandConfig = dataclasses.field(default_factory=CommandConfig)
 
 
 CHOICES = {
@@ -263,3 +286,11 @@ def validate_config(config: RunConfig) -> None:
     require("push.force_N", u.force_N >= 0.0, "must be >= 0 N (set the direction with push.direction_rad)")
     require("push.start_s", u.start_s >= 0.0, "must be >= 0 s")
     require("push.duration_s", u.duration_s >= 0.0, "must be >= 0 s")
+    c = config.command
+    require("command.speed_mps", 0.0 <= c.speed_mps <= 1.0, "must be in [0, 1] m/s")
+    require("command.start_s", c.start_s >= 0.2, "must be >= 0.2 s (the initial weight shift)")
+    require("command.ramp_s", c.ramp_s >= 0.0, "must be >= 0 s")
+    require("command.turn_duration_s", c.turn_duration_s >= 0.0, "must be >= 0 s")
+    require("command.turn_rate_radps", abs(c.turn_rate_radps) <= 1.0, "must be within +-1 rad/s")
+    require("command.stop_s", c.stop_s >= c.start_s + c.ramp_s, "must be >= command.start_s + command.ramp_s")
+    require("command.enabled", not c.enabled or config.planner.kind == "mpc", "needs planner.kind=mpc")

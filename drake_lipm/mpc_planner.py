@@ -39,6 +39,7 @@ from drake_lipm.pattern import SIDES, moved_footstep
 from drake_lipm.planner_system import PlacementPlanner
 from drake_lipm.robot import RobotDescription
 from drake_lipm.swing import quintic_blend
+from drake_lipm.velocity_command import VelocityCommand, command_footsteps
 
 MOVE_TOLERANCE_M = 0.002
 FREEZE_FRACTION = 0.6
@@ -49,8 +50,14 @@ MAX_FAILED_SOLVES = 2
 class MpcPlanner(PlacementPlanner):
     """The receding-horizon LIPM MPC with footstep adaptation (see the module text)."""
 
+    command = None
+    """The :class:`~drake_lipm.velocity_command.VelocityCommand` of the run (``command.enabled``), or None."""
+
     def __init__(self, robot: RobotDescription, config: RunConfig, initial_positions: np.ndarray | None = None):
-        config = dataclasses.replace(config, planner=dataclasses.replace(config.planner, replan_footsteps=False))
+        planner = dataclasses.replace(config.planner, replan_footsteps=False)
+        if config.command.enabled:  # a velocity command: its footsteps, its start
+            planner = dataclasses.replace(planner, initial_stand_s=config.command.start_s)
+        config = dataclasses.replace(config, planner=planner)
         super().__init__(robot, config, initial_positions)
         gait, p = self.gait, config.planner
         settings = MpcSettings(
@@ -59,6 +66,8 @@ class MpcPlanner(PlacementPlanner):
         timing = WalkTiming(gait.single_support_s, gait.double_support_s, p.initial_stand_s, p.final_stand_s)
         self.walk = MpcWalk(LipmMpc(settings), self.pattern.footsteps, timing, adapt=True, solver=p.solver)
         self.walk.adapt_closing_step = False
+        if self.command is not None:
+            self.walk.velocity_command = self.command.velocity
         self._omega2 = GRAVITY / gait.com_height_m
         self._plan = None  # (t_solve, state (3, 2), jerk (2,))
         self._next_solve_s = 0.0
@@ -71,6 +80,17 @@ class MpcPlanner(PlacementPlanner):
         self._consecutive_failures = 0
         self.dcm_error_m = 0.0
         """The measured divergent component of motion's distance from the plan at the last solve."""
+
+    def _initial_footsteps(self, mid: np.ndarray, heading: float):
+        if not self._config.command.enabled:
+            return super()._initial_footsteps(mid, heading)
+        gait = self.gait
+        self.command = VelocityCommand(self._config.command, heading)
+        footsteps = command_footsteps(
+            self.command, (mid[0], mid[1], heading), gait.step_width_m, gait.single_support_s, gait.double_support_s
+        )
+        self.gait = dataclasses.replace(gait, steps=len(footsteps) - 3)
+        return footsteps, footsteps[-1].yaw_rad
 
     # ---------------------------------------------------------------- the MPC
     def _measured_state(self, t: float) -> np.ndarray:
@@ -190,6 +210,7 @@ class MpcPlanner(PlacementPlanner):
         out[s["com_acc"].start : s["com_acc"].start + 2] = a
         shift = self.pattern.zmp_ref[k] - self.pattern.zmp_lipm[k]
         out[s["zmp"]] = c - a / self._omega2 + shift
+        out[s["command_vel"]] = self.walk.commanded_velocity(t)
         # the load moves with the schedule, wherever in the soles the MPC puts the ZMP
         fa, fb, frac = (float(v[0]) for v in self.walk.supports(np.array([t])))
         if fa != fb:

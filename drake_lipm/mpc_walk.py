@@ -130,6 +130,13 @@ class MpcWalk:
         sup = self.support_at(t)
         return max(sup.a, sup.b)
 
+    def commanded_velocity(self, t: float) -> np.ndarray:
+        """The CoM velocity the MPC is asked for at time t, (2,) m/s in the world."""
+        if self.velocity_command is not None:
+            return np.asarray(self.velocity_command(t), dtype=float)
+        index = min(int(round(t / NOMINAL_DT_S)), len(self._nominal_com_vel) - 1)
+        return self._nominal_com_vel[max(index, 0)]
+
     # ---------------------------------------------------------------- one MPC problem
     def horizon(self, t: float):
         """(feet, support (a, b, s) arrays per sample, velocities, index of the walk's foot behind feet[0]) at t."""

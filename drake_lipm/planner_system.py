@@ -84,15 +84,7 @@ class PlacementPlanner(LeafSystem):
         mid = 0.5 * (poses["left"][:2] + poses["right"][:2])
         heading = poses["right"][2]
         p = config.planner
-        steps = self.gait.steps
-        if steps > 0:
-            plan = plan_footsteps(self.gait, (mid[0], mid[1], heading), p.initial_stand_s)
-            period = self.gait.single_support_s + self.gait.double_support_s
-            footsteps = closing_footstep(plan.footsteps, self.gait.step_width_m, period, self.gait.single_support_s)
-            self.planned_final_yaw_rad = heading + plan.final_yaw_rad
-        else:
-            footsteps = [Footstep(0, "left", 0, 0, 0, None, None), Footstep(1, "right", 0, 0, 0, None, None)]
-            self.planned_final_yaw_rad = heading
+        footsteps, self.planned_final_yaw_rad = self._initial_footsteps(mid, heading)
         for i, side in enumerate(SIDES):
             x, y, yaw = poses[side]
             footsteps[i] = moved_footstep(footsteps[i], x, y, yaw)
@@ -122,6 +114,17 @@ class PlacementPlanner(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(config.controller.period_s, 0.0, self._update)
         self.DeclareStateOutputPort("references", self._refs)
         self.DeclareAbstractOutputPort("footsteps", lambda: AbstractValue.Make([]), self._calc_footsteps)
+
+    def _initial_footsteps(self, mid: np.ndarray, heading: float):
+        """(footsteps with the closing step, planned final yaw) of the walk from the feet's midpoint and heading."""
+        if self.gait.steps <= 0:
+            stand = [Footstep(0, "left", 0, 0, 0, None, None), Footstep(1, "right", 0, 0, 0, None, None)]
+            return stand, heading
+        gait = self.gait
+        plan = plan_footsteps(gait, (mid[0], mid[1], heading), self._config.planner.initial_stand_s)
+        period = gait.single_support_s + gait.double_support_s
+        footsteps = closing_footstep(plan.footsteps, gait.step_width_m, period, gait.single_support_s)
+        return footsteps, heading + plan.final_yaw_rad
 
     # ---------------------------------------------------------------- accessors
     def get_state_input_port(self):
@@ -198,6 +201,7 @@ class PlacementPlanner(LeafSystem):
         d = pl - pr
         share = np.einsum("ij,ij->i", pat.zmp_ref - pr, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-12)
         table[:, s["left_load_share"].start] = np.clip(share, 0.0, 1.0)
+        table[:, s["command_vel"]] = pat.com_vel
         self._table = table
 
     def _reference_at(self, k: int, override: dict) -> np.ndarray:

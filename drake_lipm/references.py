@@ -6,7 +6,8 @@ acceleration. ``zmp`` is the multibody ZMP the controller should produce; ``mome
 ``momentum_rate`` the planned angular momentum of the legs about the CoM (N m s, N m).
 ``left_load_share`` is the share of the weight the plan puts on the left foot in double support
 (0..1; the right foot carries the rest): the controller scales each foot's friction and caps the
-unloading foot's normal force with it.
+unloading foot's normal force with it. ``command_vel`` is the CoM velocity the planner is asked for
+(the MPC's command; the placement planner's planned CoM velocity), logged as ``cmd_vx_mps``/``cmd_vy_mps``.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ _FIELDS = [
     ("base_yaw", 3),
     ("phase", 1),
     ("left_load_share", 1),
+    ("command_vel", 2),
 ]
 _FOOT_FIELDS = [("stance", 1), ("pos", 3), ("vel", 3), ("acc", 3), ("yaw", 3)]
 

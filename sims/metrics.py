@@ -38,7 +38,7 @@ TIMESERIES_COLUMNS = (
         "base_yaw_rad",
     ]
     + [FOOT_PREFIX[s] + c for s in SIDES for c in FOOT_COLUMNS]
-    + ["phase", "qp_status", "qp_solve_us", "tick_us"]
+    + ["phase", "qp_status", "qp_solve_us", "tick_us", "cmd_vx_mps", "cmd_vy_mps"]
 )
 PHASE_NAMES = ("ds", "ss_left", "ss_right")
 LOAD_FRACTION = 0.1  # a foot's friction ratio counts while it carries at least this share of the weight
@@ -150,8 +150,10 @@ class MetricsLogger(LeafSystem):
             sl = refs.SLICES
             com_ref, zmp_ref = r[sl["com"]], r[sl["zmp"]]
             ref = (com_ref[0], com_ref[1], zmp_ref[0], zmp_ref[1], r[sl["phase"]][0])
+            cmd = r[sl["command_vel"]].tolist()
         else:
             ref = self._static_reference
+            cmd = ["", ""]
         if self._diagnostics.HasValue(context):
             diag = self._diagnostics.Eval(context)
             qp = (int(diag[0]), float(diag[1]), float(diag[2]))
@@ -179,7 +181,7 @@ class MetricsLogger(LeafSystem):
             ft = math.hypot(fx, fy)
             ratio = ft / (self._mu * fn) if fn >= LOAD_FRACTION * self._weight_N else 0.0
             row += [*pose[:, 3].tolist(), yaw_of_rotation(pose), int(contact), fn, ft, slip, ratio]
-        row += [PHASE_NAMES[int(ref[4])], *qp]
+        row += [PHASE_NAMES[int(ref[4])], *qp, *cmd]
         self.rows.append(row)
         if not self.fall_reason and com[2] < self._fall_com_z:
             self.fall_reason = (

@@ -195,3 +195,9 @@ def test_an_output_directory_that_is_not_a_run_is_not_overwritten(tmp_path):
     res = cli("run", "stand", "--out", str(tmp_path))
     assert res.returncode == 2
     assert (tmp_path / "precious.txt").read_text() == "keep me"
+
+
+def test_velocity_command_needs_the_mpc(tmp_path):
+    res = cli("run", "velocity", "--set", "planner.kind=placement", "--out", str(tmp_path / "out"))
+    assert res.returncode == 2 and "command.enabled" in res.stderr
+    assert not (tmp_path / "out").exists()

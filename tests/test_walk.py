@@ -127,3 +127,25 @@ def test_the_mpc_planner_walks_forward_and_reports_its_solves(tmp_path):
     assert len(planner.solve_us) >= 40  # 10 Hz over the walk, plus every lift-off and touchdown
     # the CoM reference is the MPC's: the logged reference follows its plan, not the closed-form pattern
     assert np.nanmax(np.abs(ts["com_ref_x_m"] - planner.pattern.com[: len(ts["t_s"]), 0])) > 1e-3
+
+
+def test_the_mpc_tracks_a_velocity_command_with_a_turn(tmp_path):
+    command = [
+        "command.start_s=0.6",
+        "command.ramp_s=0.5",
+        "command.turn_start_s=1.6",
+        "command.turn_duration_s=1.0",
+        "command.turn_rate_radps=0.4",
+        "command.stop_s=3.0",
+    ]
+    result, ts, steps = _walk(tmp_path, "velocity", command)
+    s = result.summary
+    assert s["status"] == "ok" and s["qp_failures"] == 0 and s["mpc_failures"] == 0
+    assert max(float(r["slip_m"]) for r in steps) <= 5e-3
+    cmd = np.hypot(ts["cmd_vx_mps"], ts["cmd_vy_mps"])
+    actual = np.hypot(ts["com_vx_mps"], ts["com_vy_mps"])
+    steady = (ts["t_s"] >= 1.6) & (ts["t_s"] < 3.0)  # at 0.3 m/s, turning then straight
+    assert np.allclose(cmd[steady], 0.3)
+    assert np.mean(actual[steady]) == pytest.approx(0.3, rel=0.15)
+    assert ts["base_yaw_rad"][-1] == pytest.approx(0.4, abs=0.05)  # 0.4 rad/s for 1 s
+    assert np.hypot(*ts["com_vx_mps"][-1:], *ts["com_vy_mps"][-1:]) < 0.05  # stopped
