@@ -23,11 +23,10 @@ SOLVERS = ("daqp", "osqp", "quadprog", "proxqp")
 class DaqpSolver:
     """``daqp.solve`` on [A; G] x with sense flags (equalities marked, bounds -1e30 below).
 
-    With ``screen_torque_limits`` it first solves without the torque-limit rows (the last rows of
-    the problem) and keeps that solution when its torques are within the limits: the optimum of a
-    relaxation that is feasible for the full problem is the full problem's optimum, so this is exact;
-    otherwise it solves again with every row. The limits are rarely active, and 24 fewer rows save
-    about a tenth of the solve.
+    With ``screen_torque_limits`` it first solves without the torque- and joint-limit rows (the last
+    rows of the problem) and keeps that solution when it meets them: the optimum of a relaxation that
+    is feasible for the full problem is the full problem's optimum, so this is exact; otherwise it
+    solves again with every row. The limits are rarely active, and 48 fewer rows save a part of the solve.
     """
 
     name = "daqp"
@@ -63,11 +62,8 @@ class DaqpSolver:
             x = self._call(problem, problem.first_torque_row)
         except QpFailure:
             return self._call(problem, n_rows)  # the relaxation failed: let the full problem say why
-        n_u = problem.torque_rows.shape[0]
-        torque = problem.torque_rows @ x
         t = problem.first_torque_row
-        limit_hi, limit_lo = problem.upper[t : t + n_u], problem.upper[t + n_u : t + 2 * n_u]
-        if np.all(torque <= limit_hi + 1e-9) and np.all(-torque <= limit_lo + 1e-9):
+        if np.all(problem.constraints[t:] @ x <= problem.upper[t:] + 1e-9):
             return x
         self.full_solves += 1
         return self._call(problem, n_rows)

@@ -16,6 +16,9 @@ Constraints:
   * friction pyramid per corner |f_x|, |f_y| <= (mu / sqrt 2) f_z: the pyramid inscribed in the true
     cone, so ||f_t|| <= mu f_z holds for every feasible force; f_z >= f_min;
   * |tau| <= the URDF effort limits;
+  * the joints' accelerations within bounds that stop each joint at its URDF position limit
+    (``controllers.wbc_system`` computes them; without them the stance knee ran into its stop at full
+    extension and Drake's limit impulse kicked the robot);
   * in double support, optionally, a cap on one foot's total normal force (the controller caps the
     foot the plan is unloading, so that lift-off does not remove a load the QP still put there).
 Because every corner's normal force is >= 0, each foot's CoP is a convex combination of its corners
@@ -83,7 +86,7 @@ class WbcQp:
     """tau = torque_rows @ x + torque_offset."""
     torque_offset: np.ndarray
     first_torque_row: int
-    """The torque-limit rows come last, from this row: a solver may first solve without them."""
+    """The torque-limit and joint-limit rows come last, from this row: a solver may first solve without them."""
 
     @property
     def n_var(self) -> int:
@@ -157,7 +160,8 @@ class WbcQpBuffers:
         n_feet = n_stance_rows // 6
         self._caps = n_eq + 5 * n_contacts
         self._torque = self._caps + (n_feet if n_feet > 1 else 0)  # torque-limit rows last (screened solves)
-        n_con = self._torque + 2 * n_u
+        self._joint_limits = self._torque + 2 * n_u  # then the joint-acceleration bounds (screened too)
+        n_con = self._joint_limits + 2 * n_u
         self.constraints = np.zeros((n_con, n))
         self.upper = np.zeros(n_con)
         self.lower = np.full(n_con, -NO_BOUND)
@@ -173,6 +177,10 @@ class WbcQpBuffers:
         self._mu_rows = (r0 + 5 * np.arange(n_contacts)[:, None] + np.arange(4)[None, :]).ravel()
         self._mu_cols = np.repeat(nv + 3 * np.arange(n_contacts) + 2, 4)
         self.set_mu(mu)
+        jl = self._joint_limits
+        self.constraints[jl + np.arange(n_u), self.actuated_rows] = -1.0  # -q_ddot <= -lower
+        self.constraints[jl + n_u + np.arange(n_u), self.actuated_rows] = 1.0  # q_ddot <= upper
+        self.upper[jl:] = NO_BOUND
         per_foot = n_contacts // max(n_feet, 1)
         for k in range(self._torque - self._caps):  # one foot's total normal force <= its cap
             self.constraints[self._caps + k, nv + 3 * per_foot * k + 2 : nv + 3 * per_foot * (k + 1) : 3] = 1.0
@@ -201,6 +209,12 @@ class WbcQpBuffers:
             self.torque_offset,
             self._torque,
         )
+
+    def set_joint_acceleration_bounds(self, lower: np.ndarray, upper: np.ndarray) -> None:
+        """Bounds on the actuated joints' accelerations (the joint position limits, seen ahead)."""
+        n_u, jl = len(self.actuated_rows), self._joint_limits
+        np.negative(np.clip(lower, -NO_BOUND, NO_BOUND), out=self.upper[jl : jl + n_u])
+        self.upper[jl + n_u :] = np.clip(upper, -NO_BOUND, NO_BOUND)
 
     def set_load_caps(self, caps_N) -> None:
         """Upper bounds on each support foot's total normal force (N; NO_BOUND for none), double support only."""

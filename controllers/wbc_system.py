@@ -45,6 +45,8 @@ N_DIAG = 3
 MU_FLOOR_FRACTION = 0.2
 FULL_LOAD_SHARE = 0.3
 LOAD_CAP_FACTOR = 1.5
+JOINT_LIMIT_S = 0.05
+JOINT_LIMIT_ACC = 100.0  # rad/s^2: a joint already past its limit is pulled back at most this hard
 # rows of the stacked task matrix: CoM 3, ZMP 2, momentum 3, pelvis 3, then 6 per swing sole, then posture
 ROW_COM, ROW_ZMP, ROW_MOMENTUM, ROW_BASE, ROW_SWING = 0, 3, 5, 8, 11
 
@@ -106,6 +108,8 @@ class WholeBodyController(LeafSystem):
         self._n_corner = robot.contact_points_m.shape[0]
         self._points = robot.contact_points_m.T.copy()
         self._q_target = m.q_nominal[m.actuated_q]
+        self._q_lower = m.plant.GetPositionLowerLimits()[m.actuated_q]
+        self._q_upper = m.plant.GetPositionUpperLimits()[m.actuated_q]
         self._base_body = m.plant.GetBodyByName(robot.base_body, m.model)
         self._state = self.DeclareVectorInputPort("state", m.nq + m.nv)
         self._refs = self.DeclareVectorInputPort("references", refs.SIZE)
@@ -277,6 +281,12 @@ class WholeBodyController(LeafSystem):
             buf.set_load_caps(self._load_caps(share, mg))
         else:
             mu = (cfg.mu,)
+        # joint position limits: accelerations that stop each joint at its limit within JOINT_LIMIT_S
+        q_a, qd_a = x[m.actuated_q], v[m.actuated_rows]
+        h = JOINT_LIMIT_S
+        lower = np.minimum(2.0 * (self._q_lower - q_a - qd_a * h) / (h * h), JOINT_LIMIT_ACC)
+        upper = np.maximum(2.0 * (self._q_upper - q_a - qd_a * h) / (h * h), -JOINT_LIMIT_ACC)
+        buf.set_joint_acceleration_bounds(lower, upper)
         if mu != conf.mu:
             buf.set_foot_mu(mu)
             conf.mu = mu

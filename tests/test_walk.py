@@ -72,8 +72,19 @@ def test_short_circle_turns_by_the_planned_heading(tmp_path):
         ["gait.turn_per_step_rad=0.3927", "ground.mu=0.4", "controller.mu=0.4"],
         ["gait.step_length_m=0.25", "gait.single_support_s=0.5"],
         ["gait.step_length_m=0.15", "gait.single_support_s=0.3"],
+        ["gait.step_length_m=0.15", "gait.single_support_s=0.3", "gait.turn_per_step_rad=0.3927"],
+        ["gait.step_length_m=0.25"],
     ],
-    ids=["short-slow", "medium", "turn-pi/8", "turn-pi/8-mu0.4", "long-0.25", "fast-ss-0.3"],
+    ids=[
+        "short-slow",
+        "medium",
+        "turn-pi/8",
+        "turn-pi/8-mu0.4",
+        "long-0.25-slow",
+        "fast-ss-0.3",
+        "fast-turn",
+        "long-0.25",
+    ],
 )
 def test_parameter_sweep_walks_end_ok_with_little_slip(tmp_path, overrides):
     scenario = "circle" if any("turn" in o for o in overrides) else "forward"
@@ -92,14 +103,17 @@ def test_a_pi_over_8_circle_closes(tmp_path):
     assert max(float(r["slip_m"]) for r in steps) <= 5e-3
 
 
-@pytest.mark.xfail(reason="known limit: 0.3 s single supports with pi/8 turns (README, known limits)", strict=False)
-def test_fast_single_support_known_limit(tmp_path):
-    result, _, _ = _walk(
-        tmp_path,
-        "circle",
-        ["gait.steps=5", "gait.single_support_s=0.3", "gait.step_length_m=0.15", "gait.turn_per_step_rad=0.3927"],
-    )
+@pytest.mark.xfail(reason="known limit: 0.3 s single supports with pi/8 turns slip 7 mm (README)", strict=False)
+def test_fast_turning_known_limit(tmp_path):
+    overrides = [
+        "gait.steps=5",
+        "gait.single_support_s=0.3",
+        "gait.step_length_m=0.15",
+        "gait.turn_per_step_rad=0.3927",
+    ]
+    result, _, steps = _walk(tmp_path, "circle", overrides)
     assert result.summary["status"] == "ok"
+    assert max(float(r["slip_m"]) for r in steps) <= 5e-3
 
 
 def test_walking_summary_reports_speed_and_touchdowns_from_contact(tmp_path):

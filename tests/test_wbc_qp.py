@@ -107,7 +107,7 @@ def test_an_infeasible_qp_is_reported_not_hidden(model):
 
 def test_problem_size_in_double_support(model):
     qp, _ = _standing_qp(model)
-    assert qp.n_var == 18 + 24 and qp.a.shape[0] == 6 + 12 and qp.g.shape[0] == 5 * 8 + 24 + 2
+    assert qp.n_var == 18 + 24 and qp.a.shape[0] == 6 + 12 and qp.g.shape[0] == 5 * 8 + 24 + 2 + 24
     assert np.linalg.eigvalsh(qp.p).min() > 0  # positive definite for the dense solvers
 
 

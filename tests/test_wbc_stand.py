@@ -50,6 +50,6 @@ def test_bench_prints_the_documented_figures_as_json():
         assert key in figures
     # double support: v_dot (18) + 8 corner forces (24); 6 base dynamics rows + 2 x 6 sole rows
     # inequalities: 5 per corner (pyramid, f_min), 2 x 12 torque limits, 2 load caps
-    assert figures["n_var"] == 42 and figures["n_eq"] == 18 and figures["n_in"] == 5 * 8 + 24 + 2
+    assert figures["n_var"] == 42 and figures["n_eq"] == 18 and figures["n_in"] == 5 * 8 + 24 + 2 + 24
     assert figures["qp_failures"] == 0 and figures["status"] == "ok"
     assert figures["wbc_tick_us_median"] > figures["wbc_qp_solve_us_median"] > 0
