@@ -38,6 +38,8 @@ class DaqpSolver:
         self._screen = screen_torque_limits
         self.full_solves = 0
         """Screened solves whose torques broke a limit and were solved again with every row."""
+        self.joint_limit_relaxations = 0
+        """Ticks whose joint-limit rows made the QP infeasible, solved without them."""
 
     def _call(self, problem: WbcQp, rows: int) -> np.ndarray:
         x, _, exitflag, _ = self._solve(
@@ -66,7 +68,16 @@ class DaqpSolver:
         if np.all(problem.constraints[t:] @ x <= problem.upper[t:] + 1e-9):
             return x
         self.full_solves += 1
-        return self._call(problem, n_rows)
+        try:
+            return self._call(problem, n_rows)
+        except QpFailure:
+            if problem.first_joint_row <= t:
+                raise
+            # the joint-limit bounds are the one preference given up rather than the tick: Drake's
+            # joint stop still holds the joint (counted in joint_limit_relaxations)
+            x = self._call(problem, problem.first_joint_row)
+            self.joint_limit_relaxations += 1
+            return x
 
 
 class OsqpSolver:

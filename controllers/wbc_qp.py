@@ -87,6 +87,8 @@ class WbcQp:
     torque_offset: np.ndarray
     first_torque_row: int
     """The torque-limit and joint-limit rows come last, from this row: a solver may first solve without them."""
+    first_joint_row: int = -1
+    """The joint-limit rows (the very last ones), from this row."""
 
     @property
     def n_var(self) -> int:
@@ -208,6 +210,7 @@ class WbcQpBuffers:
             self.constraints[self._torque : self._torque + n_u],
             self.torque_offset,
             self._torque,
+            self._joint_limits,
         )
 
     def set_joint_acceleration_bounds(self, lower: np.ndarray, upper: np.ndarray) -> None:

@@ -141,6 +141,11 @@ class WholeBodyController(LeafSystem):
         """None, or a list that receives (state, references, t_s) of every tick (benchmark replay)."""
 
     @property
+    def joint_limit_relaxations(self) -> int:
+        """Ticks solved without the joint-limit rows because with them the QP was infeasible."""
+        return getattr(self._solver, "joint_limit_relaxations", 0)
+
+    @property
     def model(self) -> RobotModel:
         """The controller's own robot model."""
         return self._model

@@ -250,6 +250,8 @@ def run_scenario(
         steps_planned,
         steps_completed,
     )
+    if hasattr(sim.controller, "joint_limit_relaxations"):
+        summary["joint_limit_relaxations"] = sim.controller.joint_limit_relaxations
     if hasattr(sim.planner, "mpc_failures"):  # the MPC planner's own figures
         summary["mpc_failures"] = sim.planner.mpc_failures
         summary["mpc_update_us_median"] = sim.planner.mpc_solve_us_median

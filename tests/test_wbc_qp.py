@@ -227,3 +227,25 @@ def test_screened_daqp_solve_equals_the_full_solve_with_and_without_active_torqu
         assert (screened.full_solves > before) == binding
         active_cases += binding
     assert active_cases >= 1  # the low limits did bind, so the re-solve path was exercised
+
+
+def test_joint_limit_rows_bound_the_joint_accelerations_and_give_way_before_the_tick_fails(model):
+    from controllers.qp_solvers import DaqpSolver
+
+    qp, _ = _standing_qp(model, 2)
+    jl, n_u = qp.first_joint_row, qp.torque_rows.shape[0]
+    solver = DaqpSolver()
+    free = solver.solve(qp)
+    # bound one joint's acceleration below what the free optimum uses: the solution must respect it
+    joint = 3
+    row_upper = jl + n_u + joint
+    limit = free[model.actuated_rows[joint]] - 0.5
+    qp.upper[row_upper] = limit
+    bounded = solver.solve(qp)
+    assert bounded[model.actuated_rows[joint]] <= limit + 1e-9
+    assert solver.joint_limit_relaxations == 0
+    # contradictory bounds (q_ddot >= 5 and <= -5): solved without the joint rows, and counted
+    qp.upper[jl + joint], qp.upper[row_upper] = -5.0, -5.0
+    relaxed = solver.solve(qp)
+    assert solver.joint_limit_relaxations == 1
+    assert np.allclose(relaxed, free, atol=1e-6)
