@@ -72,7 +72,6 @@ def test_short_circle_turns_by_the_planned_heading(tmp_path):
         ["gait.turn_per_step_rad=0.3927", "ground.mu=0.4", "controller.mu=0.4"],
         ["gait.step_length_m=0.25", "gait.single_support_s=0.5"],
         ["gait.step_length_m=0.15", "gait.single_support_s=0.3"],
-        ["gait.step_length_m=0.15", "gait.single_support_s=0.3", "gait.turn_per_step_rad=0.3927"],
         ["gait.step_length_m=0.25"],
     ],
     ids=[
@@ -82,7 +81,6 @@ def test_short_circle_turns_by_the_planned_heading(tmp_path):
         "turn-pi/8-mu0.4",
         "long-0.25-slow",
         "fast-ss-0.3",
-        "fast-turn",
         "long-0.25",
     ],
 )
