@@ -213,11 +213,23 @@ class WbcQpBuffers:
             self._joint_limits,
         )
 
-    def set_joint_acceleration_bounds(self, lower: np.ndarray, upper: np.ndarray) -> None:
-        """Bounds on the actuated joints' accelerations (the joint position limits, seen ahead)."""
+    def set_joint_acceleration_bounds(
+        self, ahead: np.ndarray, lower: np.ndarray, upper: np.ndarray, horizon_s: float, max_pull: float
+    ) -> None:
+        """Accelerations that stop each actuated joint at its position limits within ``horizon_s``.
+
+        ``ahead`` = q + horizon_s q_dot; a joint may accelerate at most 2 (limit - ahead) / horizon_s^2
+        toward a limit, and one already past it is pulled back at most ``max_pull``.
+        """
         n_u, jl = len(self.actuated_rows), self._joint_limits
-        np.negative(np.clip(lower, -NO_BOUND, NO_BOUND), out=self.upper[jl : jl + n_u])
-        self.upper[jl + n_u :] = np.clip(upper, -NO_BOUND, NO_BOUND)
+        k = 2.0 / (horizon_s * horizon_s)
+        low, high = self.upper[jl : jl + n_u], self.upper[jl + n_u :]
+        np.subtract(ahead, lower, out=low)  # row -q_ddot <= -lower_acc: its bound is -lower_acc
+        low *= k
+        np.maximum(low, -max_pull, out=low)
+        np.subtract(upper, ahead, out=high)
+        high *= k
+        np.maximum(high, -max_pull, out=high)
 
     def set_load_caps(self, caps_N) -> None:
         """Upper bounds on each support foot's total normal force (N; NO_BOUND for none), double support only."""

@@ -108,8 +108,9 @@ class WholeBodyController(LeafSystem):
         self._n_corner = robot.contact_points_m.shape[0]
         self._points = robot.contact_points_m.T.copy()
         self._q_target = m.q_nominal[m.actuated_q]
-        self._q_lower = m.plant.GetPositionLowerLimits()[m.actuated_q]
-        self._q_upper = m.plant.GetPositionUpperLimits()[m.actuated_q]
+        # a joint without a limit gets a far one (1000 rad or m), so the rows stay finite
+        self._q_lower = np.maximum(m.plant.GetPositionLowerLimits()[m.actuated_q], -1e3)
+        self._q_upper = np.minimum(m.plant.GetPositionUpperLimits()[m.actuated_q], 1e3)
         self._base_body = m.plant.GetBodyByName(robot.base_body, m.model)
         self._state = self.DeclareVectorInputPort("state", m.nq + m.nv)
         self._refs = self.DeclareVectorInputPort("references", refs.SIZE)
@@ -287,11 +288,8 @@ class WholeBodyController(LeafSystem):
         else:
             mu = (cfg.mu,)
         # joint position limits: accelerations that stop each joint at its limit within JOINT_LIMIT_S
-        q_a, qd_a = x[m.actuated_q], v[m.actuated_rows]
-        h = JOINT_LIMIT_S
-        lower = np.minimum(2.0 * (self._q_lower - q_a - qd_a * h) / (h * h), JOINT_LIMIT_ACC)
-        upper = np.maximum(2.0 * (self._q_upper - q_a - qd_a * h) / (h * h), -JOINT_LIMIT_ACC)
-        buf.set_joint_acceleration_bounds(lower, upper)
+        ahead = x[m.actuated_q] + JOINT_LIMIT_S * v[m.actuated_rows]  # where the joint gets at its speed
+        buf.set_joint_acceleration_bounds(ahead, self._q_lower, self._q_upper, JOINT_LIMIT_S, JOINT_LIMIT_ACC)
         if mu != conf.mu:
             buf.set_foot_mu(mu)
             conf.mu = mu
