@@ -15,8 +15,8 @@ def model():
     return RobotModel(load_robot("kajita_humanoid"))
 
 
-def _standing_qp(model, seed=0, f_min=5.0, com_acc=(0.3, -0.2, 0.1), tau_scale=1.0):
-    rng = np.random.default_rng(seed)
+def _standing_terms(model, rng):
+    """A standing state with small random velocities; its dynamics and both soles' terms."""
     x = np.concatenate([model.q_nominal, rng.normal(0, 0.05, model.nv)])
     x[model.nq : model.nq + 6] *= 0.2
     model.set_state(x)
@@ -27,6 +27,12 @@ def _standing_qp(model, seed=0, f_min=5.0, com_acc=(0.3, -0.2, 0.1), tau_scale=1
     jdv = np.concatenate([t[1] for t in soles])
     jv = np.concatenate([t[2] for t in soles])
     _, com_bias, _, _ = model.com_terms(m, cv)
+    return m, bias, jc, js, jdv, jv, com_bias
+
+
+def _standing_qp(model, seed=0, f_min=5.0, com_acc=(0.3, -0.2, 0.1), tau_scale=1.0):
+    rng = np.random.default_rng(seed)
+    m, bias, jc, js, jdv, jv, com_bias = _standing_terms(model, rng)
     j_com = m[3:6] / model.mass_kg
     posture = np.zeros((12, model.nv))
     posture[np.arange(12), model.actuated_rows] = 1.0
@@ -150,13 +156,7 @@ def test_refilled_buffers_give_the_same_problem_as_fresh_ones(model):
     buffers = WbcQpBuffers(model.nv, model.actuated_rows, 8, 12, 3 + 3 + 12, MU, 5.0, model.tau_limit)
     for seed, com_acc in ((5, (0.3, -0.2, 0.1)), (6, (-0.4, 0.3, 0.2))):
         rng = np.random.default_rng(seed)
-        x = np.concatenate([model.q_nominal, rng.normal(0, 0.05, model.nv)])
-        x[model.nq : model.nq + 6] *= 0.2
-        model.set_state(x)
-        m, bias, cv = model.dynamics()
-        jc = np.vstack([model.corner_jacobian(s) for s in ("left", "right")])
-        soles = [model.sole_terms(s) for s in ("left", "right")]
-        _, com_bias, _, _ = model.com_terms(m, cv)
+        m, bias, jc, js, jdv, jv, com_bias = _standing_terms(model, rng)
         a, b = buffers.task_a, buffers.task_b
         a[:] = 0.0
         a[0:3, : model.nv] = 10.0 * m[3:6] / model.mass_kg
@@ -165,15 +165,7 @@ def test_refilled_buffers_give_the_same_problem_as_fresh_ones(model):
         b[3:6] = 0.0
         a[6 + np.arange(12), model.actuated_rows] = np.sqrt(0.1)
         b[6:] = np.sqrt(0.1) * rng.normal(0, 1.0, 12)
-        problem = buffers.assemble(
-            m,
-            bias,
-            jc,
-            np.vstack([t[0] for t in soles]),
-            np.concatenate([t[1] for t in soles]),
-            np.concatenate([t[2] for t in soles]),
-            20.0,
-        )
+        problem = buffers.assemble(m, bias, jc, js, jdv, jv, 20.0)
     for name in ("p", "q", "a", "b", "g", "h"):
         assert np.allclose(getattr(problem, name), getattr(second, name), atol=1e-12), name
     assert not np.allclose(first.q, second.q)
