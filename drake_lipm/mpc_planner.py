@@ -66,6 +66,11 @@ class MpcPlanner(PlacementPlanner):
         timing = WalkTiming(gait.single_support_s, gait.double_support_s, p.initial_stand_s, p.final_stand_s)
         self.walk = MpcWalk(LipmMpc(settings), self.pattern.footsteps, timing, adapt=True, solver=p.solver)
         self.walk.adapt_closing_step = False
+        # the schedule's share of the load on the left foot at every sample (NaN in single support)
+        fa, fb, frac = self.walk.supports(self.pattern.t)
+        left_is_b = np.array([f.side == "left" for f in self.walk.nominal])[fb]
+        share = np.where(left_is_b, frac, 1.0 - frac)
+        self._left_share = np.where(fa != fb, share, np.nan).tolist()
         if self.command is not None:
             self.walk.velocity_command = self.command.velocity
         self._omega2 = GRAVITY / gait.com_height_m
@@ -177,7 +182,7 @@ class MpcPlanner(PlacementPlanner):
             saved = (d["pos"].copy(), d["vel"].copy(), d["acc"].copy(), (fs[target].x_m, fs[target].y_m))
         for i in moved:
             fs[i] = moved_footstep(fs[i], *self.walk.footholds[i])
-        pat.replan(t, fs, pat.com[pat.index(t)])
+        pat.move_feet(t, fs)
         if saved is not None:
             side, target = current
             pos, vel, acc, old_xy = saved
@@ -193,7 +198,8 @@ class MpcPlanner(PlacementPlanner):
             d["pos"][k0 : k1 + 1, :2] = pos[k0 : k1 + 1, :2] + s[:, None] * delta
             d["vel"][k0 : k1 + 1, :2] = vel[k0 : k1 + 1, :2] + (ds / span)[:, None] * delta
             d["acc"][k0 : k1 + 1, :2] = acc[k0 : k1 + 1, :2] + (dds / span**2)[:, None] * delta
-        self._build_table()
+            pat.refresh_momentum(t)
+        self._build_table(pat.index(t))
 
     # ---------------------------------------------------------------- references
     def _finish_references(self, t: float, k: int, out: np.ndarray) -> np.ndarray:
@@ -212,10 +218,9 @@ class MpcPlanner(PlacementPlanner):
         out[s["zmp"]] = c - a / self._omega2 + shift
         out[s["command_vel"]] = self.walk.commanded_velocity(t)
         # the load moves with the schedule, wherever in the soles the MPC puts the ZMP
-        fa, fb, frac = (float(v[0]) for v in self.walk.supports(np.array([t])))
-        if fa != fb:
-            to_b = frac if self.walk.nominal[int(fb)].side == "left" else 1.0 - frac
-            out[s["left_load_share"]] = to_b
+        share = self._left_share[min(k, len(self._left_share) - 1)]
+        if not math.isnan(share):
+            out[s["left_load_share"]] = share
         return out
 
     @property

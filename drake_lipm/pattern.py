@@ -259,6 +259,35 @@ class WalkingPattern:
                 getattr(self, name)[k_from:] = value
 
     # ----------------------------------------------------------------- replanning
+    def move_feet(self, t_s: float, footsteps: list) -> None:
+        """Replace the footsteps and recompute the feet, the base yaw and the legs' momentum from ``t_s`` on.
+
+        The CoM plan is kept (a planner that makes its own CoM reference, the MPC, needs only the
+        swing trajectories and the momentum's ZMP shift, ``zmp_ref - zmp_lipm``, for the new footholds).
+        """
+        if len(footsteps) != len(self.footsteps):
+            raise FootstepPlanError("a replanned footstep list must keep the number of footsteps")
+        k = self.index(t_s)
+        self.footsteps = list(footsteps)
+        feet = self._feet()
+        for side in SIDES:
+            for name, value in feet[side].items():
+                self.feet[side][name][k:] = value[k:]
+        yl, yr = self.feet["left"]["yaw"], self.feet["right"]["yaw"]
+        self.base_yaw[k:] = (yl + 0.5 * _wrap(yr - yl))[k:]
+        self.base_yaw_rate[k:] = 0.5 * (self.feet["left"]["yaw_rate"] + self.feet["right"]["yaw_rate"])[k:]
+        self.base_yaw_acc[k:] = 0.5 * (self.feet["left"]["yaw_acc"] + self.feet["right"]["yaw_acc"])[k:]
+        self.refresh_momentum(t_s)
+
+    def refresh_momentum(self, t_s: float) -> None:
+        """Recompute the legs' planned momentum and its ZMP shift from ``t_s`` on (after the feet changed)."""
+        if self.gains is None:
+            return
+        k = self.index(t_s)
+        h, hdot = self._momentum(self.com_vel[k:], k)
+        self.momentum[k:], self.momentum_rate[k:] = h, hdot
+        self.zmp_lipm[k:] = self.zmp_ref[k:] - zmp_shift_m(hdot, self.mass_kg)
+
     def replan(self, t_s: float, footsteps: list, com_now_xy) -> None:
         """Replace the footsteps and recompute every reference from ``t_s`` on, the CoM starting at ``com_now_xy``.
 

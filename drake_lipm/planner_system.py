@@ -171,25 +171,31 @@ class PlacementPlanner(LeafSystem):
         return float((pose[2, :3] @ self._points).min()) + float(pose[2, 3])
 
     # ---------------------------------------------------------------- the tick
-    def _build_table(self) -> None:
-        """The references of every sample of the current pattern, one row each (rebuilt at every replan)."""
+    def _build_table(self, k_from: int = 0) -> None:
+        """The references of every sample of the current pattern, one row each (rebuilt at every replan).
+
+        With ``k_from`` only the rows from that sample on are rewritten (the pattern changed from there).
+        """
         pat, s = self.pattern, refs.SLICES
         n = len(pat.t)
-        table = np.zeros((n, refs.SIZE))
-        table[:, s["com"]] = np.column_stack([pat.com, np.full(n, self.gait.com_height_m)])
-        table[:, s["com_vel"].start : s["com_vel"].start + 2] = pat.com_vel
-        table[:, s["com_acc"].start : s["com_acc"].start + 2] = pat.com_acc
-        table[:, s["zmp"]] = pat.zmp_ref
-        table[:, s["momentum"]] = pat.momentum
-        table[:, s["momentum_rate"]] = pat.momentum_rate
-        table[:, s["base_yaw"]] = np.column_stack([pat.base_yaw, pat.base_yaw_rate, pat.base_yaw_acc])
+        if k_from <= 0 or getattr(self, "_table", None) is None or len(self._table) != n:
+            self._table, k_from = np.zeros((n, refs.SIZE)), 0
+        table, r = self._table[k_from:], slice(k_from, None)
+        m = n - k_from
+        table[:, s["com"]] = np.column_stack([pat.com[r], np.full(m, self.gait.com_height_m)])
+        table[:, s["com_vel"].start : s["com_vel"].start + 2] = pat.com_vel[r]
+        table[:, s["com_acc"].start : s["com_acc"].start + 2] = pat.com_acc[r]
+        table[:, s["zmp"]] = pat.zmp_ref[r]
+        table[:, s["momentum"]] = pat.momentum[r]
+        table[:, s["momentum_rate"]] = pat.momentum_rate[r]
+        table[:, s["base_yaw"]] = np.column_stack([pat.base_yaw[r], pat.base_yaw_rate[r], pat.base_yaw_acc[r]])
         self._landing = {}
         for side in SIDES:
             f = pat.feet[side]
-            table[:, s[f"{side}_stance"].start] = f["stance"]
+            table[:, s[f"{side}_stance"].start] = f["stance"][r]
             for name in ("pos", "vel", "acc"):
-                table[:, s[f"{side}_{name}"]] = f[name]
-            table[:, s[f"{side}_yaw"]] = np.column_stack([f["yaw"], f["yaw_rate"], f["yaw_acc"]])
+                table[:, s[f"{side}_{name}"]] = f[name][r]
+            table[:, s[f"{side}_yaw"]] = np.column_stack([f["yaw"][r], f["yaw_rate"][r], f["yaw_acc"][r]])
             # index of the first support sample at or after each sample: where a swing lands
             idx = np.where(np.asarray(f["stance"], dtype=bool), np.arange(n), n - 1)
             self._landing[side] = np.minimum.accumulate(idx[::-1])[::-1]
@@ -197,12 +203,11 @@ class PlacementPlanner(LeafSystem):
         right = table[:, s["right_stance"].start] > 0.5
         table[:, s["phase"].start] = np.where(left & right, 0, np.where(left, 1, 2))
         # the planned ZMP's place on the line between the sole centres: the left foot's share of the load
-        pl, pr = pat.feet["left"]["pos"][:, :2], pat.feet["right"]["pos"][:, :2]
+        pl, pr = pat.feet["left"]["pos"][r, :2], pat.feet["right"]["pos"][r, :2]
         d = pl - pr
-        share = np.einsum("ij,ij->i", pat.zmp_ref - pr, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-12)
+        share = np.einsum("ij,ij->i", pat.zmp_ref[r] - pr, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-12)
         table[:, s["left_load_share"].start] = np.clip(share, 0.0, 1.0)
-        table[:, s["command_vel"]] = pat.com_vel
-        self._table = table
+        table[:, s["command_vel"]] = pat.com_vel[r]
 
     def _reference_at(self, k: int, override: dict) -> np.ndarray:
         out = self._table[k].copy()
@@ -304,4 +309,4 @@ class PlacementPlanner(LeafSystem):
                 delta *= MAX_CORRECTION_M / norm
             fs[j + 1] = moved_footstep(target, target.x_m + delta[0], target.y_m + delta[1])
         pat.replan(t, fs, pat.com[k])
-        self._build_table()
+        self._build_table(k)
