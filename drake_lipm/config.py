@@ -97,9 +97,9 @@ class ControllerConfig:
     """WBC: pelvis orientation feedback (roll, pitch, yaw to the walking direction), 1/s^2."""
     base_kd: float = 30.0
     """WBC: pelvis angular-velocity feedback, 1/s."""
-    swing_kp: float = 600.0
+    swing_kp: float = 4000.0
     """WBC: swing-sole position and orientation feedback, 1/s^2."""
-    swing_kd: float = 50.0
+    swing_kd: float = 126.0
     """WBC: swing-sole velocity feedback, 1/s."""
     posture_kp: float = 50.0
     """WBC: joint posture regularization toward the nominal posture, 1/s^2."""
