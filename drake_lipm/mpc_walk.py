@@ -27,6 +27,7 @@ from drake_lipm.mpc import GRAVITY, LipmMpc, MpcFoot, SupportSample, step_state
 from drake_lipm.zmp_lipm import lipm_from_zmp
 
 NOMINAL_DT_S = 0.01
+SUPPORT_DT_S = 0.001
 
 
 @dataclasses.dataclass(frozen=True)
@@ -57,6 +58,7 @@ class MpcWalk:
         self.n_feet = len(footsteps)
         self.solves = 0
         self.last_qp = None
+        self._support_table = None
         self.timings_us = []
         """(tick, solve) wall times of every :meth:`plan`, us: the tick is horizon + assembly + solve."""
         self.frozen = set()
@@ -142,7 +144,11 @@ class MpcWalk:
         """(feet, support (a, b, s) arrays per sample, velocities, index of the walk's foot behind feet[0]) at t."""
         n, dt = self.mpc.settings.horizon, self.mpc.settings.sample_s
         times = t + dt * np.arange(n + 1)
-        a, b, s = self.supports(times)
+        if self._support_table is None:  # the schedule on a 1 ms grid, computed once
+            grid = np.arange(0.0, self.duration_s + (n + 2) * dt + 1.0, SUPPORT_DT_S)
+            self._support_table = self.supports(grid)
+        index = np.minimum(np.rint(times / SUPPORT_DT_S).astype(int), len(self._support_table[0]) - 1)
+        a, b, s = (column[index] for column in self._support_table)
         first = int(min(a.min(), b.min()))
         last = int(max(a[1:].max(), b[1:].max()))
         landed = int(max(a[0], b[0]))
