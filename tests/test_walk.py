@@ -161,3 +161,20 @@ def test_the_mpc_tracks_a_velocity_command_with_a_turn(tmp_path):
     assert np.mean(actual[steady]) == pytest.approx(0.3, rel=0.15)
     assert ts["base_yaw_rad"][-1] == pytest.approx(0.4, abs=0.05)  # 0.4 rad/s for 1 s
     assert np.hypot(*ts["com_vx_mps"][-1:], *ts["com_vy_mps"][-1:]) < 0.05  # stopped
+
+
+def test_the_mpc_recovers_from_a_100_N_push_by_moving_its_footholds(tmp_path):
+    result, ts, steps = _walk(tmp_path, "push", ["gait.steps=7"])
+    s = result.summary
+    assert s["status"] == "ok", s["reason"]
+    assert s["steps_completed"] == s["steps_planned"] == 8
+    assert s["qp_failures"] == 0 and s["mpc_failures"] == 0
+    assert s["max_friction_ratio"] <= 1.0
+    assert max(float(r["slip_m"]) for r in steps) <= 5e-3
+    # the CoM stayed bounded: it ends at rest between the last two footholds
+    walk = result.planner.walk
+    end = 0.5 * (walk.footholds[-1] + walk.footholds[-2])
+    assert np.hypot(*(np.array(s["final_com_xy_m"]) - end)) < 0.05
+    # and it adapted: footholds after the push moved from their nominal places
+    nominal = np.array([[f.x_m, f.y_m] for f in walk.nominal])
+    assert np.max(np.linalg.norm(walk.footholds - nominal, axis=1)) > 0.02
