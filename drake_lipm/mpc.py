@@ -402,13 +402,11 @@ class LipmMpc:
         footholds = np.column_stack([u[2 * n : 2 * n + m], u[2 * n + slots : 2 * n + slots + m]])
         return MpcSolution(jerk, pred[:n], pred[n : 2 * n], pred[2 * n : 3 * n], pred[3 * n :], footholds, u)
 
-    def solve(self, qp: MpcQp, solver: str = "daqp", guess=None):
+    def solve(self, qp: MpcQp, solver: str = "daqp"):
         """U for ``qp``; raise :class:`MpcInfeasible` when the solver finds none or breaks a constraint.
 
         ``osqp`` expects the lifted form (``build(..., lifted=True)``) and keeps one persistent,
-        warm-started workspace (:class:`OsqpWorkspace`); ``daqp`` and ``quadprog`` solve either form
-        densely, daqp warm-started from ``guess`` (the previous plan shifted by one sample: its
-        initial active set is the constraints nearly active there).
+        warm-started workspace (:class:`OsqpWorkspace`); ``daqp`` and ``quadprog`` solve either form densely.
         """
         if solver == "osqp":
             if self._osqp is None:
@@ -417,8 +415,7 @@ class LipmMpc:
         elif solver == "daqp":
             import daqp
 
-            start = None if guess is None or len(guess) != qp.n_var else np.asarray(guess, dtype=float)
-            u, _, flag, _ = daqp.solve(qp.p, qp.q, qp.g, qp.h, qp.lower, self._sense(qp), primal_start=start)
+            u, _, flag, _ = daqp.solve(qp.p, qp.q, qp.g, qp.h, qp.lower, self._sense(qp))
             ok = flag > 0
         else:
             import qpsolvers

@@ -59,7 +59,6 @@ class MpcWalk:
         self.solves = 0
         self.last_qp = None
         self._support_table = None
-        self._last_jerk = None
         self.timings_us = []
         """(tick, solve) wall times of every :meth:`plan`, us: the tick is horizon + assembly + solve."""
         self.frozen = set()
@@ -168,15 +167,6 @@ class MpcWalk:
             velocity = np.array([self.velocity_command(tk) for tk in times[1:]])
         return feet, support, velocity, first
 
-    def _guess(self, qp, feet: list, first: int):
-        """The previous plan shifted by one sample (jerks) with the footholds as they stand: a warm start."""
-        if self._last_jerk is None or qp.n_states:
-            return None
-        jerk = np.vstack([self._last_jerk[1:], self._last_jerk[-1:]])
-        free = [first + i for i, f in enumerate(feet) if f.free]
-        xy = self.footholds[free] if free else np.zeros((0, 2))
-        return np.concatenate([jerk[:, 0], jerk[:, 1], xy[:, 0], xy[:, 1]])
-
     def plan(self, t: float, state: np.ndarray, zmp_offset=None):
         """Solve the MPC at time t from the CoM ``state`` (3, 2); store and return (solution, feet, first).
 
@@ -186,7 +176,7 @@ class MpcWalk:
         feet, support, velocity, first = self.horizon(t)
         qp = self.mpc.build(state, feet, support, velocity, zmp_offset, lifted=self.solver == "osqp")
         solve_start = time.perf_counter()
-        u = self.mpc.solve(qp, self.solver, self._guess(qp, feet, first))
+        u = self.mpc.solve(qp, self.solver)
         solve_end = time.perf_counter()
         solution = self.mpc.solution(qp, u, state)
         k = 0
@@ -195,7 +185,6 @@ class MpcWalk:
                 self.footholds[first + i] = solution.footholds[k]
                 k += 1
         self.solves += 1
-        self._last_jerk = solution.jerk
         self.last_qp = qp
         self.timings_us.append(((time.perf_counter() - start) * 1e6, (solve_end - solve_start) * 1e6))
         return solution, feet, first
