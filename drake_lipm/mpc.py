@@ -407,6 +407,8 @@ class LipmMpc:
 
         ``osqp`` expects the lifted form (``build(..., lifted=True)``) and keeps one persistent,
         warm-started workspace (:class:`OsqpWorkspace`); ``daqp`` and ``quadprog`` solve either form densely.
+        daqp starts cold: warm-starting it from the previous plan shifted by one sample (its
+        ``primal_start``) made the median solve slower on this machine, 48 against 35 us.
         """
         if solver == "osqp":
             if self._osqp is None:
