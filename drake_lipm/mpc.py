@@ -495,6 +495,8 @@ class OsqpWorkspace:
         self._shapes = (mask_p.shape, mask_a.shape)
         self._solver = None
         self.setups = 0
+        self.last_status = ""
+        """OSQP's status text of the last solve."""
 
     def solve(self, qp: MpcQp):
         """(u, solved) for the lifted ``qp``; raises ValueError if ``qp`` has a nonzero off the pattern."""
