@@ -41,9 +41,11 @@ GRAVITY = 9.81
 NO_BOUND = 1e30
 LIFTED_FOOT_SLOTS = 4
 CONSTRAINT_TOLERANCE = {"daqp": 1e-6, "quadprog": 1e-6, "osqp": 1e-4}
+OSQP_RETRIES = 3
 """Largest constraint violation a solver's answer may have (m for the ZMP and box rows): the dense
 solvers are exact to about 1e-12; OSQP's first-order iterations stop at eps 1e-6 (its polished
-answers reach 1e-9, unpolished ones stay within 1e-4 = 0.1 mm)."""
+answers reach 1e-9; an unpolished one slightly outside is solved again from itself, up to
+OSQP_RETRIES times: on a pushed turning walk that fixed the first 1e-4 violation, not every one)."""
 
 
 class MpcInfeasible(DrakeLipmError):
@@ -414,6 +416,10 @@ class LipmMpc:
             if self._osqp is None:
                 self._osqp = OsqpWorkspace(*self.lifted_pattern())
             u, ok = self._osqp.solve(qp)
+            for _ in range(OSQP_RETRIES):  # an unpolished answer a little outside: iterate on from it
+                if not ok or qp.violation(u) <= CONSTRAINT_TOLERANCE["osqp"]:
+                    break
+                u, ok = self._osqp.solve(qp)
         elif solver == "daqp":
             import daqp
 
