@@ -69,3 +69,19 @@ def cop_offset_m(u_r, mass_kg: float, g_mps2: float = GRAVITY_MPS2):
 def energy_rate(ydot_mps, energy, energy_ref, gain_k_e: float, mass_kg: float, zc_m: float):
     """Closed-loop E_dot = |y_dot| k_E (E_ref - E)/(m z_c) in W/kg (eq. 29)."""
     return np.abs(ydot_mps) * gain_k_e * (energy_ref - np.asarray(energy)) / (mass_kg * zc_m)
+
+
+def exchange_due(
+    y_next_m: float, ydot_mps: float, energy_ref: float, zc_m: float, g_mps2: float = GRAVITY_MPS2
+) -> bool:
+    """The state-triggered support exchange (section 4.2): the next single support starts now.
+
+    True once the orbital energy about the *next* support foot (eq. 26, ``y_next_m`` the CoM's lateral
+    position measured from that foot) has reached E_ref (eq. 27) while the body moves toward that foot.
+    In double support the body crosses at constant speed, so |y| shrinks and E about the next foot
+    rises; starting the single support when it equals E_ref puts the pendulum on the orbit whose
+    lateral velocity changes sign at y = alpha s.
+    """
+    if y_next_m * ydot_mps >= 0.0:  # not moving toward the next foot
+        return False
+    return float(orbital_energy(y_next_m, ydot_mps, zc_m, g_mps2)) >= energy_ref

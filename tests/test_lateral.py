@@ -72,3 +72,34 @@ def test_cop_offset_realizes_u_r_through_the_zmp_form_of_the_lipm():
     p = lateral.cop_offset_m(u_r, MASS)
     assert G / ZC * (y - p) == pytest.approx(lateral.lateral_acceleration(y, u_r, MASS, ZC))
     assert math.copysign(1, p) == -1
+
+
+def test_energy_triggered_exchange_starts_the_orbit_that_turns_at_alpha_s():
+    from scipy.integrate import solve_ivp
+
+    alpha, s, beta = 0.6, 0.08, 0.1
+    e_ref = lateral.energy_reference(alpha, s, ZC)
+    v_ex = lateral.exchange_speed_mps(alpha, s, TC)
+    # double support: the body crosses at v_ex toward the next foot, from 2 beta s before the exchange point
+    dt = 1e-5
+    y = -(s + 2.0 * beta * s)  # the CoM measured from the next foot: 2 beta s before the exchange point
+    fired_at = None
+    for _ in range(200000):
+        if lateral.exchange_due(y, v_ex, e_ref, ZC):
+            fired_at = y
+            break
+        y += v_ex * dt
+    assert fired_at is not None
+    assert fired_at == pytest.approx(-s, abs=2 * v_ex * dt)  # E about the next foot reaches E_ref at |y| = s
+    assert not lateral.exchange_due(-s, -v_ex, e_ref, ZC)  # moving away from the next foot: never
+    # single support on the next foot (eq. 20, zero input): the lateral velocity turns at |y| = alpha s
+
+    def pendulum(t, q):
+        return [q[1], 9.81 / ZC * q[0]]
+
+    def turn(t, q):
+        return q[1]
+
+    turn.terminal = True
+    sol = solve_ivp(pendulum, (0, 2.0), [fired_at, v_ex], events=turn, rtol=1e-11, atol=1e-13)
+    assert abs(sol.y_events[0][0][0]) == pytest.approx(alpha * s, rel=1e-3)
