@@ -38,7 +38,7 @@ TIMESERIES_COLUMNS = (
         "base_yaw_rad",
     ]
     + [FOOT_PREFIX[s] + c for s in SIDES for c in FOOT_COLUMNS]
-    + ["phase", "qp_status", "qp_solve_us", "tick_us", "cmd_vx_mps", "cmd_vy_mps"]
+    + ["phase", "qp_status", "qp_solve_us", "tick_us", "cmd_vx_mps", "cmd_vy_mps", "energy_y", "energy_ref_y"]
 )
 PHASE_NAMES = ("ds", "ss_left", "ss_right")
 LOAD_FRACTION = 0.1  # a foot's friction ratio counts while it carries at least this share of the weight
@@ -68,6 +68,8 @@ class MetricsLogger(LeafSystem):
         static_reference=(0.0, 0.0, 0.0, 0.0, 0),
         fall_com_fraction: float = 0.7,
         diagnostics_size: int = 3,
+        energy_ref_y: float | None = None,
+        energy_zc_m: float | None = None,
     ):
         super().__init__()
         self._plant, self._model = make_model_plant(robot)
@@ -75,6 +77,8 @@ class MetricsLogger(LeafSystem):
         self._robot = robot
         self._mu = ground_mu
         self._static_reference = tuple(static_reference)
+        self._energy_ref_y = energy_ref_y
+        self._energy_zc = energy_zc_m if energy_zc_m is not None else robot.nominal_com_height_m
         self._fall_com_z = fall_com_fraction * robot.nominal_com_height_m
         n_x = sim_plant.num_positions() + sim_plant.num_velocities()
         self._nq = sim_plant.num_positions()
@@ -107,6 +111,23 @@ class MetricsLogger(LeafSystem):
     def get_diagnostics_input_port(self):
         """Controller diagnostics input (optional)."""
         return self._diagnostics
+
+    def _lateral_energy(self, ref, share, poses, cx, cy, vcom, yaw):
+        """(energy_y, energy_ref_y) in J/kg: Meltran V's lateral orbital energy (eq. 26) about the support foot.
+
+        y is the CoM's offset from the support sole sideways to the heading; the support foot is the
+        stance foot in single support and, in double support, the one the plan loads more.
+        """
+        if share is None or self._energy_ref_y is None:
+            return "", ""
+        phase = int(ref[4])
+        side = "left" if phase == 1 or (phase == 0 and share >= 0.5) else "right"
+        p = poses[side][:, 3]
+        c, s = math.cos(yaw), math.sin(yaw)
+        y = -s * (cx - p[0]) + c * (cy - p[1])
+        vy = -s * float(vcom[0]) + c * float(vcom[1])
+        zc = self._energy_zc
+        return 0.5 * vy * vy - 9.81 / (2.0 * zc) * y * y, self._energy_ref_y
 
     def _record(self, context):
         x = self._state.Eval(context)
@@ -151,9 +172,11 @@ class MetricsLogger(LeafSystem):
             com_ref, zmp_ref = r[sl["com"]], r[sl["zmp"]]
             ref = (com_ref[0], com_ref[1], zmp_ref[0], zmp_ref[1], r[sl["phase"]][0])
             cmd = r[sl["command_vel"]].tolist()
+            share = float(r[sl["left_load_share"].start])
         else:
             ref = self._static_reference
             cmd = ["", ""]
+            share = None
         if self._diagnostics.HasValue(context):
             diag = self._diagnostics.Eval(context)
             qp = (int(diag[0]), float(diag[1]), float(diag[2]))
@@ -175,13 +198,14 @@ class MetricsLogger(LeafSystem):
             ref[3],
             base_yaw,
         ]
+        poses = {}
         for side in SIDES:
-            pose = self._soles[side].CalcPoseInWorld(ctx).GetAsMatrix34()
+            pose = poses[side] = self._soles[side].CalcPoseInWorld(ctx).GetAsMatrix34()
             fn, fx, fy, slip, contact = per_foot[side]
             ft = math.hypot(fx, fy)
             ratio = ft / (self._mu * fn) if fn >= LOAD_FRACTION * self._weight_N else 0.0
             row += [*pose[:, 3].tolist(), yaw_of_rotation(pose), int(contact), fn, ft, slip, ratio]
-        row += [PHASE_NAMES[int(ref[4])], *qp, *cmd]
+        row += [PHASE_NAMES[int(ref[4])], *qp, *cmd, *self._lateral_energy(ref, share, poses, cx, cy, vcom, base_yaw)]
         self.rows.append(row)
         if not self.fall_reason and com[2] < self._fall_com_z:
             self.fall_reason = (

@@ -81,8 +81,21 @@ def _make_controller(robot: RobotDescription, config: RunConfig):
 def _make_logger(robot: RobotDescription, config: RunConfig):
     def make(builder, plant, model, controller, planner):
         diag = controller.GetOutputPort("diagnostics").size() if controller.HasOutputPort("diagnostics") else 3
+        from drake_lipm.lateral import energy_reference
+
+        zc = config.gait.com_height_m or robot.nominal_com_height_m
+        width = config.gait.step_width_m or robot.nominal_step_width_m
+        e_ref = energy_reference(config.gait.lateral_alpha, 0.5 * width, zc)  # Meltran eq. 27, s = width / 2
         logger = builder.AddSystem(
-            MetricsLogger(plant, robot, config.ground.mu, config.controller.period_s, diagnostics_size=diag)
+            MetricsLogger(
+                plant,
+                robot,
+                config.ground.mu,
+                config.controller.period_s,
+                diagnostics_size=diag,
+                energy_ref_y=e_ref,
+                energy_zc_m=zc,
+            )
         )
         logger.set_name("metrics")
         builder.Connect(plant.get_state_output_port(model), logger.get_state_input_port())

@@ -49,6 +49,12 @@ def test_forward_walk_takes_every_step_where_planned_without_slipping(tmp_path):
     assert np.nanmax(np.hypot(ts["com_x_m"] - ts["com_ref_x_m"], ts["com_y_m"] - ts["com_ref_y_m"])) < 0.01
     ratio = np.concatenate([ts["lf_friction_ratio"], ts["rf_friction_ratio"]])
     assert np.nanmax(ratio) <= 1.0  # foot-level friction never reaches the ground's (outputs.md)
+    # Meltran's lateral orbital energy columns (eq. 26 about the support foot, E_ref of eq. 27)
+    from drake_lipm.lateral import energy_reference
+
+    assert np.allclose(ts["energy_ref_y"], energy_reference(0.6, 0.06, 0.542))
+    single = np.isin(np.arange(len(ts["t_s"])), np.flatnonzero((ts["t_s"] > 1.0) & (ts["t_s"] < 2.4)))
+    assert np.all(np.isfinite(ts["energy_y"][single])) and np.all(ts["energy_y"][single] < 0.0)
     assert s["max_friction_ratio"] == pytest.approx(np.nanmax(ratio))
 
 
