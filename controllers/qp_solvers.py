@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from controllers.wbc_qp import NO_BOUND, QpFailure, WbcQp
+from drake_lipm.osqp_workspace import OsqpWorkspace
 
 SOLVERS = ("daqp", "osqp", "quadprog", "proxqp")
 
@@ -81,43 +82,13 @@ class DaqpSolver:
 
 
 class OsqpSolver:
-    """A persistent, warm-started OSQP workspace per problem (one per contact configuration)."""
+    """A persistent, warm-started OSQP workspace per problem (one per contact configuration), dense pattern."""
 
     name = "osqp"
 
     def __init__(self, eps: float = 1e-7, max_iter: int = 20000):
-        self._eps = eps
-        self._max_iter = max_iter
+        self._settings = {"eps_abs": eps, "eps_rel": eps, "max_iter": max_iter}
         self._workspaces = {}
-
-    def _setup(self, problem: WbcQp):
-        import osqp
-        from scipy import sparse
-
-        n, m = problem.n_var, problem.constraints.shape[0]
-        rows, cols = np.triu_indices(n)
-        order = np.lexsort((rows, cols))  # CSC order: by column, then row
-        rows, cols = rows[order], cols[order]
-        p = sparse.csc_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
-        a = sparse.csc_matrix(np.ones((m, n)))
-        solver = osqp.OSQP()
-        l_bound, u_bound = self._bounds(problem)
-        solver.setup(
-            p,
-            problem.q,
-            a,
-            l_bound,
-            u_bound,
-            eps_abs=self._eps,
-            eps_rel=self._eps,
-            max_iter=self._max_iter,
-            polishing=True,
-            warm_starting=True,
-            verbose=False,
-        )
-        workspace = (solver, rows, cols)
-        self._workspaces[id(problem)] = (problem, workspace)
-        return workspace
 
     @staticmethod
     def _bounds(problem: WbcQp):
@@ -129,20 +100,17 @@ class OsqpSolver:
     def solve(self, problem: WbcQp) -> np.ndarray:
         """Update the workspace with this tick's numbers and solve; raise QpFailure unless solved."""
         entry = self._workspaces.get(id(problem))
-        solver, rows, cols = entry[1] if entry is not None and entry[0] is problem else self._setup(problem)
-        l_bound, u_bound = self._bounds(problem)
-        solver.update(
-            Px=problem.p[rows, cols],
-            q=problem.q,
-            Ax=problem.constraints.ravel(order="F"),
-            l=l_bound,
-            u=u_bound,
-        )
-        result = solver.solve(raise_error=False)
-        status = str(result.info.status)
-        if "solved" not in status.lower() or "inaccurate" in status.lower() or not np.all(np.isfinite(result.x)):
-            raise QpFailure(f"whole-body QP: osqp ended {status!r}", problem, "infeasible")
-        return np.array(result.x)
+        if entry is None or entry[0] is not problem:
+            n, m = problem.n_var, problem.constraints.shape[0]
+            workspace = OsqpWorkspace(
+                np.triu(np.ones((n, n), dtype=bool)), np.ones((m, n), dtype=bool), **self._settings
+            )
+            self._workspaces[id(problem)] = entry = (problem, workspace)
+        workspace = entry[1]
+        x, solved = workspace.solve(problem.p, problem.q, problem.constraints, *self._bounds(problem))
+        if not solved:
+            raise QpFailure(f"whole-body QP: osqp ended {workspace.last_status!r}", problem, "infeasible")
+        return x
 
 
 class QpsolversSolver:

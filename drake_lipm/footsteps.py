@@ -21,6 +21,7 @@ from drake_lipm.placement import (
     periodic_sagittal_state,
     placement_initial_position_m,
 )
+from drake_lipm.planar import rotation
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,11 +88,6 @@ class FootstepPlan:
         return self.gait.steps * self.gait.turn_per_step_rad
 
 
-def _rot(yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s], [s, c]])
-
-
 def periodic_start_state(gait: GaitParameters, sigma: float):
     """Local-frame CoM state (position, velocity) relative to the support foot at the start of a periodic support.
 
@@ -114,7 +110,7 @@ def place_next_foot(
     gait: GaitParameters, com_m: np.ndarray, vel_mps: np.ndarray, frame_yaw_rad: float, sigma_next: float
 ) -> np.ndarray:
     """World xy of the next foothold from the CoM state at the start of its support (eq. 42 on both frame axes)."""
-    rot = _rot(frame_yaw_rad)
+    rot = rotation(frame_yaw_rad)
     v_local = rot.T @ vel_mps
     target_pos, target_vel = periodic_end_state(gait, sigma_next)
     x_i = np.array(
@@ -139,7 +135,7 @@ def _next_start_state(gait: GaitParameters, rel_m: np.ndarray, vel_mps: np.ndarr
     x_end, v_end = lipm_transition(rel_m, vel_mps, gait.single_support_s, gait.tc_s)
     com = x_end + v_end * gait.double_support_s
     foot = place_next_foot(gait, com, v_end, gait.turn_per_step_rad, sigma_next)
-    rot = _rot(gait.turn_per_step_rad)
+    rot = rotation(gait.turn_per_step_rad)
     return rot.T @ (com - foot), rot.T @ v_end
 
 
@@ -178,7 +174,7 @@ def plan_footsteps(gait: GaitParameters, start_xy_yaw=(0.0, 0.0, 0.0), t_first_s
     if gait.step_width_m <= 0.0 or gait.com_height_m <= 0.0:
         raise FootstepPlanError("step width and CoM height must be positive")
     x0, y0, yaw0 = start_xy_yaw
-    rot0 = _rot(yaw0)
+    rot0 = rotation(yaw0)
     half = 0.5 * gait.step_width_m
     left0 = np.array([x0, y0]) + rot0 @ [0.0, half]
     right0 = np.array([x0, y0]) + rot0 @ [0.0, -half]

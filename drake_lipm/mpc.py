@@ -36,6 +36,8 @@ import math
 import numpy as np
 
 from drake_lipm.errors import DrakeLipmError
+from drake_lipm.osqp_workspace import OsqpWorkspace
+from drake_lipm.planar import rotation
 
 GRAVITY = 9.81
 NO_BOUND = 1e30
@@ -158,11 +160,6 @@ class MpcSolution:
     zmp: np.ndarray
     footholds: np.ndarray
     u: np.ndarray
-
-
-def _rot(yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s], [s, c]])
 
 
 def step_state(state: np.ndarray, jerk, dt: float) -> np.ndarray:
@@ -364,7 +361,7 @@ class LipmMpc:
         w_s, w_l, w_a = math.sqrt(cfg.weight_step), math.sqrt(cfg.weight_step_lateral), math.sqrt(cfg.weight_anchor)
         r0 = 6 * n
         for k, i in enumerate(free):
-            fwd, lat = _rot(feet[i - 1].yaw_rad).T  # the previous foot's x and y axes in the world
+            fwd, lat = rotation(feet[i - 1].yaw_rad).T  # the previous foot's x and y axes in the world
             d_coef = np.zeros((2, n_var))  # p_i - p_prev
             d_coef[0, col[i]], d_coef[1, col[i] + slots] = 1.0, 1.0
             if col[i - 1] >= 0:
@@ -408,18 +405,27 @@ class LipmMpc:
         """U for ``qp``; raise :class:`MpcInfeasible` when the solver finds none or breaks a constraint.
 
         ``osqp`` expects the lifted form (``build(..., lifted=True)``) and keeps one persistent,
-        warm-started workspace (:class:`OsqpWorkspace`); ``daqp`` and ``quadprog`` solve either form densely.
+        warm-started workspace (:class:`drake_lipm.osqp_workspace.OsqpWorkspace`); ``daqp`` and
+        ``quadprog`` solve either form densely.
         daqp starts cold: warm-starting it from the previous plan shifted by one sample (its
         ``primal_start``) made the median solve slower on this machine, 48 against 35 us.
         """
         if solver == "osqp":
             if self._osqp is None:
-                self._osqp = OsqpWorkspace(*self.lifted_pattern())
-            u, ok = self._osqp.solve(qp)
+                # eps_prim_inf: at OSQP's default 1e-5 it called a pushed turning walk infeasible
+                self._osqp = OsqpWorkspace(
+                    *self.lifted_pattern(),
+                    eps_abs=1e-6,
+                    eps_rel=1e-6,
+                    max_iter=20000,
+                    eps_prim_inf=1e-9,
+                    eps_dual_inf=1e-9,
+                )
+            u, ok = self._osqp.solve(qp.p, qp.q, qp.g, qp.lower, qp.h)
             for _ in range(OSQP_RETRIES):  # an unpolished answer a little outside: iterate on from it
                 if not ok or qp.violation(u) <= CONSTRAINT_TOLERANCE["osqp"]:
                     break
-                u, ok = self._osqp.solve(qp)
+                u, ok = self._osqp.solve(qp.p, qp.q, qp.g, qp.lower, qp.h)
         elif solver == "daqp":
             import daqp
 
@@ -485,54 +491,3 @@ class LipmMpc:
         sense = np.zeros(len(qp.h), dtype=np.intc)
         sense[: qp.n_states] = 5  # equality rows (daqp)
         return sense
-
-
-class OsqpWorkspace:
-    """One persistent OSQP workspace for the lifted MPC.
-
-    It is set up once with the structural sparsity pattern (:meth:`LipmMpc.lifted_pattern`), then
-    only updated and warm-started from the last solution.
-    """
-
-    def __init__(self, mask_p: np.ndarray, mask_a: np.ndarray, eps: float = 1e-6, max_iter: int = 20000):
-        self._eps, self._max_iter = eps, max_iter
-        self._p_index = np.nonzero(mask_p.T)[::-1]  # (rows, cols) in column-major order: CSC data order
-        self._a_index = np.nonzero(mask_a.T)[::-1]
-        self._shapes = (mask_p.shape, mask_a.shape)
-        self._solver = None
-        self.setups = 0
-        self.last_status = ""
-        """OSQP's status text of the last solve."""
-
-    def solve(self, qp: MpcQp):
-        """(u, solved) for the lifted ``qp``; raises ValueError if ``qp`` has a nonzero off the pattern."""
-        px, ax = qp.p[self._p_index], qp.g[self._a_index]
-        if qp.g.shape != self._shapes[1] or np.count_nonzero(qp.g) != np.count_nonzero(ax):
-            raise ValueError("the lifted MPC problem does not fit the workspace's sparsity pattern")
-        if self._solver is None:
-            import osqp
-            from scipy import sparse
-
-            self._solver = osqp.OSQP()
-            self._solver.setup(
-                sparse.csc_matrix((px, self._p_index), shape=self._shapes[0]),
-                qp.q,
-                sparse.csc_matrix((ax, self._a_index), shape=self._shapes[1]),
-                qp.lower,
-                qp.h,
-                eps_abs=self._eps,
-                eps_rel=self._eps,
-                max_iter=self._max_iter,
-                eps_prim_inf=1e-9,  # at the default 1e-5 it called a pushed turning walk infeasible
-                eps_dual_inf=1e-9,
-                polishing=True,
-                warm_starting=True,
-                verbose=False,
-            )
-            self.setups += 1
-        else:
-            self._solver.update(Px=px, q=qp.q, Ax=ax, l=qp.lower, u=qp.h)
-        result = self._solver.solve(raise_error=False)
-        status = str(result.info.status).lower()
-        self.last_status = status
-        return np.array(result.x), "solved" in status and "inaccurate" not in status

@@ -25,13 +25,13 @@ anticipatory hat-shaped offset during the initial stand, solved exactly for that
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 
 from drake_lipm.errors import FootstepPlanError
 from drake_lipm.footsteps import Footstep, GaitParameters
 from drake_lipm.momentum import legs_momentum, zmp_shift_m
+from drake_lipm.planar import rotation, wrap_angle
 from drake_lipm.swing import swing_trajectory
 from drake_lipm.zmp_lipm import dcm_start_offset, lipm_from_zmp
 
@@ -53,15 +53,6 @@ class PatternSettings:
     """Least time for the ZMP to move onto the first stance foot and back to the middle at the end."""
     compensate_momentum: bool = True
     swing_horizontal_fraction: float = 0.9
-
-
-def _rot(yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s], [s, c]])
-
-
-def _wrap(angle):
-    return np.angle(np.exp(1j * np.asarray(angle)))
 
 
 class WalkingPattern:
@@ -127,7 +118,7 @@ class WalkingPattern:
         last_mid = 0.5 * (np.array([last[0].x_m, last[0].y_m]) + np.array([last[1].x_m, last[1].y_m]))
         turn = last[-1].yaw_rad - fs[1].yaw_rad
         offset = self.com_start_xy - first_mid
-        return last_mid + _rot(turn) @ offset
+        return last_mid + rotation(turn) @ offset
 
     def _zmp_knots(self):
         g, s = self.gait, self.settings
@@ -222,7 +213,7 @@ class WalkingPattern:
         zmp_ref = np.stack([np.interp(self.t, times, points[:, i]) for i in range(2)], axis=1)
         self.feet = self._feet()
         yl, yr = self.feet["left"]["yaw"], self.feet["right"]["yaw"]
-        self.base_yaw = yl + 0.5 * _wrap(yr - yl)
+        self.base_yaw = yl + 0.5 * wrap_angle(yr - yl)
         self.base_yaw_rate = 0.5 * (self.feet["left"]["yaw_rate"] + self.feet["right"]["yaw_rate"])
         self.base_yaw_acc = 0.5 * (self.feet["left"]["yaw_acc"] + self.feet["right"]["yaw_acc"])
         phase = np.full(len(self.t), PHASE_DS)
@@ -274,7 +265,7 @@ class WalkingPattern:
             for name, value in feet[side].items():
                 self.feet[side][name][k:] = value[k:]
         yl, yr = self.feet["left"]["yaw"], self.feet["right"]["yaw"]
-        self.base_yaw[k:] = (yl + 0.5 * _wrap(yr - yl))[k:]
+        self.base_yaw[k:] = (yl + 0.5 * wrap_angle(yr - yl))[k:]
         self.base_yaw_rate[k:] = 0.5 * (self.feet["left"]["yaw_rate"] + self.feet["right"]["yaw_rate"])[k:]
         self.base_yaw_acc[k:] = 0.5 * (self.feet["left"]["yaw_acc"] + self.feet["right"]["yaw_acc"])[k:]
         self.refresh_momentum(t_s)

@@ -34,6 +34,7 @@ from drake_lipm.footsteps import Footstep, GaitParameters, beside, closing_foots
 from drake_lipm.lipm import lipm_transition
 from drake_lipm.momentum import foot_momentum_gains
 from drake_lipm.pattern import SIDES, PatternSettings, WalkingPattern, moved_footstep
+from drake_lipm.planar import yaw_of
 from drake_lipm.robot import RobotDescription, make_model_plant, nominal_positions
 
 LATE_DESCENT_MPS = 0.02
@@ -57,10 +58,6 @@ def gait_parameters(robot: RobotDescription, config: RunConfig) -> GaitParameter
         weight_position=p.placement_weight_position,
         weight_velocity=p.placement_weight_velocity,
     )
-
-
-def _yaw(rotation: np.ndarray) -> float:
-    return math.atan2(rotation[1, 0], rotation[0, 0])
 
 
 class PlacementPlanner(LeafSystem):
@@ -161,7 +158,7 @@ class PlacementPlanner(LeafSystem):
     def _sole_pose(self, side: str) -> np.ndarray:
         pose = self._soles[side].CalcPoseInWorld(self._ctx)
         p = pose.translation()
-        return np.array([p[0], p[1], _yaw(pose.rotation().matrix())])
+        return np.array([p[0], p[1], yaw_of(pose.rotation().matrix())])
 
     def _lowest_corner_m(self, side: str) -> float:
         """Height of the lowest sole corner, or +inf while the sole centre is above LANDING_HEIGHT_M (a scuff)."""

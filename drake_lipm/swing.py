@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from drake_lipm.planar import wrap_angle
+
 
 def quintic_blend(u):
     """(s, ds/du, d2s/du2) of the rest-to-rest quintic for u in [0, 1] (clipped outside)."""
@@ -79,5 +81,5 @@ def swing_trajectory(
     pos[:, 2] += z
     vel[:, 2] += dz / duration_s
     acc[:, 2] += ddz / duration_s**2
-    dyaw = float(np.angle(np.exp(1j * (yaw_end - yaw_start))))
+    dyaw = float(wrap_angle(yaw_end - yaw_start))
     return pos, vel, acc, yaw_start + s * dyaw, ds / t_h * dyaw, dds / t_h**2 * dyaw

@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import LeafSystem
 
 from drake_lipm import references as refs
+from drake_lipm.planar import yaw_of
 from drake_lipm.robot import SIDES, RobotDescription, make_model_plant
 
 FOOT_PREFIX = {"left": "lf_", "right": "rf_"}
@@ -42,11 +42,6 @@ TIMESERIES_COLUMNS = (
 )
 PHASE_NAMES = ("ds", "ss_left", "ss_right")
 LOAD_FRACTION = 0.1  # a foot's friction ratio counts while it carries at least this share of the weight
-
-
-def yaw_of_rotation(r: np.ndarray) -> float:
-    """Heading (rad) of a rotation matrix: the angle of its x axis in the world xy plane."""
-    return math.atan2(r[1, 0], r[0, 0])
 
 
 class MetricsLogger(LeafSystem):
@@ -204,7 +199,7 @@ class MetricsLogger(LeafSystem):
             fn, fx, fy, slip, contact = per_foot[side]
             ft = math.hypot(fx, fy)
             ratio = ft / (self._mu * fn) if fn >= LOAD_FRACTION * self._weight_N else 0.0
-            row += [*pose[:, 3].tolist(), yaw_of_rotation(pose), int(contact), fn, ft, slip, ratio]
+            row += [*pose[:, 3].tolist(), yaw_of(pose), int(contact), fn, ft, slip, ratio]
         row += [PHASE_NAMES[int(ref[4])], *qp, *cmd, *self._lateral_energy(ref, share, poses, cx, cy, vcom, base_yaw)]
         self.rows.append(row)
         if not self.fall_reason and com[2] < self._fall_com_z:

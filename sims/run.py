@@ -20,6 +20,7 @@ from pydrake.systems.analysis import Simulator
 
 from drake_lipm.config import RunConfig
 from drake_lipm.errors import DrakeLipmError
+from drake_lipm.planar import wrap_angle
 from drake_lipm.robot import RobotDescription, load_robot
 from sims.diagram import build_simulation
 from sims.metrics import TIMESERIES_COLUMNS, MetricsLogger
@@ -165,7 +166,7 @@ def summarize(
     start = [float(com_x[0]), float(com_y[0])]
     final = [float(com_x[-1]), float(com_y[-1])]
     yaw_final = float(_column(rows, cols, "base_yaw_rad")[-1])
-    heading_error = math.atan2(math.sin(yaw_final - planned_final_yaw), math.cos(yaw_final - planned_final_yaw))
+    heading_error = float(wrap_angle(yaw_final - planned_final_yaw))
     speed_from, speed_to = 0, len(t) - 1
     interval = walking_interval(step_rows) if step_rows else None
     if interval is not None:

@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from drake_lipm.planar import wrap_angle
 from sims.metrics import FOOT_PREFIX
 
 GAP_S = 0.03
@@ -56,7 +57,7 @@ def step_rows(columns, rows, footsteps) -> list:
         for step, segment in zip(steps, segments):
             i0, i1 = segment
             at_end = i1 == len(t) - 1
-            d_yaw = math.atan2(math.sin(yaw[i1] - yaw[i0]), math.cos(yaw[i1] - yaw[i0]))
+            d_yaw = float(wrap_angle(yaw[i1] - yaw[i0]))
             out.append(
                 {
                     "step": step.index,
