@@ -67,7 +67,7 @@ class MpcPlanner(PlacementPlanner):
         self.walk = MpcWalk(LipmMpc(settings), self.pattern.footsteps, timing, adapt=True, solver=p.solver)
         self.walk.adapt_closing_step = False
         # the schedule's share of the load on the left foot at every sample (NaN in single support)
-        fa, fb, frac = self.walk.supports(self.pattern.t)
+        fa, fb, frac = self.walk.scheduled_supports(self.pattern.t)
         left_is_b = np.array([f.side == "left" for f in self.walk.nominal])[fb]
         share = np.where(left_is_b, frac, 1.0 - frac)
         self._left_share = np.where(fa != fb, share, np.nan).tolist()

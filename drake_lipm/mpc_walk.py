@@ -125,6 +125,14 @@ class MpcWalk:
         a, b, s = np.where(stand, 0, a), np.where(stand, 1, b), np.where(stand, s_stand, s)
         return a, b, s
 
+    def scheduled_supports(self, times: np.ndarray):
+        """:meth:`supports` read from the schedule tabulated once on a 1 ms grid (times rounded to it)."""
+        if self._support_table is None:
+            horizon_s = (self.mpc.settings.horizon + 2) * self.mpc.settings.sample_s
+            self._support_table = self.supports(np.arange(0.0, self.duration_s + horizon_s + 1.0, SUPPORT_DT_S))
+        index = np.minimum(np.rint(np.asarray(times) / SUPPORT_DT_S).astype(int), len(self._support_table[0]) - 1)
+        return tuple(column[index] for column in self._support_table)
+
     def landed(self, t: float) -> int:
         """Index of the last foot that is on the ground (or has landed) at time t."""
         if t < self.timing.initial_stand_s:
@@ -144,11 +152,7 @@ class MpcWalk:
         """(feet, support (a, b, s) arrays per sample, velocities, index of the walk's foot behind feet[0]) at t."""
         n, dt = self.mpc.settings.horizon, self.mpc.settings.sample_s
         times = t + dt * np.arange(n + 1)
-        if self._support_table is None:  # the schedule on a 1 ms grid, computed once
-            grid = np.arange(0.0, self.duration_s + (n + 2) * dt + 1.0, SUPPORT_DT_S)
-            self._support_table = self.supports(grid)
-        index = np.minimum(np.rint(times / SUPPORT_DT_S).astype(int), len(self._support_table[0]) - 1)
-        a, b, s = (column[index] for column in self._support_table)
+        a, b, s = self.scheduled_supports(times)
         first = int(min(a.min(), b.min()))
         last = int(max(a[1:].max(), b[1:].max()))
         landed = int(max(a[0], b[0]))
