@@ -144,6 +144,8 @@ BAD_INPUTS = [
     (["run", "forward", "--set", "planner.initial_stand_s=0.05"], "planner.initial_stand_s"),
     (["run", "push", "--set", "planner.solver=gurobi"], "planner.solver"),
     (["run", "push", "--set", "push.duration_s=-0.1"], "push.duration_s"),
+    (["run", "velocity", "--set", "command.speed_mps=2"], "command.speed_mps"),
+    (["run", "velocity", "--set", "command.stop_s=1.5"], "command.stop_s"),
     (["run", "stand", "--set", "nokey"], "KEY=VALUE"),
 ]
 
