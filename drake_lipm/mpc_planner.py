@@ -99,6 +99,7 @@ class MpcPlanner(PlacementPlanner):
 
     # ---------------------------------------------------------------- the MPC
     def _measured_state(self, t: float) -> np.ndarray:
+        self._set_velocities()
         plant, ctx = self._plant, self._ctx
         com = plant.CalcCenterOfMassPositionInWorld(ctx)[:2]
         vel = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)[:2]
@@ -203,6 +204,7 @@ class MpcPlanner(PlacementPlanner):
 
     # ---------------------------------------------------------------- references
     def _finish_references(self, t: float, k: int, out: np.ndarray) -> np.ndarray:
+        out = out.copy()  # it may be the pattern table's row
         if len(self.events) != self._events_seen or t + 1e-9 >= self._next_solve_s or self._plan is None:
             self._events_seen = len(self.events)
             self._solve(t)

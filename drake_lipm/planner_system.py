@@ -160,6 +160,10 @@ class PlacementPlanner(LeafSystem):
         p = pose.translation()
         return np.array([p[0], p[1], yaw_of(pose.rotation().matrix())])
 
+    def _set_velocities(self) -> None:
+        """Set the model's velocities from this tick's state (the tick itself sets only the positions)."""
+        self._plant.SetVelocities(self._ctx, self._x[self._nq :])
+
     def _lowest_corner_m(self, side: str) -> float:
         """Height of the lowest sole corner, or +inf while the sole centre is above LANDING_HEIGHT_M (a scuff)."""
         pose = self._soles[side].CalcPoseInWorld(self._ctx).GetAsMatrix34()
@@ -207,9 +211,9 @@ class PlacementPlanner(LeafSystem):
         table[:, s["command_vel"]] = pat.com_vel[r]
 
     def _reference_at(self, k: int, override: dict) -> np.ndarray:
-        out = self._table[k].copy()
         if not override:
-            return out
+            return self._table[k]
+        out = self._table[k].copy()
         s, pat = refs.SLICES, self.pattern
         for side, (kind, value) in override.items():
             f = pat.feet[side]
@@ -232,7 +236,8 @@ class PlacementPlanner(LeafSystem):
     def _update(self, context, discrete_state):
         t = context.get_time()
         x = self._state.Eval(context)
-        self._plant.SetPositionsAndVelocities(self._ctx, x)
+        self._plant.SetPositions(self._ctx, x[: self._nq])
+        self._x = x  # the velocities are set only where they are read (:meth:`_set_velocities`)
         pat = self.pattern
         k = pat.index(t)
         if self._next_support <= pat.n_steps and t + 1e-9 >= pat.support_start_s(self._next_support):
@@ -273,6 +278,7 @@ class PlacementPlanner(LeafSystem):
 
     def _lift_off(self, t: float, k: int, x: np.ndarray) -> None:
         """Start of single support j: swing from the real foot pose, correct the foothold by eq. 42."""
+        self._set_velocities()
         j = self._next_support
         self._next_support += 1
         pat, gait = self.pattern, self.gait

@@ -1,15 +1,15 @@
 """``drake-lipm bench``: performance figures on this machine (medians), never a timed test.
 
 The full-stack figure is the humanoid walking forward (scenario ``forward``, 1 kHz whole-body QP,
-placement planner): ``realtime_factor`` is that run's sim time over the wall time of its simulation
-loop. The whole-body tick (``wbc_tick_us_median``: plant queries + QP assembly + solve + torque
-output) and its solve (``wbc_qp_solve_us_median``) are measured by replaying every tick of that walk
-(its recorded state, references and time) through a fresh controller, one tick after the other:
-the controller's own cost. The same ticks measured inside the simulation loop are reported as
-``wbc_tick_in_sim_us_median`` and ``wbc_qp_solve_in_sim_us_median``; they are about 1.7 times
-larger on this machine, because the plant's step between two ticks evicts the controller's code and
-data from the caches (README, performance). The QP size is read in double support. The MPC figures
-come from :func:`measure_mpc`.
+placement planner): ``realtime_factor`` is the median over REALTIME_RUNS runs of sim time over the
+wall time of the simulation loop. The whole-body tick (``wbc_tick_us_median``: plant queries + QP
+assembly + solve + torque output) and its solve (``wbc_qp_solve_us_median``) are measured by
+replaying every tick of that walk (its recorded state, references and time) through a fresh
+controller, one tick after the other: the controller's own cost. The same ticks measured inside
+the simulation loop are reported as ``wbc_tick_in_sim_us_median`` and
+``wbc_qp_solve_in_sim_us_median``; they are about 1.7 times larger on this machine, because the
+plant's step between two ticks evicts the controller's code and data from the caches (README,
+performance). The QP size is read in double support. The MPC figures come from :func:`measure_mpc`.
 """
 
 from __future__ import annotations
@@ -21,6 +21,10 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+REALTIME_RUNS = 3
+"""The full-stack walk is run this many times; ``realtime_factor`` is the median (the first recorded
+the controller's inputs, which costs a copy per tick)."""
 
 
 def replay_ticks(robot_name: str, config, inputs: list) -> tuple:
@@ -81,10 +85,20 @@ def measure(steps: int = 10) -> dict:
     from sims.scenarios import load_scenario, resolve_config
 
     overrides = [f"gait.steps={steps}"]
-    with tempfile.TemporaryDirectory() as tmp:
-        result = run_scenario(
-            "forward", "kajita_humanoid", Path(tmp) / "bench", overrides, quiet=True, record_controller_inputs=True
-        )
+    factors = []
+    for run in range(REALTIME_RUNS):  # the first records the controller's inputs for the replay
+        with tempfile.TemporaryDirectory() as tmp:
+            out = run_scenario(
+                "forward",
+                "kajita_humanoid",
+                Path(tmp) / "bench",
+                overrides,
+                quiet=True,
+                record_controller_inputs=run == 0,
+            )
+        factors.append(out.summary["realtime_factor"])
+        if run == 0:
+            result = out
     s = result.summary
     config = resolve_config(load_scenario("forward"), "kajita_humanoid", overrides)
     ticks, solves = replay_ticks("kajita_humanoid", config, result.controller.input_log)
@@ -98,7 +112,8 @@ def measure(steps: int = 10) -> dict:
         "wbc_tick_us_p90": float(np.percentile(ticks, 90)),
         "wbc_qp_solve_in_sim_us_median": s["qp_solve_us_median"],
         "wbc_tick_in_sim_us_median": s["tick_us_median"],
-        "realtime_factor": s["realtime_factor"],
+        "realtime_factor": float(np.median(factors)),
+        "realtime_factor_runs": [round(f, 3) for f in factors],
         "realtime_scenario": f"forward (kajita_humanoid, {steps} steps, 1 kHz whole-body QP)",
         "ticks_replayed": int(len(ticks)),
         "status": s["status"],

@@ -8,6 +8,7 @@ logger also watches for a fall: a body other than a foot touching the ground, or
 
 from __future__ import annotations
 
+import copy
 import math
 
 from pydrake.common.value import AbstractValue
@@ -45,7 +46,7 @@ LOAD_FRACTION = 0.1  # a foot's friction ratio counts while it carries at least 
 
 
 class MetricsLogger(LeafSystem):
-    """Records one row per ``period_s``.
+    """Records one row per ``period_s``: raw inputs in the loop, the columns derived when :attr:`rows` is read.
 
     Input ports: ``state`` (plant state), ``contact_results`` (abstract ContactResults), and the
     optional ``references`` (the planner's vector, :mod:`drake_lipm.references`) and ``diagnostics``
@@ -88,8 +89,11 @@ class MetricsLogger(LeafSystem):
         self._sim_body_names = {int(i): sim_plant.get_body(BodyIndex(i)).name() for i in range(sim_plant.num_bodies())}
         self._soles = {f.side: self._plant.GetFrameByName(f.sole_frame, self._model) for f in robot.feet.values()}
         self._weight_N = self._plant.CalcTotalMass(self._context) * 9.81
-        self.rows = []
-        self.fall_reason = ""
+        self._raw = []  # (t, state, ContactResults copy, references, diagnostics) per tick
+        self._rows = []  # derived from the first len(self._rows) records
+        self._falls = []  # (t, text) of every fall criterion met, in the loop or in derivation
+        self.stop_reason = ""
+        """Set in the loop when the CoM falls: what the run loop polls to stop early."""
 
     def get_state_input_port(self):
         """Plant state input."""
@@ -125,16 +129,46 @@ class MetricsLogger(LeafSystem):
         return 0.5 * vy * vy - 9.81 / (2.0 * zc) * y * y, self._energy_ref_y
 
     def _record(self, context):
-        x = self._state.Eval(context)
+        """The in-loop part: copy the inputs (the contact results by a C++ copy) and check the CoM height.
+
+        Everything else — per-foot force sums, the measured ZMP, kinematics, friction ratios, the
+        lateral energy, the ground-touch check — is derived from these records when :attr:`rows`
+        or :attr:`fall_reason` is read, outside the simulation loop (the per-contact Python loop
+        cost about 50 µs a tick in the loop).
+        """
+        t = context.get_time()
+        x = self._state.Eval(context).copy()
+        contacts = copy.copy(self._contacts.Eval(context))  # Eval returns the cache entry, reused next step
+        r = self._references.Eval(context).copy() if self._references.HasValue(context) else None
+        d = self._diagnostics.Eval(context)[:3].copy() if self._diagnostics.HasValue(context) else None
+        self._raw.append((t, x, contacts, r, d))
         plant, ctx = self._plant, self._context
-        plant.SetPositionsAndVelocities(ctx, x)
-        com = plant.CalcCenterOfMassPositionInWorld(ctx)
-        vcom = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)
-        qw, qx, qy, qz = x[0:4].tolist()
-        base_yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-        per_foot = {s: [0.0, 0.0, 0.0, 0.0, 0.0] for s in SIDES}  # fn, fx, fy, max slip, contact
+        plant.SetPositions(ctx, x[: self._nq])
+        com_z = plant.CalcCenterOfMassPositionInWorld(ctx)[2]
+        if not self.stop_reason and com_z < self._fall_com_z:
+            self.stop_reason = f"CoM height {com_z:.3f} m fell below {self._fall_com_z:.3f} m at t = {t:.3f} s"
+            self._falls.append((t, self.stop_reason))
+
+    def _derive(self) -> None:
+        for raw in self._raw[len(self._rows) :]:
+            self._rows.append(self._row(*raw))
+
+    @property
+    def rows(self) -> list:
+        """One list per recorded tick, in the order of ``TIMESERIES_COLUMNS``."""
+        self._derive()
+        return self._rows
+
+    @property
+    def fall_reason(self) -> str:
+        """The first fall of the run ("" if none): a body other than a foot on the ground, or the CoM low."""
+        self._derive()
+        return min(self._falls)[1] if self._falls else ""
+
+    def _contact_sums(self, t, results):
+        """Per foot [fn, fx, fy, max slip speed, contact] of the forces on the foot, and the measured ZMP."""
+        per_foot = {s: [0.0, 0.0, 0.0, 0.0, 0.0] for s in SIDES}
         zmp_x = zmp_y = zmp_den = 0.0
-        results = self._contacts.Eval(context)
         foot_body = self._foot_body
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
@@ -145,10 +179,9 @@ class MetricsLogger(LeafSystem):
             elif b in foot_body:
                 side = foot_body[b]
             else:
-                other = b if a == 0 else a
-                if not self.fall_reason:
-                    name = self._sim_body_names.get(other, str(other))
-                    self.fall_reason = f"body {name} touched the ground at t = {context.get_time():.3f} s"
+                if not any("touched the ground" in text for _, text in self._falls):
+                    name = self._sim_body_names.get(b if a == 0 else a, "?")
+                    self._falls.append((t, f"body {name} touched the ground at t = {t:.3f} s"))
                 continue
             entry = per_foot[side]
             entry[0] += fz
@@ -161,8 +194,17 @@ class MetricsLogger(LeafSystem):
             zmp_y += fz * py
             zmp_den += fz
         zmp = (zmp_x / zmp_den, zmp_y / zmp_den) if zmp_den > 1e-6 else (math.nan, math.nan)
-        if self._references.HasValue(context):
-            r = self._references.Eval(context)
+        return per_foot, zmp
+
+    def _row(self, t, x, contacts, r, d):
+        per_foot, zmp = self._contact_sums(t, contacts)
+        plant, ctx = self._plant, self._context
+        plant.SetPositionsAndVelocities(ctx, x)
+        com = plant.CalcCenterOfMassPositionInWorld(ctx)
+        vcom = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)
+        qw, qx, qy, qz = x[0:4].tolist()
+        base_yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        if r is not None:
             sl = refs.SLICES
             com_ref, zmp_ref = r[sl["com"]], r[sl["zmp"]]
             ref = (com_ref[0], com_ref[1], zmp_ref[0], zmp_ref[1], r[sl["phase"]][0])
@@ -172,27 +214,9 @@ class MetricsLogger(LeafSystem):
             ref = self._static_reference
             cmd = ["", ""]
             share = None
-        if self._diagnostics.HasValue(context):
-            diag = self._diagnostics.Eval(context)
-            qp = (int(diag[0]), float(diag[1]), float(diag[2]))
-        else:
-            qp = ("", "", "")
+        qp = (int(d[0]), float(d[1]), float(d[2])) if d is not None else ("", "", "")
         cx, cy, cz = com.tolist()
-        row = [
-            context.get_time(),
-            cx,
-            cy,
-            cz,
-            float(vcom[0]),
-            float(vcom[1]),
-            ref[0],
-            ref[1],
-            zmp[0],
-            zmp[1],
-            ref[2],
-            ref[3],
-            base_yaw,
-        ]
+        row = [t, cx, cy, cz, float(vcom[0]), float(vcom[1]), ref[0], ref[1], zmp[0], zmp[1], ref[2], ref[3], base_yaw]
         poses = {}
         for side in SIDES:
             pose = poses[side] = self._soles[side].CalcPoseInWorld(ctx).GetAsMatrix34()
@@ -201,8 +225,4 @@ class MetricsLogger(LeafSystem):
             ratio = ft / (self._mu * fn) if fn >= LOAD_FRACTION * self._weight_N else 0.0
             row += [*pose[:, 3].tolist(), yaw_of(pose), int(contact), fn, ft, slip, ratio]
         row += [PHASE_NAMES[int(ref[4])], *qp, *cmd, *self._lateral_energy(ref, share, poses, cx, cy, vcom, base_yaw)]
-        self.rows.append(row)
-        if not self.fall_reason and com[2] < self._fall_com_z:
-            self.fall_reason = (
-                f"CoM height {com[2]:.3f} m fell below {self._fall_com_z:.3f} m at t = {context.get_time():.3f} s"
-            )
+        return row

@@ -128,7 +128,7 @@ def _simulate(sim, duration_s: float, config: RunConfig, quiet: bool, label: str
     def failed():
         return getattr(sim.controller, "failed_reason", "") or getattr(sim.planner, "failed_reason", "")
 
-    while t < duration_s - 1e-12 and not sim.logger.fall_reason and not failed():
+    while t < duration_s - 1e-12 and not sim.logger.stop_reason and not failed():
         t = min(duration_s, t + chunk)
         simulator.AdvanceTo(t)
         if not quiet and t + 1e-12 >= next_progress:
@@ -237,6 +237,9 @@ def run_scenario(
         sim.controller.input_log = []
     wall, sim_time = _simulate(sim, duration, config, quiet, f"{scenario_name} {robot_name}")
     logger = sim.logger
+    derive_start = time.perf_counter()
+    logger.rows  # the columns are derived from the loop's raw records once, here  # noqa: B018
+    derive_s = time.perf_counter() - derive_start
     failed = getattr(sim.controller, "failed_reason", "") or getattr(sim.planner, "failed_reason", "")
     footsteps = sim.planner.footsteps
     steps = make_step_rows(TIMESERIES_COLUMNS, logger.rows, footsteps)
@@ -264,6 +267,7 @@ def run_scenario(
         steps_planned,
         steps_completed,
     )
+    summary["metrics_derive_s"] = derive_s  # after the loop: not in wall_time_s
     if hasattr(sim.controller, "joint_limit_relaxations"):
         summary["joint_limit_relaxations"] = sim.controller.joint_limit_relaxations
     if hasattr(sim.planner, "mpc_failures"):  # the MPC planner's own figures
