@@ -40,8 +40,11 @@ class GaitConfig:
     """Meltran V's alpha in (0, 1): the lateral velocity changes sign at y = alpha s (eqs. 23-27)."""
     lateral_beta: float = 0.1
     """Meltran V's beta: the body travels 2 beta s in each double support (eq. 34, Fig. 7)."""
-    energy_gain: float = 50.0
-    """Meltran V's k_E of the lateral energy feedback (eq. 25), N m per J/kg."""
+    energy_gain: float = 2000.0
+    """Meltran V's k_E of the lateral energy feedback (eq. 25), N m per J/kg.
+
+    By eq. 29 an energy error decays at the rate |y_dot| k_E / (m z_c): on Meltran V (46 kg, z_c 0.8 m,
+    |y_dot| about 0.1 m/s) 2000 gives 5.4 /s, a time constant of about a third of a support."""
 
 
 @dataclasses.dataclass
@@ -294,3 +297,18 @@ def validate_config(config: RunConfig) -> None:
     require("command.turn_rate_radps", abs(c.turn_rate_radps) <= 1.0, "must be within +-1 rad/s")
     require("command.stop_s", c.stop_s >= c.start_s + c.ramp_s, "must be >= command.start_s + command.ramp_s")
     require("command.enabled", not c.enabled or config.planner.kind == "mpc", "needs planner.kind=mpc")
+    require(
+        "gait.exchange",
+        g.exchange == "timed" or config.planner.kind == "placement",
+        "energy (Meltran V's stepping controller) needs planner.kind=placement",
+    )
+    require(
+        "gait.lateral_beta",
+        g.exchange == "timed" or 1.0 - 2.0 * g.lateral_beta > g.lateral_alpha,
+        "energy exchange needs 1 - 2 beta > alpha (the swing lands after the turning point at alpha s)",
+    )
+    require(
+        "gait.exchange",
+        g.exchange == "timed" or g.turn_per_step_rad == 0.0,
+        "energy: Meltran V's stepping controller walks straight (gait.turn_per_step_rad = 0)",
+    )

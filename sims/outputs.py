@@ -150,3 +150,90 @@ def write_plots(out_dir: Path, columns, rows, footsteps_rows, robot) -> list[Pat
     plt.close(fig)
     written.append(path)
     return written
+
+
+def write_stepping_plots(out_dir: Path, columns, rows) -> list[Path]:
+    """Meltran V's figures (Kajita, Matsumoto and Saigo, Figs. 8, 9 and 11) from the timeseries.
+
+    ``stepping_lateral.png`` (Figs. 8 and 9): the feet's lateral positions and velocities relative to
+    the body centre (the CoM), the supporting foot drawn thick (in double support the thick line
+    runs between the feet), the roll moment of the support foot about its sole centre from the
+    measured contact forces, and the orbital energy about the support foot (eq. 26) with E_ref
+    (eq. 27). ``stepping_sagittal.png`` (Fig. 11): the same along the heading, with the pitch
+    moment. Dotted vertical lines: the support changes. Axes are those of the base heading.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    index = {c: i for i, c in enumerate(columns)}
+
+    def col(name):
+        return np.array([np.nan if r[index[name]] == "" else float(r[index[name]]) for r in rows])
+
+    t = col("t_s")
+    if len(t) < 3:
+        return []
+    phase = np.array([r[index["phase"]] for r in rows])
+    yaw = col("base_yaw_rad")
+    c, s = np.cos(yaw), np.sin(yaw)
+
+    def local(x, y):  # world -> heading frame (forward, left)
+        return c * x + s * y, -s * x + c * y
+
+    com = local(col("com_x_m"), col("com_y_m"))
+    com_v = local(col("com_vx_mps"), col("com_vy_mps"))
+    zmp = local(col("zmp_x_m"), col("zmp_y_m"))
+    feet = {p: local(col(p + "x_m"), col(p + "y_m")) for p in ("lf_", "rf_")}
+    feet_v = {p: (np.gradient(feet[p][0], t), np.gradient(feet[p][1], t)) for p in feet}
+    on_left = phase == "ss_left"
+    on_right = phase == "ss_right"
+    changes = t[1:][phase[1:] != phase[:-1]]
+    written = []
+    plots = out_dir / "plots"
+    plots.mkdir(exist_ok=True)
+    for axis, name, moment in ((1, "lateral", "roll"), (0, "sagittal", "pitch")):
+        rel = {p: feet[p][axis] - com[axis] for p in feet}
+        rel_v = {p: feet_v[p][axis] - com_v[axis] for p in feet}
+        support = np.where(on_left, rel["lf_"], np.where(on_right, rel["rf_"], 0.5 * (rel["lf_"] + rel["rf_"])))
+        support_v = np.where(on_left, rel_v["lf_"], np.where(on_right, rel_v["rf_"], -com_v[axis]))
+        foot_axis = np.where(on_left, feet["lf_"][axis], feet["rf_"][axis])
+        fn = np.where(on_left, col("lf_fn_N"), col("rf_fn_N"))
+        offset = zmp[axis] - foot_axis
+        # moment about the sole centre of the vertical reaction: roll M_x = f_n dy, pitch M_y = -f_n dx
+        m = fn * offset if axis == 1 else -fn * offset
+        alone = (on_left & (col("rf_contact") < 0.5)) | (on_right & (col("lf_contact") < 0.5))
+        m = np.where(alone, m, np.nan)  # the measured CoP is the support foot's once the other is off
+        n_panels = 4 if axis == 1 else 3
+        fig, axes = plt.subplots(n_panels, 1, figsize=(9, 2.3 * n_panels), sharex=True)
+        label = "y" if axis == 1 else "x"
+        axes[0].plot(t, rel["rf_"], "k-", lw=0.6, label="right foot")
+        axes[0].plot(t, rel["lf_"], "k--", lw=0.6, label="left foot")
+        axes[0].plot(t, support, "b-", lw=2.0, label="support")
+        axes[0].set_ylabel(f"foot {label} - body [m]")
+        axes[1].plot(t, rel_v["rf_"], "k-", lw=0.6, label="right foot")
+        axes[1].plot(t, rel_v["lf_"], "k--", lw=0.6, label="left foot")
+        axes[1].plot(t, support_v, "b-", lw=2.0, label="support (= -body speed)")
+        axes[1].set_ylabel(f"foot v{label} - body [m/s]")
+        axes[2].plot(t, m, "r-", lw=0.8)
+        axes[2].set_ylabel(f"{moment} moment [N m]")
+        if axis == 1:
+            axes[3].plot(t, col("energy_y"), "b-", lw=1.0, label="E about the support foot (eq. 26)")
+            axes[3].plot(t, col("energy_ref_y"), "k:", lw=1.0, label="E_ref (eq. 27)")
+            axes[3].set_ylabel("E [J/kg]")
+        for ax in axes:
+            for tc in changes:
+                ax.axvline(tc, color="0.6", ls=":", lw=0.6)
+            ax.grid(True, alpha=0.3)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(loc="upper right", fontsize=7, ncol=3)
+        axes[-1].set_xlabel("t [s]")
+        figure = "Figs. 8 and 9" if axis == 1 else "Fig. 11"
+        fig.suptitle(f"{name.capitalize()} motion relative to the body centre (Meltran V paper, {figure})")
+        fig.tight_layout()
+        path = plots / f"stepping_{name}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+    return written

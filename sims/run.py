@@ -24,7 +24,7 @@ from drake_lipm.planar import wrap_angle
 from drake_lipm.robot import RobotDescription, load_robot
 from sims.diagram import build_simulation
 from sims.metrics import TIMESERIES_COLUMNS, MetricsLogger
-from sims.outputs import STEPS_COLUMNS, write_csv, write_json, write_plots
+from sims.outputs import STEPS_COLUMNS, write_csv, write_json, write_plots, write_stepping_plots
 from sims.scenarios import load_scenario, resolve_config
 from sims.steps import step_rows as make_step_rows
 from sims.steps import walking_interval
@@ -51,7 +51,9 @@ def _make_controller(robot: RobotDescription, config: RunConfig):
     """A builder callback adding planner and controller, wired state -> planner -> controller -> torque."""
 
     def make(builder, plant, model):
-        if config.planner.kind == "mpc":
+        if config.gait.exchange == "energy":
+            from drake_lipm.energy_planner import EnergyStepPlanner as Planner
+        elif config.planner.kind == "mpc":
             from drake_lipm.mpc_planner import MpcPlanner as Planner
         else:
             from drake_lipm.planner_system import PlacementPlanner as Planner
@@ -279,6 +281,8 @@ def run_scenario(
         write_csv(tmp / "timeseries.csv", TIMESERIES_COLUMNS, logger.rows)
         write_csv(tmp / "steps.csv", STEPS_COLUMNS, [[r[c] for c in STEPS_COLUMNS] for r in steps])
         write_plots(tmp, list(TIMESERIES_COLUMNS), logger.rows, steps, robot)
+        if config.gait.exchange == "energy":
+            write_stepping_plots(tmp, list(TIMESERIES_COLUMNS), logger.rows)
         write_json(tmp / "summary.json", summary)
         if out_dir.exists():
             shutil.rmtree(out_dir)

@@ -4,3 +4,9 @@ goal: every step taken without a fall or a controller failure
 config:
   gait: {steps: 20, step_length_m: 0.2, turn_per_step_rad: 0.0, single_support_s: 0.4, double_support_s: 0.1}
   controller: {kind: wbc}
+robots:
+  # Meltran V: the paper's Fig. 11 experiment, 6 steps of 0.15 m under its own controller (lateral energy
+  # control, state-triggered exchange, placement law eqs. 32-34); alpha 0.59 makes the single support
+  # 0.55 s (drake_lipm.energy_planner.SteppingTiming: from y = s in to alpha s and out to (1 - 2 beta) s).
+  meltran_v:
+    gait: {steps: 6, step_length_m: 0.15, single_support_s: 0.55, exchange: energy, lateral_alpha: 0.59}

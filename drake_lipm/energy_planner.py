@@ -1,0 +1,450 @@
+"""Meltran V's stepping controller as a planner LeafSystem (``gait.exchange=energy``; Kajita, Matsumoto and Saigo).
+
+It makes the references online, from the measured state, in the frame of the initial heading
+(x forward, y to the left); ``s`` is half the step width, ``y`` the CoM's lateral position
+relative to a foot.
+
+* **Single support** on foot S (section 4.2). Lateral: the pendulum runs free (eq. 20) except
+  for the orbital-energy feedback u_r = sign(y_dot) k_E (E_ref - E) (eqs. 25-27), realized as a
+  CoP offset -u_r / (m g) from the sole centre (:mod:`drake_lipm.lateral`, which explains the sign),
+  clipped to the sole less ``COP_MARGIN_M``. The lateral CoM references are the measured state
+  and its LIPM acceleration about that CoP, so the controller tracks the CoP and adds no position
+  feedback of its own. Sagittal (section 5): the ideal LIPM trajectory from the state at lift-off
+  (eq. 31), tracked by the controller's PD (the paper's u_p), the ZMP at the sole centre.
+* **Swing**: lift-off of the other foot at the start of the single support; it lands on the
+  foothold at the predicted end of the support: when the free pendulum, from the measured state,
+  is back out at y = (1 - 2 beta) s (so that the double support's travel of 2 beta s ends at the
+  midpoint between the feet, where the exchange of the ideal stepping happens, Fig. 4).
+  The foothold: beside the support foot at the step width laterally, and sagittally by the
+  placement law (eqs. 32-33) for the steady walk of ``gait.step_length_m`` with the double
+  support's travel d = v_f 2 beta s / v_ex (eq. 34). Touchdown is detected from the sole corners
+  as in :class:`~drake_lipm.planner_system.PlacementPlanner`.
+* **Double support** after the touchdown: the body is driven toward the foot that just landed at
+  the exchange speed v_ex (eq. 30) by a speed feedback through the ZMP (the paper's "simple
+  torque control"); sagittally at constant speed. The next single support starts when the
+  orbital energy about that foot reaches E_ref (:func:`drake_lipm.lateral.exchange_due`): the
+  state-triggered exchange. If it has not come after ``MAX_DOUBLE_SUPPORT_FACTOR`` times the
+  nominal double support, the run fails with that reason.
+* Start and end: a stand of ``planner.initial_stand_s``; the first double support launches the
+  body toward the left foot (or toward the side it already moves to faster than 2 cm/s). After
+  ``gait.steps`` steps, the last landing beside the support foot, the body is brought to rest
+  over the feet's midpoint by divergent-component feedback through the ZMP.
+
+The angular momentum of the legs is not compensated (Meltran V's legs are light, section 4.2).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from drake_lipm import references as refs
+from drake_lipm.config import RunConfig
+from drake_lipm.errors import ConfigError
+from drake_lipm.footsteps import Footstep
+from drake_lipm.lateral import cop_offset_m, energy_feedback_input, energy_reference, exchange_due, exchange_speed_mps
+from drake_lipm.lipm import GRAVITY_MPS2, lipm_transition, time_constant_s
+from drake_lipm.placement import meltran_double_support_travel_m, periodic_sagittal_state, placement_initial_position_m
+from drake_lipm.planar import rotation
+from drake_lipm.planner_system import EARLY_FRACTION, LATE_DESCENT_MPS, LATE_LIMIT_S, PlacementPlanner
+from drake_lipm.robot import RobotDescription
+from drake_lipm.swing import swing_trajectory
+
+COP_MARGIN_M = 0.01
+"""The commanded CoP stays this far inside the sole's edges."""
+SPEED_GAIN_PER_S = 10.0
+"""Double support: lateral acceleration = gain x (v_ex - y_dot), through the ZMP."""
+STOP_GAIN_PER_S = 2.0
+"""The final stop: the divergent component of motion decays at this rate toward the feet's midpoint."""
+MIN_DOUBLE_SUPPORT_S = 0.02
+"""The exchange is not considered before the landed foot has carried load this long."""
+MAX_DOUBLE_SUPPORT_FACTOR = 6.0
+"""The run fails if a double support lasts this many times the nominal one without the exchange."""
+MAX_STEP_M = 0.3
+"""A foothold is at most this far ahead of or behind the support foot."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SteppingTiming:
+    """The ideal stepping of section 4 for alpha, beta, s and T_c (all in s, m, m/s, J/kg)."""
+
+    alpha: float
+    beta: float
+    s_m: float
+    tc_s: float
+    zc_m: float
+
+    @property
+    def energy_ref(self) -> float:
+        """E_ref (eq. 27)."""
+        return energy_reference(self.alpha, self.s_m, self.zc_m)
+
+    @property
+    def v_ex_mps(self) -> float:
+        """The speed at the exchange of the ideal stepping (eq. 30)."""
+        return exchange_speed_mps(self.alpha, self.s_m, self.tc_s)
+
+    @property
+    def touchdown_y_m(self) -> float:
+        """|y| about the support foot at which the swing lands: (1 - 2 beta) s."""
+        return (1.0 - 2.0 * self.beta) * self.s_m
+
+    @property
+    def single_support_s(self) -> float:
+        """From the exchange at y = s (speed v_ex) in to alpha s and out to (1 - 2 beta) s, on the E_ref orbit."""
+        return self.tc_s * (math.acosh(1.0 / self.alpha) + math.acosh(self.touchdown_y_m / (self.alpha * self.s_m)))
+
+    @property
+    def double_support_s(self) -> float:
+        """2 beta s at v_ex (Fig. 7)."""
+        return 2.0 * self.beta * self.s_m / self.v_ex_mps
+
+
+def stepping_timing(robot: RobotDescription, config: RunConfig) -> SteppingTiming:
+    """The ideal stepping of the configuration; ConfigError if the swing would land inside the turning point."""
+    g = config.gait
+    zc = g.com_height_m if g.com_height_m is not None else robot.nominal_com_height_m
+    width = g.step_width_m if g.step_width_m is not None else robot.nominal_step_width_m
+    timing = SteppingTiming(g.lateral_alpha, g.lateral_beta, 0.5 * width, time_constant_s(zc), zc)
+    if timing.touchdown_y_m <= timing.alpha * timing.s_m:
+        raise ConfigError(
+            f"gait.lateral_beta: (1 - 2 beta) must exceed alpha ({g.lateral_alpha}) for the swing to land "
+            f"after the turning point; got beta = {g.lateral_beta}",
+            key="gait.lateral_beta",
+        )
+    return timing
+
+
+def free_time_to_reach_s(y0_m: float, v0_mps: float, y_target_m: float, tc_s: float) -> float | None:
+    """Time for the free LIPM (eq. 21) from (y0, v0) to reach |y| = y_target moving away from the foot.
+
+    None if it never does (the body crosses over the foot or falls back toward it).
+    """
+    # y(t) = A e^{t/Tc} + B e^{-t/Tc}; moving away from the foot on the side of y0
+    sign = 1.0 if y0_m > 0 else -1.0
+    a = 0.5 * (y0_m + tc_s * v0_mps) * sign
+    b = 0.5 * (y0_m - tc_s * v0_mps) * sign
+    if a <= 0.0:
+        return None
+    # a w + b / w = y_target, w = e^{t/Tc} >= 1: the larger root
+    disc = y_target_m * y_target_m - 4.0 * a * b
+    if disc < 0.0:
+        return None
+    w = (y_target_m + math.sqrt(disc)) / (2.0 * a)
+    return tc_s * math.log(w) if w > 1.0 else None
+
+
+def predicted_double_support_s(timing: SteppingTiming, y_m: float, ydot_mps: float, dt_s: float = 1e-3) -> float:
+    """Duration of the double support that starts with the CoM at (y, y_dot) about the old support foot.
+
+    The double support's model, integrated at ``dt_s``: the lateral speed toward the new foot (2 s
+    away) is driven to v_ex at SPEED_GAIN_PER_S, the ZMP between the feet bounding the acceleration,
+    until the orbital energy about the new foot reaches E_ref (the exchange) and at least
+    MIN_DOUBLE_SUPPORT_S has passed. At the ideal stepping's touchdown speed v_ex this is the time
+    to cross 2 beta s at v_ex of eq. 34.
+    """
+    omega2 = GRAVITY_MPS2 / timing.zc_m
+    r = 2.0 * timing.s_m - abs(y_m)  # distance to the new foot
+    u = ydot_mps if y_m >= 0.0 else -ydot_mps  # speed toward it
+    t = 0.0
+    while t < 2.0:
+        if t >= MIN_DOUBLE_SUPPORT_S and u > 0.0 and 0.5 * u * u - 0.5 * omega2 * r * r >= timing.energy_ref:
+            return t
+        a = SPEED_GAIN_PER_S * (timing.v_ex_mps - u)
+        a = min(max(a, -omega2 * r), omega2 * (2.0 * timing.s_m - r))
+        u += a * dt_s
+        r -= u * dt_s
+        t += dt_s
+    return t
+
+
+class EnergyStepPlanner(PlacementPlanner):
+    """Meltran V's stepping: energy feedback, state-triggered exchange, placement law (see the module text)."""
+
+    def __init__(self, robot: RobotDescription, config: RunConfig, initial_positions: np.ndarray | None = None):
+        self.timing = stepping_timing(robot, config)
+        self._steps_wanted = config.gait.steps
+        super().__init__(robot, config, initial_positions)
+        timing = self.timing
+        self._mass = self._plant.CalcTotalMass(self._ctx)
+        self._zc = timing.zc_m
+        self._omega2 = GRAVITY_MPS2 / self._zc
+        poses = {s: self._sole_pose(s) for s in ("left", "right")}
+        self._heading = float(poses["right"][2])
+        self._rot = rotation(self._heading)
+        self._feet = {s: np.array([p[0], p[1]]) for s, p in poses.items()}
+        self._foot_yaw = {s: float(p[2]) for s, p in poses.items()}
+        g = config.gait
+        self._sagittal_end = periodic_sagittal_state(
+            g.step_length_m, timing.single_support_s, self._ideal_double_support_s(), timing.tc_s
+        )
+        self._mode = "stand"
+        self._support = None  # the support foot in single support; the next support in double support
+        self._mode_start_s = 0.0
+        self._ss = {}  # the current single support: start time, duration, sagittal start state, swing
+        self._sagittal_speed = 0.0
+        self._steps_taken = 0
+        self._footsteps = list(self.pattern.footsteps[:2])
+        self.failed_reason = ""
+        self.exchanges = []
+        """(t_s, new support side, energy about it in J/kg) at every state-triggered exchange."""
+        self.placements = []
+        """(t_s, x0, v0, predicted x_f, v_f, step) in the heading frame at every lift-off (eqs. 32-34)."""
+        self.lateral_state_at_launch = None
+        """(y about the first support foot, y_dot) at the first exchange."""
+
+    def _ideal_double_support_s(self) -> float:
+        """The double support's predicted duration after a touchdown on the E_ref orbit at (1 - 2 beta) s."""
+        t = self.timing
+        y = t.touchdown_y_m
+        speed = math.sqrt(max(0.0, 2.0 * t.energy_ref + GRAVITY_MPS2 / t.zc_m * y * y))
+        return predicted_double_support_s(t, y, speed)
+
+    # ---------------------------------------------------------------- the planner's public face
+    def _initial_footsteps(self, mid, heading):
+        # the inherited pattern is only the initial stand; the steps are made online
+        self.gait = dataclasses.replace(self.gait, steps=0)
+        stand = [Footstep(0, "left", 0, 0, 0, None, None), Footstep(1, "right", 0, 0, 0, None, None)]
+        return stand, heading
+
+    @property
+    def footsteps(self) -> list:
+        """The footsteps so far: the two initial stances, then one per step at its lift-off."""
+        return self._footsteps
+
+    @property
+    def steps_planned(self) -> int:
+        """Steps to take (``gait.steps``)."""
+        return self._steps_wanted
+
+    @property
+    def duration_s(self) -> float:
+        """The nominal length of the run: stand, the steps at the ideal half period, a margin, the final stand."""
+        p, t = self._config.planner, self.timing
+        half = t.single_support_s + t.double_support_s
+        return p.initial_stand_s + 1.2 * self._steps_wanted * half + 0.5 + p.final_stand_s
+
+    # ---------------------------------------------------------------- frames
+    def _local(self, xy) -> np.ndarray:
+        """World (x, y) -> heading frame."""
+        return self._rot.T @ np.asarray(xy, dtype=float)
+
+    def _lateral_about(self, side: str, com, vel):
+        """(y, y_dot) of the CoM about a foot, sideways to the heading."""
+        return float(self._local(com - self._feet[side])[1]), float(self._local(vel)[1])
+
+    # ---------------------------------------------------------------- the tick
+    def _update(self, context, discrete_state):
+        t = context.get_time()
+        x = self._state.Eval(context)
+        plant, ctx = self._plant, self._ctx
+        plant.SetPositionsAndVelocities(ctx, x)
+        com = plant.CalcCenterOfMassPositionInWorld(ctx)[:2]
+        vel = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)[:2]
+        if self._mode == "stand" and t + 1e-9 >= self._config.planner.initial_stand_s:
+            moving = self._lateral_about("left", com, vel)[1]
+            self._start_double_support(t, "right" if moving < -0.02 else "left", vel)
+        elif self._mode == "ds":
+            self._check_exchange(t, com, vel)
+        elif self._mode == "ss":
+            self._check_touchdown(t)
+        if self.failed_reason:
+            self._mode = "final"
+        out = self._references(t, com, vel)
+        discrete_state.get_mutable_vector(0).SetFromVector(out)
+
+    def _start_double_support(self, t: float, toward: str, vel) -> None:
+        self._mode, self._support, self._mode_start_s = "ds", toward, t
+        self._sagittal_speed = float(self._local(vel)[0])
+
+    def _check_exchange(self, t: float, com, vel) -> None:
+        if t - self._mode_start_s < MIN_DOUBLE_SUPPORT_S:
+            return
+        y, ydot = self._lateral_about(self._support, com, vel)
+        if exchange_due(y, ydot, self.timing.energy_ref, self._zc):
+            energy = 0.5 * ydot * ydot - 0.5 * self._omega2 * y * y
+            self.exchanges.append((t, self._support, energy))
+            if self.lateral_state_at_launch is None:
+                self.lateral_state_at_launch = (y, ydot)
+            self._lift_off_energy(t, com, vel, y, ydot)
+        elif t - self._mode_start_s > MAX_DOUBLE_SUPPORT_FACTOR * self.timing.double_support_s + 0.5:
+            self.failed_reason = (
+                f"no support exchange at t = {t:.3f} s: the orbital energy about the {self._support} foot "
+                f"({0.5 * ydot * ydot - 0.5 * self._omega2 * y * y:.4f} J/kg) did not reach E_ref "
+                f"({self.timing.energy_ref:.4f} J/kg)"
+            )
+
+    def _lift_off_energy(self, t: float, com, vel, y: float, ydot: float) -> None:
+        """The exchange: single support on the next foot starts, the other foot swings to its foothold."""
+        timing, support = self.timing, self._support
+        swing = "right" if support == "left" else "left"
+        duration = free_time_to_reach_s(y, ydot, timing.touchdown_y_m, timing.tc_s)
+        nominal = timing.single_support_s
+        duration = nominal if duration is None else min(max(duration, 0.5 * nominal), 1.5 * nominal)
+        rel = self._local(com - self._feet[support])
+        v = self._local(vel)
+        x0, v0 = float(rel[0]), float(v[0])
+        # sagittal placement (eqs. 32-34): the body's state at the end of this support, the double
+        # support's travel, and the start state the next support needs for the steady walk's end state
+        x_f, v_f = lipm_transition(x0, v0, duration, timing.tc_s)
+        last = self._steps_taken + 1 >= self._steps_wanted
+        # eq. 34's travel d = v_f 2 beta s / v_ex, with the double support's predicted duration in place
+        # of 2 beta s / v_ex (the two agree when the body crosses at v_ex; here it lands slower)
+        y_td, v_td = lipm_transition(y, ydot, duration, timing.tc_s)
+        ds_s = predicted_double_support_s(timing, float(y_td), float(v_td))
+        d = meltran_double_support_travel_m(v_f, timing.beta, timing.s_m, timing.v_ex_mps) * (
+            ds_s / timing.double_support_s
+        )
+        # the next support should end in the steady walk's state; the last one at rest (it is
+        # never run: the body stops in the final double support over the capture point)
+        x_bar, v_bar = (0.0, 0.0) if last else self._sagittal_end
+        p = self._config.planner
+        x_i = placement_initial_position_m(
+            x_bar, v_bar, v_f, nominal, timing.tc_s, p.placement_weight_position, p.placement_weight_velocity
+        )
+        step_x = x_f + d - x_i
+        step_x = min(max(step_x, -MAX_STEP_M), MAX_STEP_M)
+        self.placements.append((t, x0, v0, x_f, v_f, step_x))
+        sign = 1.0 if swing == "left" else -1.0
+        target = self._feet[support] + self._rot @ np.array([step_x, sign * 2.0 * timing.s_m])
+        start_pose = self._sole_pose(swing)
+        self._feet[swing] = np.array(start_pose[:2])  # the real foot, until it lands
+        index = len(self._footsteps)
+        self._footsteps.append(
+            Footstep(index, swing, float(target[0]), float(target[1]), self._heading, t + duration, None)
+        )
+        self._ss = {
+            "t0": t,
+            "duration": duration,
+            "x0": x0,
+            "v0": v0,
+            "swing": swing,
+            "start": np.array([start_pose[0], start_pose[1], 0.0]),
+            "start_yaw": float(start_pose[2]),
+            "target": np.array([target[0], target[1], 0.0]),
+        }
+        self._mode, self._mode_start_s = "ss", t
+        self.events.append((t, "liftoff", swing, index - 2))
+
+    def _check_touchdown(self, t: float) -> None:
+        ss = self._ss
+        u = (t - ss["t0"]) / ss["duration"]
+        low = self._lowest_corner_m(ss["swing"])
+        threshold = self._config.planner.touchdown_height_m
+        late = u >= 1.0 + LATE_LIMIT_S / ss["duration"]
+        if (u >= EARLY_FRACTION and low <= threshold) or late:
+            swing = ss["swing"]
+            self.events.append((t, "touchdown", swing, len(self._footsteps) - 1))
+            pose = self._sole_pose(swing)
+            self._feet[swing] = np.array(pose[:2])
+            self._steps_taken += 1
+            if self._steps_taken >= self._steps_wanted:
+                self._mode, self._support, self._mode_start_s = "final", None, t
+            else:
+                vel = self._plant.CalcCenterOfMassTranslationalVelocityInWorld(self._ctx)[:2]
+                self._start_double_support(t, swing, vel)
+
+    # ---------------------------------------------------------------- references
+    def _references(self, t: float, com, vel) -> np.ndarray:
+        s, timing = refs.SLICES, self.timing
+        out = self._table[0].copy()  # the stand: CoM and ZMP at the start, both feet down
+        zc = self._zc
+        rel_com = self._local(com)
+        v = self._local(vel)
+        stance = {"left": True, "right": True}
+        if self._mode == "stand":
+            return out
+        if self._mode == "ss":
+            ss, support = self._ss, self._support
+            foot = self._local(self._feet[support])
+            y, ydot = float(rel_com[1] - foot[1]), float(v[1])
+            u_r = float(energy_feedback_input(y, ydot, timing.energy_ref, self._config.gait.energy_gain, zc))
+            half = 0.5 * self._robot.sole_width_m - COP_MARGIN_M
+            p_y = foot[1] + min(max(float(cop_offset_m(u_r, self._mass)), -half), half)
+            tau = t - ss["t0"]
+            c = math.cosh(tau / timing.tc_s)
+            sh = math.sinh(tau / timing.tc_s)
+            x_ref = foot[0] + ss["x0"] * c + timing.tc_s * ss["v0"] * sh
+            v_ref = ss["x0"] / timing.tc_s * sh + ss["v0"] * c
+            a_ref = self._omega2 * (x_ref - foot[0])
+            local_com = (x_ref, float(rel_com[1])), (v_ref, float(v[1]))
+            local_acc = (a_ref, self._omega2 * (float(rel_com[1]) - p_y))
+            local_zmp = (float(foot[0]), p_y)
+            stance[ss["swing"]] = False
+            swing_refs = self._swing_refs(tau)
+        elif self._mode == "ds":
+            toward = self._local(self._feet[self._support])
+            other = self._local(self._feet["right" if self._support == "left" else "left"])
+            direction = 1.0 if toward[1] > other[1] else -1.0
+            a_y = SPEED_GAIN_PER_S * (direction * timing.v_ex_mps - float(v[1]))
+            p_y = float(rel_com[1]) - a_y / self._omega2
+            lo, hi = sorted((float(toward[1]), float(other[1])))
+            p_y = min(max(p_y, lo), hi)
+            local_com = (float(rel_com[0]), float(rel_com[1])), (self._sagittal_speed, float(v[1]))
+            local_acc = (0.0, self._omega2 * (float(rel_com[1]) - p_y))
+            local_zmp = (float(rel_com[0]), p_y)
+            swing_refs = None
+        else:  # final: bring the divergent component of motion to the feet's midpoint
+            mid = 0.5 * (self._local(self._feet["left"]) + self._local(self._feet["right"]))
+            omega = math.sqrt(self._omega2)
+            xi = rel_com + v / omega
+            p = xi + STOP_GAIN_PER_S / omega * (xi - mid)
+            feet = np.array([self._local(self._feet["left"]), self._local(self._feet["right"])])
+            reach = np.array([0.5 * self._robot.sole_length_m - COP_MARGIN_M, 0.0])
+            p = np.clip(p, feet.min(axis=0) - reach, feet.max(axis=0) + reach)
+            local_com = (float(rel_com[0]), float(rel_com[1])), (float(v[0]), float(v[1]))
+            acc = self._omega2 * (rel_com - p)
+            local_acc = (float(acc[0]), float(acc[1]))
+            local_zmp = (float(p[0]), float(p[1]))
+            swing_refs = None
+        rot = self._rot
+        out[s["com"].start : s["com"].start + 2] = rot @ np.array(local_com[0])
+        out[s["com"].start + 2] = self.com_height_m
+        out[s["com_vel"].start : s["com_vel"].start + 2] = rot @ np.array(local_com[1])
+        out[s["com_acc"].start : s["com_acc"].start + 2] = rot @ np.array(local_acc)
+        zmp = rot @ np.array(local_zmp)
+        out[s["zmp"]] = zmp
+        out[s["momentum"]] = 0.0
+        out[s["momentum_rate"]] = 0.0
+        out[s["base_yaw"]] = (self._heading, 0.0, 0.0)
+        out[s["command_vel"]] = rot @ np.array([self._sagittal_end[1], 0.0])
+        for side in ("left", "right"):
+            out[s[f"{side}_stance"]] = 1.0 if stance[side] else 0.0
+            out[s[f"{side}_pos"]] = (*self._feet[side], 0.0)
+            out[s[f"{side}_vel"]] = 0.0
+            out[s[f"{side}_acc"]] = 0.0
+            out[s[f"{side}_yaw"]] = (self._foot_yaw[side], 0.0, 0.0)
+        if swing_refs is not None:
+            side = self._ss["swing"]
+            pos, vel_, acc, yaw, yaw_rate, yaw_acc = swing_refs
+            out[s[f"{side}_pos"]], out[s[f"{side}_vel"]], out[s[f"{side}_acc"]] = pos, vel_, acc
+            out[s[f"{side}_yaw"]] = (yaw, yaw_rate, yaw_acc)
+        left, right = stance["left"], stance["right"]
+        out[s["phase"]] = 0 if (left and right) else (1 if left else 2)
+        pl, pr = self._feet["left"], self._feet["right"]
+        d = pl - pr
+        share = float(np.dot(zmp - pr, d) / max(float(np.dot(d, d)), 1e-12)) if left and right else float(left)
+        out[s["left_load_share"]] = min(1.0, max(0.0, share))
+        return out
+
+    def _swing_refs(self, tau: float):
+        """The swing sole's references ``tau`` after lift-off; past the planned touchdown it keeps descending."""
+        ss = self._ss
+        pos, vel, acc, yaw, yaw_rate, yaw_acc = swing_trajectory(
+            ss["start"],
+            ss["target"],
+            ss["start_yaw"],
+            self._heading,
+            ss["duration"],
+            self._config.gait.swing_height_m,
+            min(tau, ss["duration"]),
+            self._config.gait.swing_horizontal_fraction,
+        )
+        pos, vel, acc = pos[0], vel[0], acc[0]
+        late = tau - ss["duration"]
+        if late > 0.0:  # not down yet: keep descending (as the placement planner does)
+            pos[2] -= LATE_DESCENT_MPS * late
+            vel[2] = -LATE_DESCENT_MPS
+        return pos, vel, acc, float(yaw[0]), float(yaw_rate[0]), float(yaw_acc[0])
