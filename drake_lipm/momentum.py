@@ -58,6 +58,16 @@ def foot_momentum_gains(robot: RobotDescription) -> dict:
     return gains
 
 
+def yaw_inertia_kgm2(robot: RobotDescription) -> float:
+    """The whole robot's rotational inertia about the vertical through its CoM at the nominal posture, kg m^2."""
+    plant, model = make_model_plant(robot)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, model, nominal_positions(plant, model, robot))
+    bodies = list(plant.GetBodyIndices(model))
+    inertia = plant.CalcSpatialInertia(context, plant.world_frame(), bodies)
+    return float(inertia.Shift(inertia.get_com()).CalcRotationalInertia().get_moments()[2])
+
+
 def legs_momentum(gains: dict, yaw: np.ndarray, com_vel: np.ndarray, foot_vel: dict) -> np.ndarray:
     """(n, 3) angular momentum about the CoM from CoM velocities (n, 3) and sole velocities (n, 3) per side.
 

@@ -32,7 +32,7 @@ from drake_lipm import references as refs
 from drake_lipm.config import RunConfig
 from drake_lipm.footsteps import Footstep, GaitParameters, beside, closing_footstep, place_next_foot, plan_footsteps
 from drake_lipm.lipm import lipm_transition
-from drake_lipm.momentum import foot_momentum_gains
+from drake_lipm.momentum import foot_momentum_gains, yaw_inertia_kgm2
 from drake_lipm.pattern import SIDES, PatternSettings, WalkingPattern, moved_footstep
 from drake_lipm.planar import yaw_of
 from drake_lipm.robot import RobotDescription, make_model_plant, nominal_positions
@@ -96,7 +96,8 @@ class PlacementPlanner(LeafSystem):
         )
         mass = plant.CalcTotalMass(self._ctx)
         gains = foot_momentum_gains(robot) if p.compensate_momentum else None
-        self.pattern = WalkingPattern(self.gait, footsteps, com0[:2], settings, mass, gains)
+        inertia = yaw_inertia_kgm2(robot) if p.compensate_momentum else None
+        self.pattern = WalkingPattern(self.gait, footsteps, com0[:2], settings, mass, gains, inertia)
         self.com_height_m = float(com0[2])
         self._touch = {s: None for s in SIDES}  # time of the detected touchdown of the current swing
         self._swinging = {s: False for s in SIDES}

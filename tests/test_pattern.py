@@ -170,3 +170,42 @@ def test_pattern_agrees_with_drakes_zmp_planner():
     planner.Plan(zmp, np.array([0.0, 0.0, 0.0, 0.0]), 0.542, 9.81, np.eye(2), 1e-5 * np.eye(2))
     errors = [np.linalg.norm(planner.get_nominal_com(t).ravel() - pat.com[pat.index(t)]) for t in pat.t[::50]]
     assert max(errors) < 0.01
+
+
+def test_counter_rotation_filter_matches_the_integration_it_stands_for():
+    from drake_lipm.pattern import counter_rotation
+
+    u = np.random.default_rng(3).normal(size=3000)
+    dt, decay = 0.001, 0.3
+    w = 1.0 / decay
+    angle, rate, expected = 0.02, -0.1, []
+    for ui in u:  # the semi-implicit Euler loop the filter replaces
+        acc = ui - 2 * w * rate - w * w * angle
+        expected.append((angle, rate, acc))
+        rate += acc * dt
+        angle += rate * dt
+    assert np.max(np.abs(counter_rotation(u, (0.02, -0.1), dt, decay) - np.array(expected))) < 1e-9
+
+
+def test_the_base_counter_rotates_so_the_stance_foot_is_asked_for_little_yaw_torque():
+    from drake_lipm.momentum import yaw_inertia_kgm2
+
+    robot = load_robot("kajita_humanoid")
+    gait = GaitParameters(6, 0.2, 0.12, 0.0, 0.3, 0.1, 0.542)
+    plan = plan_footsteps(gait, (0.0, 0.0, 0.0), 0.5)
+    footsteps = closing_footstep(plan.footsteps, gait.step_width_m, 0.4, gait.single_support_s)
+    settings = PatternSettings(compensate_momentum=True)
+    gains = foot_momentum_gains(robot)
+    inertia = yaw_inertia_kgm2(robot)
+    pat = WalkingPattern(gait, footsteps, [0.0, 0.0], settings, 56.0, gains, inertia)
+    legs = WalkingPattern(gait, footsteps, [0.0, 0.0], settings, 56.0, gains)  # base held on its heading
+    legs_torque = np.max(np.abs(legs.momentum_rate[:, 2]))
+    assert legs_torque > 15.0  # N m: what the stance foot would have to twist with
+    # the base's yaw follows -dh_z/dt / I_z, so the planned total momentum rate about z is only the
+    # return's (-I_z (2 w psi_dot + w^2 psi)): 10 N m at peak instead of 23
+    assert np.max(np.abs(pat.momentum_rate[:, 2])) < 0.5 * legs_torque
+    assert np.max(np.abs(pat.base_yaw)) < 0.6  # within the hip yaw range, and back on the heading at the end
+    assert abs(pat.base_yaw[-1]) < 0.01
+    # angular momentum is conserved by construction: I_z psi_dot + h_z is the planned total
+    psi_rate = pat.base_yaw_rate - legs.base_yaw_rate
+    assert np.allclose(pat.momentum[:, 2], legs.momentum[:, 2] + inertia * psi_rate, atol=1e-9)

@@ -79,6 +79,8 @@ def test_short_circle_turns_by_the_planned_heading(tmp_path):
         ["gait.step_length_m=0.25", "gait.single_support_s=0.5"],
         ["gait.step_length_m=0.15", "gait.single_support_s=0.3"],
         ["gait.step_length_m=0.25"],
+        ["gait.step_length_m=0.2", "gait.single_support_s=0.3"],
+        ["gait.step_length_m=0.15", "gait.single_support_s=0.3", "gait.turn_per_step_rad=0.3927"],
     ],
     ids=[
         "short-slow",
@@ -88,6 +90,8 @@ def test_short_circle_turns_by_the_planned_heading(tmp_path):
         "long-0.25-slow",
         "fast-ss-0.3",
         "long-0.25",
+        "fast-0.2-ss-0.3",
+        "fast-turn-pi/8-ss-0.3",
     ],
 )
 def test_parameter_sweep_walks_end_ok_with_little_slip(tmp_path, overrides):
@@ -107,15 +111,10 @@ def test_a_pi_over_8_circle_closes(tmp_path):
     assert max(float(r["slip_m"]) for r in steps) <= 5e-3
 
 
-@pytest.mark.xfail(reason="known limit: 0.3 s single supports with pi/8 turns slip 7 mm (README)", strict=False)
-def test_fast_turning_known_limit(tmp_path):
-    overrides = [
-        "gait.steps=5",
-        "gait.single_support_s=0.3",
-        "gait.step_length_m=0.15",
-        "gait.turn_per_step_rad=0.3927",
-    ]
-    result, _, steps = _walk(tmp_path, "circle", overrides)
+@pytest.mark.xfail(reason="known limit: 0.25 m steps in 0.3 s single supports fall (README)", strict=True)
+def test_the_fastest_corner_known_limit(tmp_path):
+    overrides = ["gait.steps=5", "gait.single_support_s=0.3", "gait.step_length_m=0.25"]
+    result, _, steps = _walk(tmp_path, "forward", overrides)
     assert result.summary["status"] == "ok"
     assert max(float(r["slip_m"]) for r in steps) <= 5e-3
 
