@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from drake_lipm.robot import load_robot
 from sims.metrics import TIMESERIES_COLUMNS
 from sims.outputs import STEPS_COLUMNS
 
@@ -123,6 +124,13 @@ def test_a_fall_ends_the_run_with_status_fell_and_exit_1(tmp_path):
     summary = json.loads((out_dir / "summary.json").read_text())
     assert summary["status"] == "fell" and summary["reason"]
     assert summary["sim_time_s"] < 3.0
+    # the reason names the first tick at which the logged CoM is below 70 % of its nominal height
+    t_fall = float(summary["reason"].split("at t = ")[1].split(" s")[0])
+    with open(out_dir / "timeseries.csv") as handle:
+        rows = [(float(r["t_s"]), float(r["com_z_m"])) for r in csv.DictReader(handle)]
+    threshold = 0.7 * load_robot("kajita_humanoid").nominal_com_height_m
+    first = next(t for t, z in rows if z < threshold)
+    assert first == pytest.approx(t_fall, abs=5e-4)
 
 
 BAD_INPUTS = [
