@@ -31,6 +31,7 @@ from pydrake.systems.framework import LeafSystem
 from drake_lipm import references as refs
 from drake_lipm.config import RunConfig
 from drake_lipm.footsteps import Footstep, GaitParameters, beside, closing_footstep, place_next_foot, plan_footsteps
+from drake_lipm.lifetime import weak_callback
 from drake_lipm.lipm import lipm_transition
 from drake_lipm.momentum import foot_momentum_gains, yaw_inertia_kgm2
 from drake_lipm.pattern import SIDES, PatternSettings, WalkingPattern, moved_footstep
@@ -111,7 +112,7 @@ class PlacementPlanner(LeafSystem):
         self._refs = self.DeclareDiscreteState(self._reference_at(0, {}))
         self.DeclarePeriodicDiscreteUpdateEvent(config.controller.period_s, 0.0, self._update)
         self.DeclareStateOutputPort("references", self._refs)
-        self.DeclareAbstractOutputPort("footsteps", lambda: AbstractValue.Make([]), self._calc_footsteps)
+        self.DeclareAbstractOutputPort("footsteps", lambda: AbstractValue.Make([]), weak_callback(self._calc_footsteps))
 
     def _initial_footsteps(self, mid: np.ndarray, heading: float):
         """(footsteps with the closing step, planned final yaw) of the walk from the feet's midpoint and heading."""

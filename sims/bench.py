@@ -10,11 +10,16 @@ the simulation loop are reported as ``wbc_tick_in_sim_us_median`` and
 ``wbc_qp_solve_in_sim_us_median``; they are about 1.7 times larger on this machine, because the
 plant's step between two ticks evicts the controller's code and data from the caches (README,
 performance). The QP size is read in double support. The MPC figures come from :func:`measure_mpc`.
+Memory: ``peak_rss_mb`` (the process's peak resident memory) and ``rss_growth_mb_per_run`` (resident
+memory after each walk, dropped and collected, minus that after the one before, past the first
+two): near zero unless finished runs are kept alive (:mod:`drake_lipm.lifetime`).
 """
 
 from __future__ import annotations
 
+import gc
 import json
+import resource
 import sys
 import tempfile
 import time
@@ -25,6 +30,15 @@ import numpy as np
 REALTIME_RUNS = 3
 """The full-stack walk is run this many times; ``realtime_factor`` is the median (the first recorded
 the controller's inputs, which costs a copy per tick)."""
+
+
+def rss_mb() -> float:
+    """This process's resident memory now (MB), from /proc (0 where there is none)."""
+    try:
+        with open("/proc/self/status") as status:
+            return next(int(line.split()[1]) for line in status if line.startswith("VmRSS:")) / 1024.0
+    except (OSError, StopIteration):
+        return 0.0
 
 
 def replay_ticks(robot_name: str, config, inputs: list) -> tuple:
@@ -85,7 +99,7 @@ def measure(steps: int = 10) -> dict:
     from sims.scenarios import load_scenario, resolve_config
 
     overrides = [f"gait.steps={steps}"]
-    factors = []
+    factors, rss = [], []
     for run in range(REALTIME_RUNS):  # the first records the controller's inputs for the replay
         with tempfile.TemporaryDirectory() as tmp:
             out = run_scenario(
@@ -99,6 +113,9 @@ def measure(steps: int = 10) -> dict:
         factors.append(out.summary["realtime_factor"])
         if run == 0:
             result = out
+        del out
+        gc.collect()
+        rss.append(rss_mb())
     s = result.summary
     config = resolve_config(load_scenario("forward"), "kajita_humanoid", overrides)
     ticks, solves = replay_ticks("kajita_humanoid", config, result.controller.input_log)
@@ -116,6 +133,8 @@ def measure(steps: int = 10) -> dict:
         "realtime_factor_runs": [round(f, 3) for f in factors],
         "realtime_scenario": f"forward (kajita_humanoid, {steps} steps, 1 kHz whole-body QP)",
         "ticks_replayed": int(len(ticks)),
+        "rss_growth_mb_per_run": (rss[-1] - rss[1]) / (len(rss) - 2) if len(rss) > 2 else None,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
         "status": s["status"],
         "n_var": int(problem.n_var),
         "n_eq": int(problem.a.shape[0]),

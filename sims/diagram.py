@@ -19,6 +19,7 @@ from pydrake.multibody.plant import (
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from drake_lipm.config import PushConfig, RunConfig
+from drake_lipm.lifetime import release_diagram, weak_callback
 from drake_lipm.robot import RobotDescription, add_robot
 
 
@@ -33,6 +34,15 @@ class Simulation:
     planner: object
     logger: object
     q0: np.ndarray
+
+    def release(self) -> None:
+        """Let Python free this simulation once the caller drops it (:func:`drake_lipm.lifetime.release_diagram`).
+
+        Without it every run's diagram (its plants, the controller, the logger's records) stays in
+        memory until the process ends, so a parameter sweep in one process grows without bound.
+        :func:`sims.run.run_scenario` calls it when the loop ends.
+        """
+        release_diagram(self.diagram)
 
 
 def add_sim_plant(builder, robot: RobotDescription, config: RunConfig):
@@ -80,7 +90,7 @@ class PelvisPush(LeafSystem):
         self._active.p_BoBq_B = np.zeros(3)
         self._active.F_Bq_W = SpatialForce(np.zeros(3), force)
         self.DeclareAbstractOutputPort(
-            "push", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]), self._calc
+            "push", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]), weak_callback(self._calc)
         )
 
     def _calc(self, context, output):

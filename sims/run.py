@@ -237,7 +237,10 @@ def run_scenario(
     duration = config.sim.duration_s or sim.planner.duration_s
     if record_controller_inputs and hasattr(sim.controller, "input_log"):
         sim.controller.input_log = []
-    wall, sim_time = _simulate(sim, duration, config, quiet, f"{scenario_name} {robot_name}")
+    try:
+        wall, sim_time = _simulate(sim, duration, config, quiet, f"{scenario_name} {robot_name}")
+    finally:
+        sim.release()
     logger = sim.logger
     derive_start = time.perf_counter()
     logger.rows  # the columns are derived from the loop's raw records once, here  # noqa: B018
