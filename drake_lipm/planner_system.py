@@ -71,6 +71,7 @@ class PlacementPlanner(LeafSystem):
         self._plant, self._model = make_model_plant(robot)
         plant = self._plant
         self._ctx = plant.CreateDefaultContext()
+        self._positions_stale = False  # True from a tick's start until its first kinematics query
         self._nq, self._nv = plant.num_positions(), plant.num_velocities()
         q0 = nominal_positions(plant, self._model, robot) if initial_positions is None else initial_positions
         plant.SetPositions(self._ctx, q0)
@@ -157,17 +158,26 @@ class PlacementPlanner(LeafSystem):
         output.set_value(list(self.pattern.footsteps))
 
     # ---------------------------------------------------------------- model queries
+    def _set_positions(self) -> None:
+        """Set the model's positions from this tick's state, once, where a tick first needs kinematics."""
+        if self._positions_stale:
+            self._plant.SetPositions(self._ctx, self._x[: self._nq])
+            self._positions_stale = False
+
     def _sole_pose(self, side: str) -> np.ndarray:
+        self._set_positions()
         pose = self._soles[side].CalcPoseInWorld(self._ctx)
         p = pose.translation()
         return np.array([p[0], p[1], yaw_of(pose.rotation().matrix())])
 
     def _set_velocities(self) -> None:
-        """Set the model's velocities from this tick's state (the tick itself sets only the positions)."""
+        """Set the model's positions and velocities from this tick's state (a tick sets them where it reads them)."""
+        self._set_positions()
         self._plant.SetVelocities(self._ctx, self._x[self._nq :])
 
     def _lowest_corner_m(self, side: str) -> float:
         """Height of the lowest sole corner, or +inf while the sole centre is above LANDING_HEIGHT_M (a scuff)."""
+        self._set_positions()
         pose = self._soles[side].CalcPoseInWorld(self._ctx).GetAsMatrix34()
         if pose[2, 3] > LANDING_HEIGHT_M:
             return math.inf
@@ -238,8 +248,7 @@ class PlacementPlanner(LeafSystem):
     def _update(self, context, discrete_state):
         t = context.get_time()
         x = self._state.Eval(context)
-        self._plant.SetPositions(self._ctx, x[: self._nq])
-        self._x = x  # the velocities are set only where they are read (:meth:`_set_velocities`)
+        self._x, self._positions_stale = x, True  # the model is set only where it is read (:meth:`_set_positions`)
         pat = self.pattern
         k = pat.index(t)
         if self._next_support <= pat.n_steps and t + 1e-9 >= pat.support_start_s(self._next_support):
@@ -254,9 +263,9 @@ class PlacementPlanner(LeafSystem):
             if self._swinging[side]:
                 start = self._swing_start_s.get(side, t)
                 u = (t - start) / self.gait.single_support_s
-                if self._touch[side] is None:
+                if self._touch[side] is None and (planned_stance or u >= EARLY_FRACTION):
                     low = self._lowest_corner_m(side)
-                    if (not planned_stance and u >= EARLY_FRACTION and low <= threshold) or (
+                    if (not planned_stance and low <= threshold) or (
                         planned_stance
                         and (low <= 3.0 * threshold or u >= 1.0 + LATE_LIMIT_S / self.gait.single_support_s)
                     ):

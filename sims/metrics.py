@@ -42,6 +42,7 @@ TIMESERIES_COLUMNS = (
     + ["phase", "qp_status", "qp_solve_us", "tick_us", "cmd_vx_mps", "cmd_vy_mps", "energy_y", "energy_ref_y"]
 )
 PHASE_NAMES = ("ds", "ss_left", "ss_right")
+FALL_CHECK_TICKS = 10  # the loop checks the CoM height for an early stop every this many ticks (10 ms)
 LOAD_FRACTION = 0.1  # a foot's friction ratio counts while it carries at least this share of the weight
 
 
@@ -92,8 +93,10 @@ class MetricsLogger(LeafSystem):
         self._raw = []  # (t, state, ContactResults copy, references, diagnostics) per tick
         self._rows = []  # derived from the first len(self._rows) records
         self._falls = []  # (t, text) of every fall criterion met, in the loop or in derivation
+        self._com_fell = False
         self.stop_reason = ""
-        """Set in the loop when the CoM falls: what the run loop polls to stop early."""
+        """Set in the loop when the CoM has fallen (checked every FALL_CHECK_TICKS ticks): what the run
+        loop polls to stop early. The fall's time in :attr:`fall_reason` is the first tick below."""
 
     def get_state_input_port(self):
         """Plant state input."""
@@ -142,12 +145,15 @@ class MetricsLogger(LeafSystem):
         r = self._references.Eval(context).copy() if self._references.HasValue(context) else None
         d = self._diagnostics.Eval(context)[:3].copy() if self._diagnostics.HasValue(context) else None
         self._raw.append((t, x, contacts, r, d))
-        plant, ctx = self._plant, self._context
-        plant.SetPositions(ctx, x[: self._nq])
-        com_z = plant.CalcCenterOfMassPositionInWorld(ctx)[2]
-        if not self.stop_reason and com_z < self._fall_com_z:
-            self.stop_reason = f"CoM height {com_z:.3f} m fell below {self._fall_com_z:.3f} m at t = {t:.3f} s"
-            self._falls.append((t, self.stop_reason))
+        if len(self._raw) % FALL_CHECK_TICKS == 0 and not self.stop_reason:
+            plant, ctx = self._plant, self._context
+            plant.SetPositions(ctx, x[: self._nq])
+            com_z = plant.CalcCenterOfMassPositionInWorld(ctx)[2]
+            if com_z < self._fall_com_z:
+                self.stop_reason = self._com_fall(t, com_z)
+
+    def _com_fall(self, t: float, com_z: float) -> str:
+        return f"CoM height {com_z:.3f} m fell below {self._fall_com_z:.3f} m at t = {t:.3f} s"
 
     def _derive(self) -> None:
         for raw in self._raw[len(self._rows) :]:
@@ -216,6 +222,9 @@ class MetricsLogger(LeafSystem):
             share = None
         qp = (int(d[0]), float(d[1]), float(d[2])) if d is not None else ("", "", "")
         cx, cy, cz = com.tolist()
+        if cz < self._fall_com_z and not self._com_fell:  # the first tick below: the fall's time
+            self._com_fell = True
+            self._falls.append((t, self._com_fall(t, cz)))
         row = [t, cx, cy, cz, float(vcom[0]), float(vcom[1]), ref[0], ref[1], zmp[0], zmp[1], ref[2], ref[3], base_yaw]
         poses = {}
         for side in SIDES:
