@@ -51,7 +51,7 @@ class DaqpSolver:
             problem.lower[:rows],
             problem.sense[:rows],
         )
-        if exitflag <= 0 or not np.all(np.isfinite(x)):
+        if exitflag <= 0 or not np.isfinite(x).all():
             status = "infeasible" if exitflag in (-1, -2) else f"daqp exit flag {exitflag}"
             raise QpFailure(f"whole-body QP: daqp found no solution ({status})", problem, "infeasible")
         return x
@@ -66,7 +66,7 @@ class DaqpSolver:
         except QpFailure:
             return self._call(problem, n_rows)  # the relaxation failed: let the full problem say why
         t = problem.first_torque_row
-        if np.all(problem.constraints[t:] @ x <= problem.upper[t:] + 1e-9):
+        if (problem.constraints[t:] @ x <= problem.upper[t:] + 1e-9).all():
             return x
         self.full_solves += 1
         try:
