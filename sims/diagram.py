@@ -47,6 +47,8 @@ class Simulation:
 
 def add_sim_plant(builder, robot: RobotDescription, config: RunConfig):
     """The simulated plant: the robot, a flat ground, friction ``ground.mu`` on the ground and the feet."""
+    # Drake warns that a half space takes no part in deformable contact; we use none.
+    logging.getLogger("drake").setLevel(logging.ERROR)
     plant_config = MultibodyPlantConfig(
         time_step=config.sim.time_step_s,
         contact_model="point",
@@ -108,8 +110,6 @@ def build_simulation(robot: RobotDescription, config: RunConfig, make_controller
     """
     from drake_lipm.robot import nominal_positions
 
-    # Drake warns that a half space takes no part in deformable contact; we use none.
-    logging.getLogger("drake").setLevel(logging.ERROR)
     builder = DiagramBuilder()
     plant, _, model = add_sim_plant(builder, robot, config)
     controller, planner = make_controller(builder, plant, model)
