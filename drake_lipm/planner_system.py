@@ -100,6 +100,9 @@ class PlacementPlanner(LeafSystem):
         gains = foot_momentum_gains(robot) if p.compensate_momentum else None
         inertia = yaw_inertia_kgm2(robot) if p.compensate_momentum else None
         self.pattern = WalkingPattern(self.gait, footsteps, com0[:2], settings, mass, gains, inertia)
+        self.planned_max_com_acc_mps2 = float(np.max(np.hypot(self.pattern.com_acc[:, 0], self.pattern.com_acc[:, 1])))
+        """Largest horizontal CoM acceleration of the initial plan: the total horizontal contact force it
+        needs is the mass times this (Newton), so beyond mu g the plan asks for more than friction gives."""
         self.com_height_m = float(com0[2])
         self._touch = {s: None for s in SIDES}  # time of the detected touchdown of the current swing
         self._swinging = {s: False for s in SIDES}

@@ -111,6 +111,27 @@ def _make_logger(robot: RobotDescription, config: RunConfig):
     return make
 
 
+GRAVITY = 9.81
+
+
+def _friction_mu(config: RunConfig) -> float:
+    return min(config.ground.mu, config.controller.mu)
+
+
+def plan_friction_demand(planner, config: RunConfig):
+    """The plan's largest horizontal CoM acceleration over mu g (None for a planner without one).
+
+    The CoM's horizontal acceleration is the total horizontal contact force over the mass, and with
+    the weight on the feet friction allows at most mu g: above 1 the plan itself asks for more than
+    the ground can give (the feet slip, or the controller must press harder and lift the CoM). The
+    placement planner's plan includes the legs' momentum compensation, which is what grows on fast
+    gaits. The energy planner plans no CoM trajectory ahead: None.
+    """
+    if config.gait.exchange == "energy" or not hasattr(planner, "planned_max_com_acc_mps2"):
+        return None
+    return planner.planned_max_com_acc_mps2 / (_friction_mu(config) * GRAVITY)
+
+
 def _prepare_out_dir(out_dir: Path) -> None:
     if out_dir.exists() and any(out_dir.iterdir()) and not (out_dir / "summary.json").exists():
         raise OutputDirectoryError(f"output directory {out_dir} exists and does not hold a drake-lipm run")
@@ -235,6 +256,14 @@ def run_scenario(
     _prepare_out_dir(out_dir)
     sim = build_simulation(robot, config, _make_controller(robot, config), _make_logger(robot, config))
     duration = config.sim.duration_s or sim.planner.duration_s
+    demand = plan_friction_demand(sim.planner, config)
+    if not quiet and demand is not None and demand > 1.0:
+        print(
+            f"warning: the plan needs {demand:.2f} times the friction available: its CoM accelerates at up to "
+            f"{sim.planner.planned_max_com_acc_mps2:.2f} m/s^2 and mu g is "
+            f"{_friction_mu(config) * GRAVITY:.2f} m/s^2 (shorter steps or a longer single support help)",
+            file=sys.stderr,
+        )
     if record_controller_inputs and hasattr(sim.controller, "input_log"):
         sim.controller.input_log = []
     try:
@@ -273,6 +302,9 @@ def run_scenario(
         steps_completed,
     )
     summary["metrics_derive_s"] = derive_s  # after the loop: not in wall_time_s
+    if demand is not None:
+        summary["planned_max_com_acc_mps2"] = sim.planner.planned_max_com_acc_mps2
+        summary["plan_friction_demand"] = demand
     if hasattr(sim.controller, "joint_limit_relaxations"):
         summary["joint_limit_relaxations"] = sim.controller.joint_limit_relaxations
     if hasattr(sim.planner, "mpc_failures"):  # the MPC planner's own figures

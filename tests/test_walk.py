@@ -183,3 +183,42 @@ def test_the_mpc_recovers_from_a_100_N_push_by_moving_its_footholds(tmp_path):
     # and it adapted: footholds after the push moved from their nominal places
     nominal = np.array([[f.x_m, f.y_m] for f in walk.nominal])
     assert np.max(np.linalg.norm(walk.footholds - nominal, axis=1)) > 0.02
+
+
+def _planner(scenario, overrides):
+    from drake_lipm.planner_system import PlacementPlanner
+    from drake_lipm.robot import load_robot
+    from sims.scenarios import load_scenario, resolve_config
+
+    config = resolve_config(load_scenario(scenario), "kajita_humanoid", ["gait.steps=5"] + overrides)
+    return PlacementPlanner(load_robot("kajita_humanoid"), config), config
+
+
+def test_the_plans_friction_demand_is_its_com_acceleration_over_mu_g_and_flags_the_known_limit():
+    from sims.run import plan_friction_demand
+
+    planner, config = _planner("forward", [])
+    pat = planner.pattern
+    # oracle: the second finite difference of the planned CoM position
+    dt = pat.t[1] - pat.t[0]
+    acc = np.gradient(np.gradient(pat.com, dt, axis=0), dt, axis=0)
+    assert planner.planned_max_com_acc_mps2 == pytest.approx(np.max(np.hypot(acc[2:-2, 0], acc[2:-2, 1])), rel=0.02)
+    assert plan_friction_demand(planner, config) < 0.6  # the default gait uses half of the friction at most
+    fastest, config = _planner("forward", ["gait.single_support_s=0.3", "gait.step_length_m=0.25"])
+    assert plan_friction_demand(fastest, config) > 1.15  # the known limit asks for more than mu g
+    slower, config = _planner(
+        "circle", ["gait.single_support_s=0.3", "gait.turn_per_step_rad=0.3927"] + ["gait.step_length_m=0.15"]
+    )
+    assert plan_friction_demand(slower, config) < 1.0  # in the sweep, ends ok
+
+
+def test_a_run_reports_the_plans_friction_demand_and_warns_above_one(tmp_path, capsys):
+    fast = ["gait.single_support_s=0.3", "gait.step_length_m=0.25"]
+    for steps, warned in ((1, False), (2, True)):  # one fast step needs 0.87 mu g, two need 1.23 mu g
+        overrides = FAST + [f"gait.steps={steps}"] + fast
+        result = run_scenario("forward", "kajita_humanoid", tmp_path / f"run{steps}", overrides, quiet=False)
+        s = result.summary
+        assert s["plan_friction_demand"] == pytest.approx(s["planned_max_com_acc_mps2"] / (0.5 * 9.81))
+        assert (s["plan_friction_demand"] > 1.0) == warned
+        first = capsys.readouterr().err.splitlines()[0]
+        assert first.startswith("warning: the plan needs") == warned, first
