@@ -111,15 +111,13 @@ def measure(steps: int = 10) -> dict:
                 record_controller_inputs=run == 0,
             )
         factors.append(out.summary["realtime_factor"])
-        if run == 0:
-            result = out
+        if run == 0:  # keep only what the replay needs: the walk itself is freed before the next one
+            s, inputs, problem = out.summary, out.controller.input_log, out.controller.last_problem
         del out
         gc.collect()
         rss.append(rss_mb())
-    s = result.summary
     config = resolve_config(load_scenario("forward"), "kajita_humanoid", overrides)
-    ticks, solves = replay_ticks("kajita_humanoid", config, result.controller.input_log)
-    problem = result.controller.last_problem
+    ticks, solves = replay_ticks("kajita_humanoid", config, inputs)
     mpc = measure_mpc(steps)
     return {
         "mpc_solve_us_median": mpc.pop("mpc_solve_us_median"),
