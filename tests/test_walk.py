@@ -81,6 +81,8 @@ def test_short_circle_turns_by_the_planned_heading(tmp_path):
         ["gait.step_length_m=0.25"],
         ["gait.step_length_m=0.2", "gait.single_support_s=0.3"],
         ["gait.step_length_m=0.15", "gait.single_support_s=0.3", "gait.turn_per_step_rad=0.3927"],
+        ["gait.step_length_m=0.15", "gait.single_support_s=0.3", "ground.mu=0.4", "controller.mu=0.4"],
+        ["gait.step_length_m=0.25", "gait.turn_per_step_rad=0.3927", "ground.mu=0.4", "controller.mu=0.4"],
     ],
     ids=[
         "short-slow",
@@ -92,6 +94,8 @@ def test_short_circle_turns_by_the_planned_heading(tmp_path):
         "long-0.25",
         "fast-0.2-ss-0.3",
         "fast-turn-pi/8-ss-0.3",
+        "fast-ss-0.3-mu0.4",
+        "long-0.25-turn-pi/8-mu0.4",
     ],
 )
 def test_parameter_sweep_walks_end_ok_with_little_slip(tmp_path, overrides):
