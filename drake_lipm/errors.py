@@ -39,3 +39,11 @@ class RobotModelError(DrakeLipmError):
 
 class FootstepPlanError(DrakeLipmError):
     """A footstep plan cannot be made or executed with the given parameters."""
+
+
+class FrictionDemandWarning(UserWarning):
+    """The plan asks for more horizontal force than friction gives (``summary.json`` ``plan_friction_demand`` > 1).
+
+    A warning, not an error: the controller may still press harder for a moment and walk (measured up
+    to about 1.05), and a user exploring the limits wants the run. The CLI prints it as one line.
+    """

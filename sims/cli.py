@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 
 from drake_lipm.errors import DrakeLipmError
 
@@ -31,8 +32,14 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None):
+    """Print a drake-lipm warning as one line on stderr (``warning: ...``), with or without ``--quiet``."""
+    print(f"warning: {message}", file=sys.stderr)
+
+
 def main(argv=None) -> int:
     """Entry point; returns the exit status (0 ok, 1 fell/failed, 2 bad input)."""
+    warnings.showwarning = _one_line_warning
     parser = _parser()
     try:
         args = parser.parse_args(argv)

@@ -84,7 +84,7 @@ def write_json(path: Path, data: dict) -> None:
 
 
 def write_plots(out_dir: Path, columns, rows, footsteps_rows, robot) -> list[Path]:
-    """Top view (CoM path, ZMP, planned and actual footprints) and CoM/ZMP/reference versus time."""
+    """Top view (CoM path, ZMP, planned and actual footprints), CoM/ZMP/reference versus time, per-stance slip."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -149,7 +149,38 @@ def write_plots(out_dir: Path, columns, rows, footsteps_rows, robot) -> list[Pat
     fig.savefig(path, dpi=110)
     plt.close(fig)
     written.append(path)
+    if footsteps_rows:
+        written.append(_write_step_plot(plots, footsteps_rows, plt))
     return written
+
+
+def _write_step_plot(plots: Path, footsteps_rows, plt) -> Path:
+    """``steps.png``: per stance (steps.csv) the slip, the yaw slip and the largest friction ratio."""
+
+    def values(name, scale=1.0):
+        return np.array([np.nan if r[name] in ("", None) else scale * float(r[name]) for r in footsteps_rows])
+
+    steps = np.array([int(r["step"]) for r in footsteps_rows])
+    colors = ["tab:green" if r["foot"] == "left" else "tab:orange" for r in footsteps_rows]
+    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    panels = (
+        (values("slip_m", 1e3), "slip [mm]", None),
+        (values("slip_yaw_rad", 1e3), "yaw slip [mrad]", None),
+        (values("max_friction_ratio"), "friction ratio (max)", 1.0),
+    )
+    for ax, (data, label, limit) in zip(axes, panels):
+        ax.bar(steps, np.nan_to_num(np.abs(data)), color=colors)
+        if limit is not None:
+            ax.axhline(limit, color="r", ls="--", lw=0.8, label="sliding (ft = mu fn)")
+            ax.legend(loc="best", fontsize=7)
+        ax.set_ylabel(label)
+        ax.grid(True, axis="y", alpha=0.3)
+    axes[2].set_xlabel("stance (steps.csv step; green left, orange right)")
+    fig.suptitle("Per stance: slip of the sole centre, yaw slip, largest foot-level friction ratio")
+    path = plots / "steps.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def write_stepping_plots(out_dir: Path, columns, rows) -> list[Path]:

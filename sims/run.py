@@ -13,13 +13,14 @@ import shutil
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from drake_lipm.config import RunConfig
-from drake_lipm.errors import DrakeLipmError
+from drake_lipm.errors import DrakeLipmError, FrictionDemandWarning
 from drake_lipm.planar import wrap_angle
 from drake_lipm.robot import RobotDescription, load_robot
 from sims.diagram import build_simulation
@@ -257,12 +258,14 @@ def run_scenario(
     sim = build_simulation(robot, config, _make_controller(robot, config), _make_logger(robot, config))
     duration = config.sim.duration_s or sim.planner.duration_s
     demand = plan_friction_demand(sim.planner, config)
-    if not quiet and demand is not None and demand > 1.0:
-        print(
-            f"warning: the plan needs {demand:.2f} times the friction available: its CoM accelerates at up to "
-            f"{sim.planner.planned_max_com_acc_mps2:.2f} m/s^2 and mu g is "
-            f"{_friction_mu(config) * GRAVITY:.2f} m/s^2 (shorter steps or a longer single support help)",
-            file=sys.stderr,
+    if demand is not None and demand > 1.0:
+        warnings.warn(
+            FrictionDemandWarning(
+                f"the plan needs {demand:.2f} times the friction available: its CoM accelerates at up to "
+                f"{sim.planner.planned_max_com_acc_mps2:.2f} m/s^2 and mu g is "
+                f"{_friction_mu(config) * GRAVITY:.2f} m/s^2 (shorter steps or a longer single support help)"
+            ),
+            stacklevel=2,
         )
     if record_controller_inputs and hasattr(sim.controller, "input_log"):
         sim.controller.input_log = []

@@ -214,3 +214,23 @@ def test_velocity_command_needs_the_mpc(tmp_path):
     res = cli("run", "velocity", "--set", "planner.kind=placement", "--out", str(tmp_path / "out"))
     assert res.returncode == 2 and "command.enabled" in res.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_a_plan_beyond_friction_warns_in_one_line_even_when_quiet(tmp_path):
+    out = tmp_path / "fast"
+    args = [
+        "run",
+        "forward",
+        "--out",
+        str(out),
+        "--quiet",
+        "--set",
+        "gait.steps=2",
+        "--set",
+        "planner.final_stand_s=0.5",
+    ]
+    proc = cli(*args, "--set", "gait.step_length_m=0.25", "--set", "gait.single_support_s=0.3")
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("warning: the plan needs 1.2"), proc.stderr
+    assert json.loads((out / "summary.json").read_text())["plan_friction_demand"] > 1.0
+    assert (out / "plots" / "steps.png").exists()

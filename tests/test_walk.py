@@ -216,13 +216,21 @@ def test_the_plans_friction_demand_is_its_com_acceleration_over_mu_g_and_flags_t
     assert plan_friction_demand(slower, config) < 1.0  # in the sweep, ends ok
 
 
-def test_a_run_reports_the_plans_friction_demand_and_warns_above_one(tmp_path, capsys):
+def test_a_run_reports_the_plans_friction_demand_and_warns_above_one(tmp_path):
+    import warnings
+
+    from drake_lipm.errors import FrictionDemandWarning
+
     fast = ["gait.single_support_s=0.3", "gait.step_length_m=0.25"]
     for steps, warned in ((1, False), (2, True)):  # one fast step needs 0.87 mu g, two need 1.23 mu g
         overrides = FAST + [f"gait.steps={steps}"] + fast
-        result = run_scenario("forward", "kajita_humanoid", tmp_path / f"run{steps}", overrides, quiet=False)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            result = run_scenario("forward", "kajita_humanoid", tmp_path / f"run{steps}", overrides, quiet=True)
         s = result.summary
         assert s["plan_friction_demand"] == pytest.approx(s["planned_max_com_acc_mps2"] / (0.5 * 9.81))
         assert (s["plan_friction_demand"] > 1.0) == warned
-        first = capsys.readouterr().err.splitlines()[0]
-        assert first.startswith("warning: the plan needs") == warned, first
+        ours = [w for w in caught if issubclass(w.category, FrictionDemandWarning)]
+        assert len(ours) == int(warned)
+        if warned:
+            assert "times the friction available" in str(ours[0].message)
