@@ -11,7 +11,7 @@ own MultibodyPlant, buffers, recorded data; the whole diagram), for two reasons:
    C++, where the collector cannot see it either; :func:`weak_callback` gives such a port a
    callback that refers to its system only weakly.
 
-With both, a finished diagram is freed as soon as the caller drops it (``tests/test_cli.py``
+With both, a finished diagram is freed as soon as the caller drops it (``tests/test_lifetime.py``
 checks that repeated runs leave no controller or plant behind).
 """
 

@@ -30,6 +30,8 @@ from sims.scenarios import load_scenario, resolve_config
 from sims.steps import step_rows as make_step_rows
 from sims.steps import walking_interval
 
+GRAVITY = 9.81
+
 
 class OutputDirectoryError(DrakeLipmError):
     """The output directory exists and does not hold an earlier run."""
@@ -110,9 +112,6 @@ def _make_logger(robot: RobotDescription, config: RunConfig):
         return logger
 
     return make
-
-
-GRAVITY = 9.81
 
 
 def _friction_mu(config: RunConfig) -> float:
