@@ -21,6 +21,7 @@ from pydrake.systems.analysis import Simulator
 
 from drake_lipm.config import RunConfig
 from drake_lipm.errors import DrakeLipmError, FrictionDemandWarning
+from drake_lipm.lipm import GRAVITY_MPS2
 from drake_lipm.planar import wrap_angle
 from drake_lipm.robot import RobotDescription, load_robot
 from sims.diagram import build_simulation
@@ -29,8 +30,6 @@ from sims.outputs import STEPS_COLUMNS, write_csv, write_json, write_plots, writ
 from sims.scenarios import load_scenario, resolve_config
 from sims.steps import step_rows as make_step_rows
 from sims.steps import walking_interval
-
-GRAVITY = 9.81
 
 
 class OutputDirectoryError(DrakeLipmError):
@@ -129,7 +128,7 @@ def plan_friction_demand(planner, config: RunConfig):
     """
     if config.gait.exchange == "energy" or not hasattr(planner, "planned_max_com_acc_mps2"):
         return None
-    return planner.planned_max_com_acc_mps2 / (_friction_mu(config) * GRAVITY)
+    return planner.planned_max_com_acc_mps2 / (_friction_mu(config) * GRAVITY_MPS2)
 
 
 def _prepare_out_dir(out_dir: Path) -> None:
@@ -262,7 +261,7 @@ def run_scenario(
             FrictionDemandWarning(
                 f"the plan needs {demand:.2f} times the friction available: its CoM accelerates at up to "
                 f"{sim.planner.planned_max_com_acc_mps2:.2f} m/s^2 and mu g is "
-                f"{_friction_mu(config) * GRAVITY:.2f} m/s^2 (shorter steps or a longer single support help)"
+                f"{_friction_mu(config) * GRAVITY_MPS2:.2f} m/s^2 (shorter steps or a longer single support help)"
             ),
             stacklevel=2,
         )
