@@ -6,7 +6,7 @@ import argparse
 import sys
 import warnings
 
-from drake_lipm.errors import DrakeLipmError
+from drake_lipm.errors import DrakeLipmError, FrictionDemandWarning
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -32,9 +32,18 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+_SHOW_WARNING = warnings.showwarning
+
+
 def _one_line_warning(message, category, filename, lineno, file=None, line=None):
-    """Print a drake-lipm warning as one line on stderr (``warning: ...``), with or without ``--quiet``."""
-    print(f"warning: {message}", file=sys.stderr)
+    """Print a drake-lipm warning as one line on stderr (``warning: ...``), with or without ``--quiet``.
+
+    Warnings of other packages keep Python's own format.
+    """
+    if issubclass(category, FrictionDemandWarning):
+        print(f"warning: {message}", file=sys.stderr)
+    else:
+        _SHOW_WARNING(message, category, filename, lineno, file, line)
 
 
 def main(argv=None) -> int:
