@@ -65,13 +65,19 @@ class RobotModel:
         return mass_matrix, cv - self.gravity_z * mass_matrix[5], cv
 
     def com_terms(self, mass_matrix: np.ndarray, cv: np.ndarray):
-        """(p_WCcm, Jdot_com v, v_com, L about the CoM) from M and C v; J_com is M[3:6] / m (module text)."""
+        """(p_WCcm, Jdot_com v, v_com, L about the CoM) from M and C v; J_com is M[3:6] / m (module text).
+
+        The first is an array, the other three are tuples of floats (a control tick reads them as floats).
+        """
         com = self.plant.CalcCenterOfMassPositionInWorld(self.context)
-        momentum = mass_matrix[:6] @ self._v
-        ax, ay, az = (com - self._base_position).tolist()
-        lx, ly, lz, px, py, pz = momentum.tolist()
-        l_com = np.array([lx - (ay * pz - az * py), ly - (az * px - ax * pz), lz - (ax * py - ay * px)])
-        return com, cv[3:6] / self.mass_kg, momentum[3:] / self.mass_kg, l_com
+        lx, ly, lz, px, py, pz = (mass_matrix[:6] @ self._v).tolist()
+        cx, cy, cz = com.tolist()
+        bx, by, bz = self._base_position.tolist()
+        ax, ay, az = cx - bx, cy - by, cz - bz
+        l_com = (lx - (ay * pz - az * py), ly - (az * px - ax * pz), lz - (ax * py - ay * px))
+        inv_m = 1.0 / self.mass_kg
+        bias = cv[3:6].tolist()
+        return com, (bias[0] * inv_m, bias[1] * inv_m, bias[2] * inv_m), (px * inv_m, py * inv_m, pz * inv_m), l_com
 
     def corner_jacobian(self, side: str):
         """Stacked translational Jacobian of one foot's sole corners, world frame, (3 n_c, nv)."""

@@ -52,18 +52,29 @@ ROW_COM, ROW_ZMP, ROW_MOMENTUM, ROW_BASE, ROW_SWING = 0, 3, 5, 8, 11
 
 
 def yaw_orientation_error(yaw: float, rot) -> tuple:
-    """World-frame small-angle rotation vector turning ``rot`` (3 x 3, nested rows) toward Rz(``yaw``).
+    """World-frame small-angle rotation vector turning ``rot`` (3 x 3 or 3 x 4, nested rows) toward Rz(``yaw``).
 
     It is the axial part of E = Rz(yaw) rot^T, (E_21 - E_12, E_02 - E_20, E_10 - E_01) / 2, written
     out in floats (a control tick cannot afford numpy on 3 x 3 matrices).
     """
     c, s = math.cos(yaw), math.sin(yaw)
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, _) = rot
+    row0, row1, row2 = rot  # rows may carry more columns (a 3 x 4 pose): only the first three are read
+    r00, r01, r02 = row0[0], row0[1], row0[2]
+    r10, r11, r12 = row1[0], row1[1], row1[2]
+    r20, r21 = row2[0], row2[1]
     return (
         0.5 * (r12 - s * r20 - c * r21),
         0.5 * (c * r20 - s * r21 - r02),
         0.5 * (s * r00 + c * r01 - c * r10 + s * r11),
     )
+
+
+def _as_slice(index: np.ndarray):
+    """A slice for consecutive indices (a view, cheaper than fancy indexing), else the index array."""
+    index = np.asarray(index)
+    if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
+        return slice(int(index[0]), int(index[0]) + len(index))
+    return index
 
 
 class _Configuration:
@@ -95,6 +106,53 @@ class _Configuration:
         self.stance_velocity = np.zeros(6 * len(stance))
         self.corners = np.zeros((n_c, 3))
         self.mu = None
+        # the ZMP and momentum rows' force entries, written by one flat assignment per tick: entry
+        # (row r, corner i) of ``force_block`` goes to task_a[ROW_ZMP + r, nv + 3 i + axis]
+        rows = (ROW_ZMP, ROW_ZMP + 1, ROW_MOMENTUM, ROW_MOMENTUM, ROW_MOMENTUM + 1, ROW_MOMENTUM + 1)
+        rows += (ROW_MOMENTUM + 2, ROW_MOMENTUM + 2)
+        axes = (2, 2, 1, 2, 0, 2, 0, 1)
+        n = a.shape[1]
+        self.force_index = np.array(
+            [[row * n + nv + 3 * i + axis for i in range(n_c)] for row, axis in zip(rows, axes)]
+        ).ravel()
+        self.task_a_flat = a.reshape(-1)  # a view
+        # the block is force_map @ [corners; 1]: its first three columns are constant, the fourth
+        # (the ZMP target and the CoM) is written per tick
+        kz = math.sqrt(config.weight_zmp) / (model.mass_kg * GRAVITY)
+        km = math.sqrt(config.weight_momentum) / (model.mass_kg * GRAVITY)
+        self.force_map = np.zeros((8, 4))
+        for row, (col, value) in enumerate(((0, kz), (1, kz), (2, -km), (1, km), (2, km), (0, -km), (1, -km), (0, km))):
+            self.force_map[row, col] = value
+        self.corners_h = np.ones((4, n_c))  # rows x, y, z of each corner, then 1
+        self.force_block = np.zeros((8, n_c))
+        self.forces = np.zeros((2 * n_corner, 3))
+        self.stance_slots = [(SIDES.index(side), i) for i, side in enumerate(stance)]
+
+
+class InputRecorder:
+    """Every tick's (state, references, time) in a few large arrays (the benchmark replays them).
+
+    Rows go into preallocated blocks that double when full: thousands of small copies would scatter
+    the heap, and a walk run after such a recording was measured about 9 % slower.
+    """
+
+    def __init__(self, n_x: int, n_r: int, capacity: int = 4096):
+        self._x, self._r, self._t = np.empty((capacity, n_x)), np.empty((capacity, n_r)), np.empty(capacity)
+        self._n = 0
+
+    def append(self, x: np.ndarray, r: np.ndarray, t_s: float) -> None:
+        """Record one tick."""
+        if self._n == len(self._t):
+            self._x, self._r, self._t = (np.concatenate([a, np.empty_like(a)]) for a in (self._x, self._r, self._t))
+        self._x[self._n], self._r[self._n], self._t[self._n] = x, r, t_s
+        self._n += 1
+
+    def __len__(self) -> int:
+        return self._n
+
+    def __iter__(self):
+        """(state, references, time) of each recorded tick, in order (row views)."""
+        return zip(self._x[: self._n], self._r[: self._n], self._t[: self._n].tolist())
 
 
 class WholeBodyController(LeafSystem):
@@ -133,13 +191,24 @@ class WholeBodyController(LeafSystem):
         }
         self._sqrt_w["posture"] = math.sqrt(config.weight_posture)
         self._ri = {name: sl.start for name, sl in refs.SLICES.items()}  # references: name -> first index
+        self._i_stance = (self._ri["left_stance"], self._ri["right_stance"])
+        self._k_zmp = self._sqrt_w["zmp"] / (m.mass_kg * GRAVITY)
+        self._k_momentum = self._sqrt_w["momentum"] / (m.mass_kg * GRAVITY)
+        self._posture_kp = self._sqrt_w["posture"] * config.posture_kp
+        self._posture_kd = self._sqrt_w["posture"] * config.posture_kd
+        self._q_act, self._v_act = _as_slice(m.actuated_q), _as_slice(m.actuated_rows)
         self.qp_failures = 0
         self._consecutive_failures = 0
         self.failed_reason = ""
         self.last_problem = None
         self.last_solution = None
         self.input_log = None
-        """None, or a list that receives (state, references, t_s) of every tick (benchmark replay)."""
+        """None, or an :class:`InputRecorder` of every tick's (state, references, t_s) (:meth:`record_inputs`)."""
+
+    def record_inputs(self) -> InputRecorder:
+        """From now on record every tick's inputs in :attr:`input_log` (the benchmark replays them)."""
+        self.input_log = InputRecorder(self._state.size(), self._refs.size())
+        return self.input_log
 
     @property
     def joint_limit_relaxations(self) -> int:
@@ -185,88 +254,77 @@ class WholeBodyController(LeafSystem):
         return (light, NO_BOUND) if share_left < 0.5 else (NO_BOUND, light)
 
     def compute(self, x: np.ndarray, r: np.ndarray, t_s: float = 0.0):
-        """One control tick from state and references: (torque, solve_us, forces (2 n_c, 3)). Raises QpFailure."""
+        """One control tick from state and references: (torque, solve_us, forces (2 n_c, 3)). Raises QpFailure.
+
+        The returned forces array is the configuration's buffer, rewritten by the next tick.
+        """
         m, cfg, w, ri = self._model, self._config, self._sqrt_w, self._ri
         m.set_state(x)
         mass_matrix, bias, cv = m.dynamics()
         nv, nc = m.nv, self._n_corner
         rl = r.tolist()
-        stance = tuple(side for side in SIDES if rl[ri[f"{side}_stance"]] > 0.5) or SIDES
+        left, right = rl[self._i_stance[0]] > 0.5, rl[self._i_stance[1]] > 0.5
+        stance = ("left",) if left and not right else ("right",) if right and not left else SIDES
         conf = self._configurations[stance]
         buf = conf.buffers
         ta, tb = buf.task_a, buf.task_b
         v = x[m.nq :]
+        corners = conf.corners_h
         for i, side in enumerate(stance):
-            conf.corners[i * nc : (i + 1) * nc] = m.corner_positions(side).T
+            corners[:3, i * nc : (i + 1) * nc] = m.corner_positions(side)
             conf.contact_jacobian[3 * i * nc : 3 * (i + 1) * nc] = m.corner_jacobian(side)
             conf.stance_jacobian[6 * i : 6 * i + 6], conf.stance_bias[6 * i : 6 * i + 6] = m.sole_jacobian(side)
         np.matmul(conf.stance_jacobian, v, out=conf.stance_velocity)
-        com, com_bias, v_com, momentum = m.com_terms(mass_matrix, cv)
-        mg = m.mass_kg * GRAVITY
+        com, (bx, by, bz), (vx, vy, vz), (lx, ly, lz) = m.com_terms(mass_matrix, cv)
         # CoM: LIPM acceleration + PD; height held (J_com = M[3:6] / m)
         i = ri["com"]
         cx, cy, cz = com.tolist()
-        vx, vy, vz = v_com.tolist()
         kp, kd = cfg.com_kp, cfg.com_kd
-        fb = (
-            kp * (rl[i] - cx) + kd * (rl[i + 3] - vx),
-            kp * (rl[i + 1] - cy) + kd * (rl[i + 4] - vy),
-            kp * (rl[i + 2] - cz) + kd * (rl[i + 5] - vz),
-        )
-        bx, by, bz = com_bias.tolist()
+        fx = kp * (rl[i] - cx) + kd * (rl[i + 3] - vx)
+        fy = kp * (rl[i + 1] - cy) + kd * (rl[i + 4] - vy)
+        fz = kp * (rl[i + 2] - cz) + kd * (rl[i + 5] - vz)
         wc = w["com"]
         np.multiply(mass_matrix[3:6], wc / m.mass_kg, out=ta[ROW_COM : ROW_COM + 3, :nv])
-        tb[ROW_COM : ROW_COM + 3] = (
-            wc * (rl[i + 6] + fb[0] - bx),
-            wc * (rl[i + 7] + fb[1] - by),
-            wc * (rl[i + 8] + fb[2] - bz),
-        )
         # ZMP of the corner forces: sum_i f_zi (p_i - zmp) = 0, scaled by 1 / (m g); the CoM feedback
-        # shifts the ZMP the LIPM implies by -feedback z / g
+        # shifts the ZMP the LIPM implies by -feedback z / g. Angular-momentum rate about the CoM =
+        # moment of the corner forces. Both rows' force entries are one block (_Configuration.force_map).
         h_over_g = max(rl[i + 2], 1e-3) / GRAVITY
         j = ri["zmp"]
-        zx, zy = rl[j] - fb[0] * h_over_g, rl[j + 1] - fb[1] * h_over_g
-        k = w["zmp"] / mg
-        corners = conf.corners
-        ta[ROW_ZMP, nv + 2 :: 3] = k * (corners[:, 0] - zx)
-        ta[ROW_ZMP + 1, nv + 2 :: 3] = k * (corners[:, 1] - zy)
-        # angular-momentum rate about the CoM = moment of the corner forces
-        k = w["momentum"] / mg
+        zx, zy = rl[j] - fx * h_over_g, rl[j + 1] - fy * h_over_g
+        kz, km = self._k_zmp, self._k_momentum
+        conf.force_map[:, 3] = (-kz * zx, -kz * zy, km * cz, -km * cy, -km * cz, km * cx, km * cy, -km * cx)
+        np.matmul(conf.force_map, corners, out=conf.force_block)
+        conf.task_a_flat[conf.force_index] = conf.force_block.reshape(-1)
         j, jr = ri["momentum"], ri["momentum_rate"]
-        lx, ly, lz = momentum.tolist()
         kl = cfg.momentum_kd
-        tb[ROW_MOMENTUM : ROW_MOMENTUM + 3] = (
-            k * (rl[jr] + kl * (rl[j] - lx)),
-            k * (rl[jr + 1] + kl * (rl[j + 1] - ly)),
-            k * (rl[jr + 2] + kl * (rl[j + 2] - lz)),
-        )
-        arm = corners - com
-        arm *= k
-        row = ROW_MOMENTUM
-        ta[row, nv + 1 :: 3], ta[row, nv + 2 :: 3] = -arm[:, 2], arm[:, 1]
-        ta[row + 1, nv::3], ta[row + 1, nv + 2 :: 3] = arm[:, 2], -arm[:, 0]
-        ta[row + 2, nv::3], ta[row + 2, nv + 1 :: 3] = -arm[:, 1], arm[:, 0]
         # pelvis orientation (its angular Jacobian is [I 0] with zero bias)
-        j = ri["base_yaw"]
-        base_r = self._base_body.EvalPoseInWorld(m.context).GetAsMatrix34()[:, :3].tolist()
-        ex, ey, ez = yaw_orientation_error(rl[j], base_r)
+        jb = ri["base_yaw"]
+        base_pose = self._base_body.EvalPoseInWorld(m.context).GetAsMatrix34().tolist()
+        ex, ey, ez = yaw_orientation_error(rl[jb], base_pose)
         wx, wy, wz = x[m.nq : m.nq + 3].tolist()
-        kp, kd, wb = cfg.base_kp, cfg.base_kd, w["base"]
-        tb[ROW_BASE : ROW_BASE + 3] = (
-            wb * (kp * ex - kd * wx),
-            wb * (kp * ey - kd * wy),
-            wb * (kp * ez + kd * (rl[j + 1] - wz) + rl[j + 2]),
+        kpb, kdb, wb = cfg.base_kp, cfg.base_kd, w["base"]
+        tb[:ROW_SWING] = (
+            wc * (rl[i + 6] + fx - bx),
+            wc * (rl[i + 7] + fy - by),
+            wc * (rl[i + 8] + fz - bz),
+            0.0,
+            0.0,
+            km * (rl[jr] + kl * (rl[j] - lx)),
+            km * (rl[jr + 1] + kl * (rl[j + 1] - ly)),
+            km * (rl[jr + 2] + kl * (rl[j + 2] - lz)),
+            wb * (kpb * ex - kdb * wx),
+            wb * (kpb * ey - kdb * wy),
+            wb * (kpb * ez + kdb * (rl[jb + 1] - wz) + rl[jb + 2]),
         )
         # swing soles: position and yaw along the planned trajectory, kept flat
         kp, kd, ws = cfg.swing_kp, cfg.swing_kd, w["swing"]
         for n_swing, side in enumerate(conf.swing):
             jac, jdot_v = m.sole_jacobian(side)
-            jv = jac @ v
-            pose = m.sole_pose(side)
+            jl = (jac @ v).tolist()
+            pose = m.sole_pose(side).tolist()
             jy, jp = ri[f"{side}_yaw"], ri[f"{side}_pos"]
-            ex, ey, ez = yaw_orientation_error(rl[jy], pose[:, :3].tolist())
-            px, py, pz = pose[:, 3].tolist()
-            jl = jv.tolist()
+            ex, ey, ez = yaw_orientation_error(rl[jy], pose)
+            px, py, pz = pose[0][3], pose[1][3], pose[2][3]
             bl = jdot_v.tolist()
             row = ROW_SWING + 6 * n_swing
             np.multiply(jac, ws, out=ta[row : row + 6, :nv])
@@ -278,17 +336,20 @@ class WholeBodyController(LeafSystem):
                 ws * (rl[jp + 7] + kp * (rl[jp + 1] - py) + kd * (rl[jp + 4] - jl[4]) - bl[4]),
                 ws * (rl[jp + 8] + kp * (rl[jp + 2] - pz) + kd * (rl[jp + 5] - jl[5]) - bl[5]),
             )
-        # posture
-        joint_acc = cfg.posture_kp * (self._q_target - x[m.actuated_q]) - cfg.posture_kd * v[m.actuated_rows]
-        np.multiply(joint_acc, w["posture"], out=tb[conf.posture_row :])
+        # posture: w (kp (q_target - q) - kd q_dot) on the actuated joints
+        q_act, v_act = x[self._q_act], v[self._v_act]
+        posture = tb[conf.posture_row :]
+        np.subtract(self._q_target, q_act, out=posture)
+        posture *= self._posture_kp
+        posture -= self._posture_kd * v_act
         if len(stance) == 2:  # each foot's planned share of the load (references: left_load_share)
             share = min(1.0, max(0.0, rl[ri["left_load_share"]]))
             mu = (self.load_share_mu(cfg.mu, share), self.load_share_mu(cfg.mu, 1.0 - share))
-            buf.set_load_caps(self._load_caps(share, mg))
+            buf.set_load_caps(self._load_caps(share, m.mass_kg * GRAVITY))
         else:
             mu = (cfg.mu,)
         # joint position limits: accelerations that stop each joint at its limit within JOINT_LIMIT_S
-        ahead = x[m.actuated_q] + JOINT_LIMIT_S * v[m.actuated_rows]  # where the joint gets at its speed
+        ahead = q_act + JOINT_LIMIT_S * v_act  # where the joint gets at its speed
         buf.set_joint_acceleration_bounds(ahead, self._q_lower, self._q_upper, JOINT_LIMIT_S, JOINT_LIMIT_ACC)
         if mu != conf.mu:
             buf.set_foot_mu(mu)
@@ -308,9 +369,8 @@ class WholeBodyController(LeafSystem):
         solve_us = (time.perf_counter() - t0) * 1e6
         solution = solution_from_x(problem, x_qp)
         self.last_solution = solution
-        forces = np.zeros((2 * nc, 3))
-        for i, side in enumerate(stance):
-            j = SIDES.index(side)
+        forces = conf.forces  # zero rows on a foot that is not a support
+        for j, i in conf.stance_slots:
             forces[j * nc : (j + 1) * nc] = solution.forces[i * nc : (i + 1) * nc]
         return solution.tau, solve_us, forces
 
@@ -319,7 +379,7 @@ class WholeBodyController(LeafSystem):
         x = self._state.Eval(context)
         r = self._refs.Eval(context)
         if self.input_log is not None:
-            self.input_log.append((x.copy(), r.copy(), context.get_time()))
+            self.input_log.append(x, r, context.get_time())
         try:
             tau, solve_us, forces = self.compute(x, r, context.get_time())
             status = 0

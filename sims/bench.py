@@ -11,8 +11,9 @@ the simulation loop are reported as ``wbc_tick_in_sim_us_median`` and
 plant's step between two ticks evicts the controller's code and data from the caches (README,
 performance). The QP size is read in double support. The MPC figures come from :func:`measure_mpc`.
 Memory: ``peak_rss_mb`` (the process's peak resident memory) and ``rss_growth_mb_per_run`` (resident
-memory after each walk, dropped and collected, minus that after the one before, past the first
-two): near zero unless finished runs are kept alive (:mod:`drake_lipm.lifetime`).
+memory after each timed walk, dropped and collected, minus that after the one before, from the
+second walk on): near zero unless finished runs are kept alive (:mod:`drake_lipm.lifetime`). The in-sim
+figures are medians over the timed walks of each walk's median.
 """
 
 from __future__ import annotations
@@ -27,9 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-REALTIME_RUNS = 3
-"""The full-stack walk is run this many times; ``realtime_factor`` is the median (the first recorded
-the controller's inputs, which costs a copy per tick)."""
+REALTIME_RUNS = 5
+"""The full-stack walk is timed this many times; ``realtime_factor`` is the median. One more walk,
+untimed, records the controller's inputs for the replay."""
 
 
 def rss_mb() -> float:
@@ -99,8 +100,12 @@ def measure(steps: int = 10) -> dict:
     from sims.scenarios import load_scenario, resolve_config
 
     overrides = [f"gait.steps={steps}"]
-    factors, rss = [], []
-    for run in range(REALTIME_RUNS):  # the first records the controller's inputs for the replay
+    factors, rss, in_sim_solve, in_sim_tick = [], [], [], []
+    # the timed walks record nothing: a walk run after one whose recorded inputs (7000 states and
+    # references) are kept alive ran about 9 % slower here (a more scattered heap), so the walk
+    # that records the controller's inputs for the replay comes last and is not timed
+    for run in range(REALTIME_RUNS + 1):
+        record = run == REALTIME_RUNS
         with tempfile.TemporaryDirectory() as tmp:
             out = run_scenario(
                 "forward",
@@ -108,11 +113,14 @@ def measure(steps: int = 10) -> dict:
                 Path(tmp) / "bench",
                 overrides,
                 quiet=True,
-                record_controller_inputs=run == 0,
+                record_controller_inputs=record,
             )
-        factors.append(out.summary["realtime_factor"])
-        if run == 0:  # keep only what the replay needs: the walk itself is freed before the next one
+        if record:  # keep only what the replay needs
             s, inputs, problem = out.summary, out.controller.input_log, out.controller.last_problem
+        else:
+            factors.append(out.summary["realtime_factor"])
+            in_sim_solve.append(out.summary["qp_solve_us_median"])
+            in_sim_tick.append(out.summary["tick_us_median"])
         del out
         gc.collect()
         rss.append(rss_mb())
@@ -125,13 +133,15 @@ def measure(steps: int = 10) -> dict:
         "wbc_qp_solve_us_median": float(np.median(solves)),
         "wbc_tick_us_median": float(np.median(ticks)),
         "wbc_tick_us_p90": float(np.percentile(ticks, 90)),
-        "wbc_qp_solve_in_sim_us_median": s["qp_solve_us_median"],
-        "wbc_tick_in_sim_us_median": s["tick_us_median"],
+        "wbc_qp_solve_in_sim_us_median": float(np.median(in_sim_solve)),
+        "wbc_tick_in_sim_us_median": float(np.median(in_sim_tick)),
         "realtime_factor": float(np.median(factors)),
         "realtime_factor_runs": [round(f, 3) for f in factors],
         "realtime_scenario": f"forward (kajita_humanoid, {steps} steps, 1 kHz whole-body QP)",
         "ticks_replayed": int(len(ticks)),
-        "rss_growth_mb_per_run": (rss[-1] - rss[1]) / (len(rss) - 2) if len(rss) > 2 else None,
+        "rss_growth_mb_per_run": (
+            (rss[REALTIME_RUNS - 1] - rss[1]) / (REALTIME_RUNS - 2) if REALTIME_RUNS > 2 else None
+        ),
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
         "status": s["status"],
         "n_var": int(problem.n_var),
@@ -148,7 +158,9 @@ def main(as_json: bool = False, steps: int = 10) -> int:
     print(f"measuring: the humanoid walking {steps} steps forward under the whole-body QP ...", file=sys.stderr)
     figures = measure(steps)
     for key, value in figures.items():
-        print(f"{key:30s} {value if not isinstance(value, float) else f'{value:.1f}'}")
+        if isinstance(value, float):  # two decimals below 10 (a realtime factor of 1.46 must not read 1.5)
+            value = f"{value:.2f}" if abs(value) < 10 else f"{value:.1f}"
+        print(f"{key:30s} {value}")
     if as_json:
         print(json.dumps(figures))
     return 0

@@ -265,8 +265,8 @@ def run_scenario(
             ),
             stacklevel=2,
         )
-    if record_controller_inputs and hasattr(sim.controller, "input_log"):
-        sim.controller.input_log = []
+    if record_controller_inputs and hasattr(sim.controller, "record_inputs"):
+        sim.controller.record_inputs()
     try:
         wall, sim_time = _simulate(sim, duration, config, quiet, f"{scenario_name} {robot_name}")
     finally:

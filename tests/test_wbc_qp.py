@@ -241,3 +241,16 @@ def test_joint_limit_rows_bound_the_joint_accelerations_and_give_way_before_the_
     relaxed = solver.solve(qp)
     assert solver.joint_limit_relaxations == 1
     assert np.allclose(relaxed, free, atol=1e-6)
+
+
+def test_the_input_recorder_keeps_every_tick_in_order_across_growth():
+    from controllers.wbc_system import InputRecorder
+
+    recorder = InputRecorder(3, 2, capacity=2)
+    ticks = [(np.arange(3.0) + k, np.array([k, -k], dtype=float), 0.001 * k) for k in range(5)]
+    for x, r, t in ticks:
+        recorder.append(x, r, t)
+        x[:] = np.nan  # the recorder copied the values, not the caller's buffer
+    assert len(recorder) == 5
+    for k, (x, r, t) in enumerate(recorder):
+        assert np.array_equal(x, np.arange(3.0) + k) and np.array_equal(r, [k, -k]) and t == 0.001 * k
