@@ -12,7 +12,8 @@ Tasks (weights and gains are ``controller.*`` keys):
     (the PD term changes the ZMP the LIPM implies by -feedback / w^2);
   * angular momentum about the CoM: its rate (the moment of the corner forces) = the planned rate
     + ``momentum_kd`` (planned - measured);
-  * pelvis orientation: roll and pitch 0, yaw following the walking direction;
+  * pelvis orientation: roll and pitch 0 (``weight_base_tilt``), yaw following the walking direction
+    (``weight_base``);
   * swing sole: position and yaw along the planned trajectory, sole kept flat;
   * posture regularization toward the nominal joint positions; force regularization.
 A support foot is held by the 6-row no-slip equality of :mod:`controllers.wbc_qp`. The QP of each
@@ -98,7 +99,7 @@ class _Configuration:
             config.weight_force,
         )
         a = self.buffers.task_a
-        a[ROW_BASE : ROW_BASE + 3, :3] = math.sqrt(config.weight_base) * np.eye(3)
+        a[ROW_BASE : ROW_BASE + 3, :3] = np.diag(np.sqrt([config.weight_base_tilt] * 2 + [config.weight_base]))
         a[self.posture_row + np.arange(n_u), model.actuated_rows] = math.sqrt(config.weight_posture)
         self.contact_jacobian = np.zeros((3 * n_c, nv))
         self.stance_jacobian = np.zeros((6 * len(stance), nv))
@@ -190,6 +191,7 @@ class WholeBodyController(LeafSystem):
             name: math.sqrt(getattr(config, f"weight_{name}")) for name in ("com", "zmp", "momentum", "base", "swing")
         }
         self._sqrt_w["posture"] = math.sqrt(config.weight_posture)
+        self._sqrt_w["base_tilt"] = math.sqrt(config.weight_base_tilt)
         self._ri = {name: sl.start for name, sl in refs.SLICES.items()}  # references: name -> first index
         self._i_stance = (self._ri["left_stance"], self._ri["right_stance"])
         self._k_zmp = self._sqrt_w["zmp"] / (m.mass_kg * GRAVITY)
@@ -302,7 +304,7 @@ class WholeBodyController(LeafSystem):
         base_pose = self._base_body.EvalPoseInWorld(m.context).GetAsMatrix34().tolist()
         ex, ey, ez = yaw_orientation_error(rl[jb], base_pose)
         wx, wy, wz = x[m.nq : m.nq + 3].tolist()
-        kpb, kdb, wb = cfg.base_kp, cfg.base_kd, w["base"]
+        kpb, kdb, wb, wt = cfg.base_kp, cfg.base_kd, w["base"], w["base_tilt"]
         tb[:ROW_SWING] = (
             wc * (rl[i + 6] + fx - bx),
             wc * (rl[i + 7] + fy - by),
@@ -312,8 +314,8 @@ class WholeBodyController(LeafSystem):
             km * (rl[jr] + kl * (rl[j] - lx)),
             km * (rl[jr + 1] + kl * (rl[j + 1] - ly)),
             km * (rl[jr + 2] + kl * (rl[j + 2] - lz)),
-            wb * (kpb * ex - kdb * wx),
-            wb * (kpb * ey - kdb * wy),
+            wt * (kpb * ex - kdb * wx),
+            wt * (kpb * ey - kdb * wy),
             wb * (kpb * ez + kdb * (rl[jb + 1] - wz) + rl[jb + 2]),
         )
         # swing soles: position and yaw along the planned trajectory, kept flat

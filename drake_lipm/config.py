@@ -31,7 +31,12 @@ class GaitConfig:
     swing_height_m: float = 0.04
     """Apex height of the swing foot above the ground."""
     swing_horizontal_fraction: float = 0.9
-    """Fraction of the swing by which the foot has reached the foothold horizontally (the rest is descent)."""
+    """Fraction of the swing by which the foot has reached the foothold horizontally (the rest is descent).
+
+    1.0 spreads the horizontal motion over the whole swing: the swing leg's peak acceleration, and so
+    the friction the plan needs, is lowest (with ``controller.weight_base_tilt`` 0.5 it lets 20 steps of
+    0.25 m in 0.3 s walk; README, known limits).
+    """
     com_height_m: typing.Optional[float] = None
     """Height z_c of the LIPM constraint plane; None takes the robot's ``nominal_com_height_m``."""
     exchange: str = "timed"
@@ -121,7 +126,14 @@ class ControllerConfig:
     weight_momentum: float = 100.0
     """WBC cost weight of the angular-momentum rate task, per (N m / (m g))^2."""
     weight_base: float = 10.0
-    """WBC cost weight of the pelvis orientation task, per (rad/s^2)^2."""
+    """WBC cost weight of the pelvis yaw task (toward the walking direction), per (rad/s^2)^2."""
+    weight_base_tilt: float = 10.0
+    """WBC cost weight of the pelvis roll and pitch task (upright), per (rad/s^2)^2.
+
+    Lowered (0.5) the torso may tilt a little to take up the swing leg's pitch and roll reaction, which
+    otherwise the stance foot must supply by friction: it helps the fastest gaits and hurts a pushed MPC
+    walk and 0.25 m turning steps on mu 0.4, so the default keeps the pelvis as stiff as in yaw (README).
+    """
     weight_swing: float = 100.0
     """WBC cost weight of the swing-sole task, per (m/s^2)^2."""
     weight_posture: float = 0.001
@@ -279,7 +291,7 @@ def validate_config(config: RunConfig) -> None:
         require("controller." + name, getattr(c, name) >= 0.0, "must be >= 0")
     for name in ("momentum_kd", "contact_gain", "f_min_N", "weight_zmp", "weight_momentum", "weight_posture"):
         require("controller." + name, getattr(c, name) >= 0.0, "must be >= 0")
-    for name in ("weight_com", "weight_base", "weight_swing", "weight_force"):
+    for name in ("weight_com", "weight_base", "weight_base_tilt", "weight_swing", "weight_force"):
         require("controller." + name, getattr(c, name) > 0.0, "must be > 0")
     require("ground.mu", config.ground.mu > 0.0, "mu must be > 0")
     require("sim.time_step_s", 1e-5 <= s.time_step_s <= 0.01, "must be in [1e-5, 0.01] s")

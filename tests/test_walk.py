@@ -115,6 +115,19 @@ def test_a_pi_over_8_circle_closes(tmp_path):
     assert max(float(r["slip_m"]) for r in steps) <= 5e-3
 
 
+def test_a_fast_gait_on_low_friction_walks_with_the_whole_swing_and_a_compliant_pelvis_tilt(tmp_path):
+    # 0.2 m in 0.3 s on mu 0.4 slips 21 mm with the defaults; spreading the swing over the whole single
+    # support and letting the torso tilt take up the swing leg's reaction brings it under 5 mm
+    knobs = ["gait.swing_horizontal_fraction=1.0", "controller.weight_base_tilt=0.5"]
+    fast = ["gait.step_length_m=0.2", "gait.single_support_s=0.3", "ground.mu=0.4", "controller.mu=0.4"]
+    result, ts, steps = _walk(tmp_path, "forward", ["gait.steps=5"] + fast + knobs)
+    s = result.summary
+    assert s["status"] == "ok", s["reason"]
+    assert s["qp_failures"] == 0 and s["steps_completed"] == 6
+    assert max(float(r["slip_m"]) for r in steps) <= 5e-3
+    assert np.nanmax(np.abs(ts["com_z_m"] - 0.542)) < 0.03
+
+
 @pytest.mark.xfail(reason="known limit: 0.25 m steps in 0.3 s single supports fall (README)", strict=True)
 def test_the_fastest_corner_known_limit(tmp_path):
     overrides = ["gait.steps=5", "gait.single_support_s=0.3", "gait.step_length_m=0.25"]
