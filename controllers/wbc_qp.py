@@ -55,6 +55,14 @@ class QpFailure(DrakeLipmError):
         self.status = status
 
 
+def index_slice(index: np.ndarray):
+    """A slice for consecutive indices (a view, cheaper than fancy indexing), else the index array."""
+    index = np.asarray(index)
+    if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
+        return slice(int(index[0]), int(index[0]) + len(index))
+    return index
+
+
 @dataclasses.dataclass
 class Task:
     """A least-squares task weight * ||A x - b||^2; A has nv columns (on v_dot) or nv + 3 n_c (on v_dot and f)."""
@@ -151,12 +159,7 @@ class WbcQpBuffers:
         self.actuated_rows = np.asarray(actuated_rows)
         self.base_rows = np.setdiff1d(np.arange(nv), self.actuated_rows)
         n_base, n_u = len(self.base_rows), len(self.actuated_rows)
-        self._base_slice = slice(self.base_rows[0], self.base_rows[-1] + 1)
-        self._act_slice = slice(self.actuated_rows[0], self.actuated_rows[-1] + 1)
-        contiguous = np.array_equal(self.base_rows, np.arange(self.base_rows[0], self.base_rows[-1] + 1))
-        contiguous &= np.array_equal(self.actuated_rows, np.arange(self.actuated_rows[0], self.actuated_rows[-1] + 1))
-        if not contiguous:  # fancy indexing works for any layout, slices are faster
-            self._base_slice, self._act_slice = self.base_rows, self.actuated_rows
+        self._base_slice, self._act_slice = index_slice(self.base_rows), index_slice(self.actuated_rows)
         n_eq = n_base + n_stance_rows
         self._friction = n_eq
         n_feet = n_stance_rows // 6

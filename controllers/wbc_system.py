@@ -35,7 +35,7 @@ from pydrake.systems.framework import LeafSystem
 
 from controllers.model import RobotModel
 from controllers.qp_solvers import make_solver
-from controllers.wbc_qp import NO_BOUND, QpFailure, WbcQpBuffers, solution_from_x
+from controllers.wbc_qp import NO_BOUND, QpFailure, WbcQpBuffers, index_slice, solution_from_x
 from drake_lipm import references as refs
 from drake_lipm.config import ControllerConfig
 from drake_lipm.robot import RobotDescription
@@ -70,18 +70,11 @@ def yaw_orientation_error(yaw: float, rot) -> tuple:
     )
 
 
-def _as_slice(index: np.ndarray):
-    """A slice for consecutive indices (a view, cheaper than fancy indexing), else the index array."""
-    index = np.asarray(index)
-    if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
-        return slice(int(index[0]), int(index[0]) + len(index))
-    return index
-
-
 class _Configuration:
     """The preallocated QP and Jacobian buffers of one set of support feet."""
 
-    def __init__(self, stance: tuple, model: RobotModel, config: ControllerConfig, n_corner: int):
+    def __init__(self, stance: tuple, model: RobotModel, config: ControllerConfig, n_corner: int, kz: float, km: float):
+        """``kz`` and ``km`` scale the ZMP and momentum rows (sqrt of their weights over m g)."""
         nv, n_u = model.nv, len(model.actuated_rows)
         self.stance = stance
         self.swing = tuple(side for side in SIDES if side not in stance)
@@ -105,7 +98,6 @@ class _Configuration:
         self.stance_jacobian = np.zeros((6 * len(stance), nv))
         self.stance_bias = np.zeros(6 * len(stance))
         self.stance_velocity = np.zeros(6 * len(stance))
-        self.corners = np.zeros((n_c, 3))
         self.mu = None
         # the ZMP and momentum rows' force entries, written by one flat assignment per tick: entry
         # (row r, corner i) of ``force_block`` goes to task_a[ROW_ZMP + r, nv + 3 i + axis]
@@ -119,8 +111,6 @@ class _Configuration:
         self.task_a_flat = a.reshape(-1)  # a view
         # the block is force_map @ [corners; 1]: its first three columns are constant, the fourth
         # (the ZMP target and the CoM) is written per tick
-        kz = math.sqrt(config.weight_zmp) / (model.mass_kg * GRAVITY)
-        km = math.sqrt(config.weight_momentum) / (model.mass_kg * GRAVITY)
         self.force_map = np.zeros((8, 4))
         for row, (col, value) in enumerate(((0, kz), (1, kz), (2, -km), (1, km), (2, km), (0, -km), (1, -km), (0, km))):
             self.force_map[row, col] = value
@@ -183,22 +173,19 @@ class WholeBodyController(LeafSystem):
         self.DeclareStateOutputPort("torque", self._torque_state)
         self.DeclareStateOutputPort("diagnostics", self._diag_state)
         self._solver = make_solver(config.solver)
-        self._configurations = {
-            stance: _Configuration(stance, m, config, self._n_corner)
-            for stance in (("left",), ("right",), ("left", "right"))
-        }
-        self._sqrt_w = {
-            name: math.sqrt(getattr(config, f"weight_{name}")) for name in ("com", "zmp", "momentum", "base", "swing")
-        }
-        self._sqrt_w["posture"] = math.sqrt(config.weight_posture)
-        self._sqrt_w["base_tilt"] = math.sqrt(config.weight_base_tilt)
+        tasks = ("com", "zmp", "momentum", "base", "base_tilt", "swing", "posture")
+        self._sqrt_w = {name: math.sqrt(getattr(config, f"weight_{name}")) for name in tasks}
         self._ri = {name: sl.start for name, sl in refs.SLICES.items()}  # references: name -> first index
         self._i_stance = (self._ri["left_stance"], self._ri["right_stance"])
         self._k_zmp = self._sqrt_w["zmp"] / (m.mass_kg * GRAVITY)
         self._k_momentum = self._sqrt_w["momentum"] / (m.mass_kg * GRAVITY)
+        self._configurations = {
+            stance: _Configuration(stance, m, config, self._n_corner, self._k_zmp, self._k_momentum)
+            for stance in (("left",), ("right",), ("left", "right"))
+        }
         self._posture_kp = self._sqrt_w["posture"] * config.posture_kp
         self._posture_kd = self._sqrt_w["posture"] * config.posture_kd
-        self._q_act, self._v_act = _as_slice(m.actuated_q), _as_slice(m.actuated_rows)
+        self._q_act, self._v_act = index_slice(m.actuated_q), index_slice(m.actuated_rows)
         self.qp_failures = 0
         self._consecutive_failures = 0
         self.failed_reason = ""

@@ -149,6 +149,7 @@ BAD_INPUTS = [
     (["run", "forward", "--set", "planner.touchdown_height_m=-0.01"], "planner.touchdown_height_m"),
     (["run", "forward", "--set", "gait.swing_horizontal_fraction=0.2"], "gait.swing_horizontal_fraction"),
     (["run", "forward", "--set", "controller.weight_com=0"], "controller.weight_com"),
+    (["run", "forward", "--set", "controller.weight_base_tilt=0"], "controller.weight_base_tilt"),
     (["run", "forward", "--set", "planner.initial_stand_s=0.05"], "planner.initial_stand_s"),
     (["run", "push", "--set", "planner.solver=gurobi"], "planner.solver"),
     (["run", "push", "--set", "push.duration_s=-0.1"], "push.duration_s"),
