@@ -287,11 +287,15 @@ class WholeBodyController(LeafSystem):
         j, jr = ri["momentum"], ri["momentum_rate"]
         kl = cfg.momentum_kd
         # pelvis orientation (its angular Jacobian is [I 0] with zero bias)
-        jb = ri["base_yaw"]
+        # (roll 0, pitch theta about the heading's lateral axis a = (-sin yaw, cos yaw, 0): the error is the
+        # yaw-only one plus theta a, the target rate and acceleration theta_d a and theta_dd a)
+        jb, jt = ri["base_yaw"], ri["base_pitch"]
         base_pose = self._base_body.EvalPoseInWorld(m.context).GetAsMatrix34().tolist()
         ex, ey, ez = yaw_orientation_error(rl[jb], base_pose)
         wx, wy, wz = x[m.nq : m.nq + 3].tolist()
         kpb, kdb, wb, wt = cfg.base_kp, cfg.base_kd, w["base"], w["base_tilt"]
+        ax, ay = -math.sin(rl[jb]), math.cos(rl[jb])
+        pitch = kpb * rl[jt] + kdb * rl[jt + 1] + rl[jt + 2]
         tb[:ROW_SWING] = (
             wc * (rl[i + 6] + fx - bx),
             wc * (rl[i + 7] + fy - by),
@@ -301,8 +305,8 @@ class WholeBodyController(LeafSystem):
             km * (rl[jr] + kl * (rl[j] - lx)),
             km * (rl[jr + 1] + kl * (rl[j + 1] - ly)),
             km * (rl[jr + 2] + kl * (rl[j + 2] - lz)),
-            wt * (kpb * ex - kdb * wx),
-            wt * (kpb * ey - kdb * wy),
+            wt * (kpb * ex - kdb * wx + pitch * ax),
+            wt * (kpb * ey - kdb * wy + pitch * ay),
             wb * (kpb * ez + kdb * (rl[jb + 1] - wz) + rl[jb + 2]),
         )
         # swing soles: position and yaw along the planned trajectory, kept flat

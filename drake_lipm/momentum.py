@@ -68,6 +68,37 @@ def yaw_inertia_kgm2(robot: RobotDescription) -> float:
     return float(inertia.Shift(inertia.get_com()).CalcRotationalInertia().get_moments()[2])
 
 
+def pitch_inertia_kgm2(robot: RobotDescription) -> float:
+    """Angular momentum about the CoM per rad/s of pelvis pitch, both soles and the CoM held still, kg m^2.
+
+    The pelvis turns about the lateral axis while the legs keep both soles in place and the base
+    translates so that the CoM does not move: what a pitching trunk stores, the whole robot
+    moving as the whole-body controller would make it (about 1.0 on the humanoid, whose 20 kg body
+    has its CoM 0.22 m above the hips).
+    """
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    plant, model = make_model_plant(robot)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, model, nominal_positions(plant, model, robot))
+    world = plant.world_frame()
+    rows = [
+        plant.CalcJacobianSpatialVelocity(
+            context, JacobianWrtVariable.kV, plant.GetFrameByName(f.sole_frame, model), np.zeros(3), world, world
+        )
+        for f in robot.feet.values()
+    ]
+    rows.append(plant.CalcJacobianCenterOfMassTranslationalVelocity(context, JacobianWrtVariable.kV, world, world))
+    jac = np.vstack(rows)
+    omega = np.array([0.0, 1.0, 0.0])  # the floating base's velocities start with its angular velocity
+    v = np.zeros(plant.num_velocities())
+    v[:3] = omega
+    v[3:] = np.linalg.lstsq(jac[:, 3:], -jac[:, :3] @ omega, rcond=None)[0]
+    plant.SetVelocities(context, model, v)
+    com = plant.CalcCenterOfMassPositionInWorld(context)
+    return float(plant.CalcSpatialMomentumInWorldAboutPoint(context, [model], com).rotational()[1])
+
+
 def legs_momentum(gains: dict, yaw: np.ndarray, com_vel: np.ndarray, foot_vel: dict) -> np.ndarray:
     """(n, 3) angular momentum about the CoM from CoM velocities (n, 3) and sole velocities (n, 3) per side.
 

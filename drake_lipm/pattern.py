@@ -55,6 +55,10 @@ class PatternSettings:
     swing_horizontal_fraction: float = 0.9
     counter_yaw_decay_s: float = 0.3
     """Time constant of the base counter-rotation's return to the heading (WalkingPattern._set_momentum)."""
+    trunk_pitch_share: float = 0.0
+    """Share of the legs' pitch-momentum rate taken up by a planned pelvis pitch (WalkingPattern._trunk_pitch)."""
+    trunk_pitch_decay_s: float = 0.3
+    """Time constant of the pelvis pitch's return to upright."""
 
 
 class WalkingPattern:
@@ -76,6 +80,7 @@ class WalkingPattern:
         mass_kg: float,
         momentum_gains: dict | None = None,
         yaw_inertia_kgm2: float | None = None,
+        pitch_inertia_kgm2: float | None = None,
     ):
         if settings.initial_stand_s < settings.transfer_s and len(footsteps) > 2:
             raise FootstepPlanError(
@@ -87,7 +92,10 @@ class WalkingPattern:
         self.mass_kg = mass_kg
         self.gains = momentum_gains if settings.compensate_momentum else None
         self.yaw_inertia_kgm2 = yaw_inertia_kgm2
+        self.pitch_inertia_kgm2 = pitch_inertia_kgm2
         self.counter_yaw = None
+        self.base_pitch = None
+        """(n, 3) planned pelvis pitch about the heading's lateral axis: angle, rate, acceleration."""
         self.footsteps = list(footsteps)
         self.n_steps = len(self.footsteps) - 2
         """Single supports in the pattern: one per footstep after the two initial stances."""
@@ -189,6 +197,35 @@ class WalkingPattern:
             d["yaw"][i1 + 1 :] = yaw[-1]
         return feet
 
+    def _heading(self):
+        """The base's heading (angle, rate, acceleration), (n,) each: a C2 spline through the double supports.
+
+        In each double support both feet stand and their mean yaw is the heading of that step; the
+        spline passes through it at the middle of every double support (and holds it over the
+        initial and final stands), so a steady turn is a steady yaw rate. Taking the feet's mean at
+        every instant instead turns the base only while a foot swings, with the swing's quintic:
+        0.2 rad in 0.3 s (pi/8 per step) is a peak yaw acceleration near 25 rad/s^2, which the stance
+        foot must give the whole robot by torsional friction (measured: it spun 0.2 rad).
+        """
+        from scipy.interpolate import CubicSpline
+
+        yl, yr = self.feet["left"]["yaw"], self.feet["right"]["yaw"]
+        mean = yl + 0.5 * wrap_angle(yr - yl)
+        both = self.feet["left"]["stance"] & self.feet["right"]["stance"]
+        edges = np.flatnonzero(np.diff(both.astype(int)))  # last index before each change
+        starts = np.concatenate([[0], edges[both[edges + 1]] + 1])
+        ends = np.concatenate([edges[~both[edges + 1]], [len(both) - 1]])
+        if not both[0] or len(starts) != len(ends) or len(starts) < 2:
+            return (
+                mean,
+                0.5 * (self.feet["left"]["yaw_rate"] + self.feet["right"]["yaw_rate"]),
+                0.5 * (self.feet["left"]["yaw_acc"] + self.feet["right"]["yaw_acc"]),
+            )
+        knots = [starts[0], ends[0]] + [(a + b) // 2 for a, b in zip(starts[1:-1], ends[1:-1])] + [starts[-1], ends[-1]]
+        knots = np.unique(knots)
+        spline = CubicSpline(self.t[knots], np.unwrap(mean[knots]), bc_type="clamped")
+        return spline(self.t), spline(self.t, 1), spline(self.t, 2)
+
     def _momentum(self, com_vel: np.ndarray, k_from: int):
         """Planned angular momentum of the legs about the CoM and its rate from sample ``k_from`` on, (n, 3) each."""
         n = len(com_vel)
@@ -199,6 +236,37 @@ class WalkingPattern:
         feet = {side: self.feet[side]["vel"][k_from:] for side in SIDES}
         h = legs_momentum(self.gains, self.base_yaw[k_from:], vel3, feet)
         return h, np.gradient(h, self.settings.dt_s, axis=0)
+
+    def _trunk_pitch(self, k: int, h: np.ndarray, hdot: np.ndarray):
+        """Plan the pelvis pitch from sample k on and add its momentum to the legs' (h, hdot), returned.
+
+        The CoM plan pays for the legs' pitch-momentum rate dh_p/dt (h_p = h . a, a the heading's lateral
+        axis) with a ZMP shift of dh_p/dt / (m g) (:func:`drake_lipm.momentum.zmp_shift_m`): the CoM then
+        accelerates by omega^2 times that shift, and the feet supply the force by friction. On a fast
+        gait that is most of the plan's horizontal acceleration (0.25 m steps in 0.3 s: 6 of 4.9 m/s^2
+        at its peak, the LIPM's own part -1.1). A pelvis pitching the other way takes up a share ``s``
+        of it: theta_dd = -s (dh_p/dt) / I_p - 2 w theta_d - w^2 theta, the same filter as the base's
+        counter-yaw (:func:`counter_rotation`), with I_p the robot's pitch inertia for a pitching
+        pelvis (:func:`drake_lipm.momentum.pitch_inertia_kgm2`) and a critically damped return to upright
+        (time constant ``settings.trunk_pitch_decay_s``). The planned momentum is then
+        h + I_p theta_d a, and its rate, which moves the ZMP plan, h_dot + I_p theta_dd a: the share
+        leaves the CoM plan (and the friction) and goes into the pelvis, at the price of a tilt.
+        """
+        n = len(self.t)
+        if self.base_pitch is None or len(self.base_pitch) != n:
+            self.base_pitch = np.zeros((n, 3))
+        share, inertia = self.settings.trunk_pitch_share, self.pitch_inertia_kgm2
+        if share <= 0.0 or not inertia:
+            self.base_pitch[k:] = 0.0
+            return h, hdot
+        left, right = self.feet["left"]["yaw"][k:], self.feet["right"]["yaw"][k:]
+        heading = left + 0.5 * wrap_angle(right - left)
+        axis = np.column_stack([-np.sin(heading), np.cos(heading), np.zeros_like(heading)])
+        rate = np.einsum("ij,ij->i", hdot, axis)
+        start = self.base_pitch[k, :2].copy()
+        pitch = counter_rotation(-share * rate / inertia, start, self.settings.dt_s, self.settings.trunk_pitch_decay_s)
+        self.base_pitch[k:] = pitch
+        return h + inertia * pitch[:, 1:2] * axis, hdot + inertia * pitch[:, 2:3] * axis
 
     def _launch_offset(self, zmp: np.ndarray) -> np.ndarray:
         """A hat-shaped ZMP offset over the initial stand that makes xi_0 = c_0 (the plan starts at rest)."""
@@ -217,10 +285,8 @@ class WalkingPattern:
         points = np.array(points)
         zmp_ref = np.stack([np.interp(self.t, times, points[:, i]) for i in range(2)], axis=1)
         self.feet = self._feet()
-        yl, yr = self.feet["left"]["yaw"], self.feet["right"]["yaw"]
-        self.base_yaw = yl + 0.5 * wrap_angle(yr - yl)
-        self.base_yaw_rate = 0.5 * (self.feet["left"]["yaw_rate"] + self.feet["right"]["yaw_rate"])
-        self.base_yaw_acc = 0.5 * (self.feet["left"]["yaw_acc"] + self.feet["right"]["yaw_acc"])
+        self.heading = self._heading()
+        self.base_yaw, self.base_yaw_rate, self.base_yaw_acc = (a.copy() for a in self.heading)
         phase = np.full(len(self.t), PHASE_DS)
         phase[~self.feet["right"]["stance"]] = PHASE_SS_LEFT
         phase[~self.feet["left"]["stance"]] = PHASE_SS_RIGHT
@@ -234,7 +300,7 @@ class WalkingPattern:
             if k_from == 0:
                 offset = self._launch_offset(lipm_zmp)
             c, cd, cdd, _ = lipm_from_zmp(lipm_zmp + offset, dt, tc, com_from)
-            h, hdot = self._momentum(cd, k_from)
+            h, hdot = self._trunk_pitch(k_from, *self._momentum(cd, k_from))
             lipm_zmp = ref - zmp_shift_m(hdot, self.mass_kg) if self.gains is not None else ref
         if k_from == 0:
             offset = self._launch_offset(lipm_zmp)
@@ -279,10 +345,10 @@ class WalkingPattern:
         dt, inertia = self.settings.dt_s, self.yaw_inertia_kgm2
         psi = self.counter_yaw
         psi[k:] = counter_rotation(-hdot[:, 2] / inertia, psi[k, :2], dt, self.settings.counter_yaw_decay_s)
-        left, right = self.feet["left"], self.feet["right"]  # the heading, from the feet
-        self.base_yaw[k:] = (left["yaw"] + 0.5 * wrap_angle(right["yaw"] - left["yaw"]))[k:] + psi[k:, 0]
-        self.base_yaw_rate[k:] = 0.5 * (left["yaw_rate"] + right["yaw_rate"])[k:] + psi[k:, 1]
-        self.base_yaw_acc[k:] = 0.5 * (left["yaw_acc"] + right["yaw_acc"])[k:] + psi[k:, 2]
+        heading, rate, acc = self.heading
+        self.base_yaw[k:] = heading[k:] + psi[k:, 0]
+        self.base_yaw_rate[k:] = rate[k:] + psi[k:, 1]
+        self.base_yaw_acc[k:] = acc[k:] + psi[k:, 2]
         self.momentum[k:, 2] = h[:, 2] + inertia * psi[k:, 1]
         self.momentum_rate[k:, 2] = hdot[:, 2] + inertia * psi[k:, 2]
 
@@ -301,10 +367,9 @@ class WalkingPattern:
         for side in SIDES:
             for name, value in feet[side].items():
                 self.feet[side][name][k:] = value[k:]
-        yl, yr = self.feet["left"]["yaw"], self.feet["right"]["yaw"]
-        self.base_yaw[k:] = (yl + 0.5 * wrap_angle(yr - yl))[k:]
-        self.base_yaw_rate[k:] = 0.5 * (self.feet["left"]["yaw_rate"] + self.feet["right"]["yaw_rate"])[k:]
-        self.base_yaw_acc[k:] = 0.5 * (self.feet["left"]["yaw_acc"] + self.feet["right"]["yaw_acc"])[k:]
+        self.heading = self._heading()
+        for mine, new in zip((self.base_yaw, self.base_yaw_rate, self.base_yaw_acc), self.heading):
+            mine[k:] = new[k:]
         self.refresh_momentum(t_s)
 
     def refresh_momentum(self, t_s: float) -> None:
@@ -312,7 +377,7 @@ class WalkingPattern:
         if self.gains is None:
             return
         k = self.index(t_s)
-        h, hdot = self._momentum(self.com_vel[k:], k)
+        h, hdot = self._trunk_pitch(k, *self._momentum(self.com_vel[k:], k))
         self.zmp_lipm[k:] = self.zmp_ref[k:] - zmp_shift_m(hdot, self.mass_kg)
         self._set_momentum(k, h, hdot)
 

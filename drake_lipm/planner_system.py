@@ -33,7 +33,7 @@ from drake_lipm.config import RunConfig
 from drake_lipm.footsteps import Footstep, GaitParameters, beside, closing_footstep, place_next_foot, plan_footsteps
 from drake_lipm.lifetime import weak_callback
 from drake_lipm.lipm import lipm_transition
-from drake_lipm.momentum import foot_momentum_gains, yaw_inertia_kgm2
+from drake_lipm.momentum import foot_momentum_gains, pitch_inertia_kgm2, yaw_inertia_kgm2
 from drake_lipm.pattern import SIDES, PatternSettings, WalkingPattern, moved_footstep
 from drake_lipm.planar import yaw_of
 from drake_lipm.robot import RobotDescription, make_model_plant, nominal_positions
@@ -95,11 +95,13 @@ class PlacementPlanner(LeafSystem):
             ground_z_m=0.0,
             compensate_momentum=p.compensate_momentum,
             swing_horizontal_fraction=config.gait.swing_horizontal_fraction,
+            trunk_pitch_share=p.trunk_pitch_share,
         )
         mass = plant.CalcTotalMass(self._ctx)
         gains = foot_momentum_gains(robot) if p.compensate_momentum else None
         inertia = yaw_inertia_kgm2(robot) if p.compensate_momentum else None
-        self.pattern = WalkingPattern(self.gait, footsteps, com0[:2], settings, mass, gains, inertia)
+        pitch = pitch_inertia_kgm2(robot) if p.compensate_momentum and p.trunk_pitch_share > 0.0 else None
+        self.pattern = WalkingPattern(self.gait, footsteps, com0[:2], settings, mass, gains, inertia, pitch)
         self.planned_max_com_acc_mps2 = float(np.max(np.hypot(self.pattern.com_acc[:, 0], self.pattern.com_acc[:, 1])))
         """Largest horizontal CoM acceleration of the initial plan: the total horizontal contact force it
         needs is the mass times this (Newton), so beyond mu g the plan asks for more than friction gives."""
@@ -205,6 +207,7 @@ class PlacementPlanner(LeafSystem):
         table[:, s["momentum"]] = pat.momentum[r]
         table[:, s["momentum_rate"]] = pat.momentum_rate[r]
         table[:, s["base_yaw"]] = np.column_stack([pat.base_yaw[r], pat.base_yaw_rate[r], pat.base_yaw_acc[r]])
+        table[:, s["base_pitch"]] = pat.base_pitch[r]
         self._landing = {}
         for side in SIDES:
             f = pat.feet[side]

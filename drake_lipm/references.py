@@ -22,6 +22,7 @@ _FIELDS = [
     ("momentum", 3),
     ("momentum_rate", 3),
     ("base_yaw", 3),
+    ("base_pitch", 3),
     ("phase", 1),
     ("left_load_share", 1),
     ("command_vel", 2),
@@ -42,7 +43,8 @@ def _layout():
 
 
 SLICES, SIZE = _layout()
-"""Name -> slice into the references vector; ``base_yaw`` and ``<side>_yaw`` hold (angle, rate, acceleration)."""
+"""Name -> slice into the references vector; ``base_yaw``, ``base_pitch`` and ``<side>_yaw`` hold (angle, rate,
+acceleration). ``base_pitch`` is the pelvis pitch about the heading's lateral axis (positive leans forward)."""
 
 
 def empty() -> np.ndarray:

@@ -150,6 +150,7 @@ BAD_INPUTS = [
     (["run", "forward", "--set", "gait.swing_horizontal_fraction=0.2"], "gait.swing_horizontal_fraction"),
     (["run", "forward", "--set", "controller.weight_com=0"], "controller.weight_com"),
     (["run", "forward", "--set", "controller.weight_base_tilt=0"], "controller.weight_base_tilt"),
+    (["run", "forward", "--set", "planner.trunk_pitch_share=1"], "planner.trunk_pitch_share"),
     (["run", "forward", "--set", "planner.initial_stand_s=0.05"], "planner.initial_stand_s"),
     (["run", "push", "--set", "planner.solver=gurobi"], "planner.solver"),
     (["run", "push", "--set", "push.duration_s=-0.1"], "push.duration_s"),

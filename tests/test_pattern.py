@@ -209,3 +209,97 @@ def test_the_base_counter_rotates_so_the_stance_foot_is_asked_for_little_yaw_tor
     # angular momentum is conserved by construction: I_z psi_dot + h_z is the planned total
     psi_rate = pat.base_yaw_rate - legs.base_yaw_rate
     assert np.allclose(pat.momentum[:, 2], legs.momentum[:, 2] + inertia * psi_rate, atol=1e-9)
+
+
+def test_the_base_heading_turns_at_a_steady_rate_through_the_double_supports():
+    gait = _gait(steps=10, turn=math.pi / 10)
+    _, pat = _pattern(gait)
+    left, right = pat.feet["left"], pat.feet["right"]
+    mean = left["yaw"] + 0.5 * np.angle(np.exp(1j * (right["yaw"] - left["yaw"])))
+    both = left["stance"] & right["stance"]
+    # in every double support both feet stand: the heading passes through their mean at its middle
+    runs = np.split(np.flatnonzero(both), np.flatnonzero(np.diff(np.flatnonzero(both)) > 1) + 1)
+    for run in runs[1:-1]:
+        mid = (run[0] + run[-1]) // 2
+        assert abs(pat.base_yaw[mid] - mean[mid]) < 1e-9
+    # C2: the rate and the acceleration are the derivatives of the angle (finite differences)
+    dt = pat.settings.dt_s
+    assert np.max(np.abs(np.gradient(pat.base_yaw, dt)[1:-1] - pat.base_yaw_rate[1:-1])) < 1e-3
+    assert np.max(np.abs(np.gradient(pat.base_yaw_rate, dt)[1:-1] - pat.base_yaw_acc[1:-1])) < 0.05
+    # mid-walk a steady turn is a steady yaw rate of turn / period, not the swing's quintic
+    mid_walk = (pat.t > pat.support_start_s(3)) & (pat.t < pat.support_start_s(8))
+    steady = gait.turn_per_step_rad / pat.period_s
+    assert np.max(np.abs(pat.base_yaw_rate[mid_walk] - steady)) < 0.05 * steady
+    feet_acc = 0.5 * (left["yaw_acc"] + right["yaw_acc"])
+    assert np.max(np.abs(pat.base_yaw_acc)) < 0.2 * np.max(np.abs(feet_acc))
+    assert abs(pat.base_yaw[-1] - mean[-1]) < 1e-9 and abs(pat.base_yaw_rate[-1]) < 1e-9
+
+
+def test_the_pitch_inertia_is_of_a_motion_that_holds_the_soles_and_the_com_still():
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    from drake_lipm.momentum import pitch_inertia_kgm2
+    from drake_lipm.robot import make_model_plant, nominal_positions
+
+    robot = load_robot("kajita_humanoid")
+    inertia = pitch_inertia_kgm2(robot)
+    plant, model = make_model_plant(robot)
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, model, nominal_positions(plant, model, robot))
+    # bounds from the bodies alone: the pelvis body's own central inertia about y below, the whole robot
+    # turning as one rigid body about its CoM above (the legs turn back against the pelvis)
+    body = plant.GetBodyByName(robot.base_body, model)
+    own = body.CalcSpatialInertiaInBodyFrame(ctx).Shift(body.CalcCenterOfMassInBodyFrame(ctx))
+    bodies = list(plant.GetBodyIndices(model))
+    whole = plant.CalcSpatialInertia(ctx, plant.world_frame(), bodies)
+    locked = whole.Shift(whole.get_com()).CalcRotationalInertia().get_moments()[1]
+    assert own.CalcRotationalInertia().get_moments()[1] < inertia < locked
+    # the motion: take the least-squares velocity again, step the positions by it (finite difference)
+    # and check that the soles and the CoM stayed while the base pitched
+    world = plant.world_frame()
+    soles = [plant.GetFrameByName(f.sole_frame, model) for f in robot.feet.values()]
+    jac = np.vstack(
+        [plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, f, np.zeros(3), world, world) for f in soles]
+        + [plant.CalcJacobianCenterOfMassTranslationalVelocity(ctx, JacobianWrtVariable.kV, world, world)]
+    )
+    v = np.zeros(plant.num_velocities())
+    v[1] = 1.0
+    v[3:] = np.linalg.lstsq(jac[:, 3:], -jac[:, :3] @ v[:3], rcond=None)[0]
+    before = [f.CalcPoseInWorld(ctx).translation() for f in soles] + [plant.CalcCenterOfMassPositionInWorld(ctx)]
+    eps = 1e-6
+    plant.SetPositions(ctx, plant.GetPositions(ctx) + eps * plant.MapVelocityToQDot(ctx, v))
+    after = [f.CalcPoseInWorld(ctx).translation() for f in soles] + [plant.CalcCenterOfMassPositionInWorld(ctx)]
+    assert max(np.max(np.abs(a - b)) for a, b in zip(after, before)) < 1e-9
+    plant.SetVelocities(ctx, v)
+    com = plant.CalcCenterOfMassPositionInWorld(ctx)
+    momentum = plant.CalcSpatialMomentumInWorldAboutPoint(ctx, [model], com).rotational()
+    assert abs(momentum[1] - inertia) < 1e-6 * inertia and abs(momentum[0]) < 1e-6
+
+
+def test_a_pitching_pelvis_takes_up_its_share_of_the_legs_moment_and_the_com_plan_accelerates_less():
+    from drake_lipm.momentum import pitch_inertia_kgm2
+
+    robot = load_robot("kajita_humanoid")
+    gait = GaitParameters(6, 0.25, 0.12, 0.0, 0.3, 0.1, 0.542)
+    plan = plan_footsteps(gait, (0.0, 0.0, 0.0), 0.5)
+    footsteps = closing_footstep(plan.footsteps, gait.step_width_m, 0.4, gait.single_support_s)
+    gains, inertia = foot_momentum_gains(robot), pitch_inertia_kgm2(robot)
+    upright = WalkingPattern(gait, footsteps, [0.0, 0.0], PatternSettings(compensate_momentum=True), 56.0, gains)
+    settings = PatternSettings(compensate_momentum=True, trunk_pitch_share=0.5)
+    pat = WalkingPattern(gait, footsteps, [0.0, 0.0], settings, 56.0, gains, None, inertia)
+    assert np.all(upright.base_pitch == 0.0)
+    theta, rate, acc = pat.base_pitch.T
+    dt = settings.dt_s
+    # the pitch is the filter's answer to -share * (the legs' pitch-momentum rate) / I_p: integrate it
+    legs_rate = pat.momentum_rate[:, 1] - inertia * acc  # heading 0: the lateral axis is y
+    w = 1.0 / settings.trunk_pitch_decay_s
+    expected = -0.5 * legs_rate / inertia - 2 * w * rate - w * w * theta
+    assert np.max(np.abs(acc - expected)) < 1e-9
+    assert np.max(np.abs(np.diff(theta) / dt - rate[1:])) < 1e-9  # semi-implicit Euler: rate first
+    assert np.max(np.abs(theta)) < 0.4 and abs(theta[-1]) < 0.02 and abs(rate[-1]) < 0.05  # returning upright
+    # the plan's ZMP shift is the total rate's (legs' plus pelvis'), and the CoM plan accelerates less
+    shift = pat.zmp_ref - pat.zmp_lipm
+    total = np.stack([-pat.momentum_rate[:, 1], pat.momentum_rate[:, 0]], axis=1) / (56.0 * 9.81)
+    assert np.allclose(shift[100:-100], total[100:-100], atol=1e-9)
+    peak = np.max(np.hypot(*pat.com_acc.T))
+    assert peak < 0.75 * np.max(np.hypot(*upright.com_acc.T))

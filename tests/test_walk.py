@@ -128,6 +128,30 @@ def test_a_fast_gait_on_low_friction_walks_with_the_whole_swing_and_a_compliant_
     assert np.nanmax(np.abs(ts["com_z_m"] - 0.542)) < 0.03
 
 
+def test_the_fastest_steps_on_low_friction_walk_with_a_pitching_pelvis_that_follows_its_plan(tmp_path):
+    # 0.25 m in 0.3 s on mu 0.4: the plan needs 1.56 times the friction there is with the pelvis upright
+    # (it falls); a pelvis pitch that takes up half of the legs' pitch moment brings that to 0.93
+    from drake_lipm import references as refs
+
+    fast = ["gait.step_length_m=0.25", "gait.single_support_s=0.3", "ground.mu=0.4", "controller.mu=0.4"]
+    overrides = FAST + ["gait.steps=5", "planner.trunk_pitch_share=0.5"] + fast
+    result = run_scenario("forward", "kajita_humanoid", tmp_path / "run", overrides, True, True)
+    s, steps = result.summary, _steps(tmp_path / "run")
+    assert s["status"] == "ok", s["reason"]
+    assert s["qp_failures"] == 0 and s["steps_completed"] == 6
+    assert s["plan_friction_demand"] < 1.0
+    assert max(float(r["slip_m"]) for r in steps) <= 5e-3
+    # the pelvis pitched as planned (the price: 0.45 rad at the peak, at 5 rad/s), tracked to 0.03 rad rms
+    log = result.controller.input_log
+    x = np.array([row[0] for row in log])
+    r = np.array([row[1] for row in log])
+    w, qx, qy, qz = x[:, :4].T
+    pitch = np.arcsin(np.clip(2.0 * (w * qy - qz * qx), -1.0, 1.0))
+    planned = r[:, refs.SLICES["base_pitch"].start]
+    assert np.max(np.abs(planned)) > 0.2
+    assert np.sqrt(np.mean((pitch - planned) ** 2)) < 0.03 and np.max(np.abs(pitch - planned)) < 0.12
+
+
 @pytest.mark.xfail(reason="known limit: 0.25 m steps in 0.3 s single supports fall (README)", strict=True)
 def test_the_fastest_corner_known_limit(tmp_path):
     overrides = ["gait.steps=5", "gait.single_support_s=0.3", "gait.step_length_m=0.25"]
