@@ -11,6 +11,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from controllers.model import RobotModel
+from drake_lipm.lipm import GRAVITY_MPS2
 from drake_lipm.robot import RobotDescription
 
 
@@ -22,7 +23,7 @@ def static_standing_torque(model: RobotModel) -> np.ndarray:
     jc = np.vstack([model.corner_jacobian(side) for side in model.soles])  # (3 n_c, nv)
     n_c = jc.shape[0] // 3
     f = np.zeros(3 * n_c)
-    f[2::3] = model.mass_kg * 9.81 / n_c
+    f[2::3] = model.mass_kg * GRAVITY_MPS2 / n_c
     # B tau = -tau_g - Jc^T f on the joint rows; the base rows balance by construction of f.
     tau, *_ = np.linalg.lstsq(plant.MakeActuationMatrix(), -tau_g - jc.T @ f, rcond=None)
     return tau

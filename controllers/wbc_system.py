@@ -38,10 +38,10 @@ from controllers.qp_solvers import make_solver
 from controllers.wbc_qp import NO_BOUND, QpFailure, WbcQpBuffers, index_slice, solution_from_x
 from drake_lipm import references as refs
 from drake_lipm.config import ControllerConfig
+from drake_lipm.lipm import GRAVITY_MPS2
 from drake_lipm.robot import RobotDescription
 
 SIDES = ("left", "right")
-GRAVITY = 9.81
 N_DIAG = 3
 MU_FLOOR_FRACTION = 0.2
 FULL_LOAD_SHARE = 0.3
@@ -177,8 +177,8 @@ class WholeBodyController(LeafSystem):
         self._sqrt_w = {name: math.sqrt(getattr(config, f"weight_{name}")) for name in tasks}
         self._ri = {name: sl.start for name, sl in refs.SLICES.items()}  # references: name -> first index
         self._i_stance = (self._ri["left_stance"], self._ri["right_stance"])
-        self._k_zmp = self._sqrt_w["zmp"] / (m.mass_kg * GRAVITY)
-        self._k_momentum = self._sqrt_w["momentum"] / (m.mass_kg * GRAVITY)
+        self._k_zmp = self._sqrt_w["zmp"] / (m.mass_kg * GRAVITY_MPS2)
+        self._k_momentum = self._sqrt_w["momentum"] / (m.mass_kg * GRAVITY_MPS2)
         self._configurations = {
             stance: _Configuration(stance, m, config, self._n_corner, self._k_zmp, self._k_momentum)
             for stance in (("left",), ("right",), ("left", "right"))
@@ -277,7 +277,7 @@ class WholeBodyController(LeafSystem):
         # ZMP of the corner forces: sum_i f_zi (p_i - zmp) = 0, scaled by 1 / (m g); the CoM feedback
         # shifts the ZMP the LIPM implies by -feedback z / g. Angular-momentum rate about the CoM =
         # moment of the corner forces. Both rows' force entries are one block (_Configuration.force_map).
-        h_over_g = max(rl[i + 2], 1e-3) / GRAVITY
+        h_over_g = max(rl[i + 2], 1e-3) / GRAVITY_MPS2
         j = ri["zmp"]
         zx, zy = rl[j] - fx * h_over_g, rl[j + 1] - fy * h_over_g
         kz, km = self._k_zmp, self._k_momentum
@@ -338,7 +338,7 @@ class WholeBodyController(LeafSystem):
         if len(stance) == 2:  # each foot's planned share of the load (references: left_load_share)
             share = min(1.0, max(0.0, rl[ri["left_load_share"]]))
             mu = (self.load_share_mu(cfg.mu, share), self.load_share_mu(cfg.mu, 1.0 - share))
-            buf.set_load_caps(self._load_caps(share, m.mass_kg * GRAVITY))
+            buf.set_load_caps(self._load_caps(share, m.mass_kg * GRAVITY_MPS2))
         else:
             mu = (cfg.mu,)
         # joint position limits: accelerations that stop each joint at its limit within JOINT_LIMIT_S

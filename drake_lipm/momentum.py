@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from drake_lipm.lipm import GRAVITY_MPS2
 from drake_lipm.robot import RobotDescription, make_model_plant, nominal_positions
 
 
@@ -118,7 +119,7 @@ def legs_momentum(gains: dict, yaw: np.ndarray, com_vel: np.ndarray, foot_vel: d
     return np.stack([c * h[:, 0] - s * h[:, 1], s * h[:, 0] + c * h[:, 1], h[:, 2]], axis=1)
 
 
-def zmp_shift_m(l_dot: np.ndarray, mass_kg: float, gravity: float = 9.81) -> np.ndarray:
+def zmp_shift_m(l_dot: np.ndarray, mass_kg: float, gravity: float = GRAVITY_MPS2) -> np.ndarray:
     """(n, 2) shift of the multibody ZMP from the LIPM ZMP caused by an angular-momentum rate (n, 3)."""
     l_dot = np.atleast_2d(l_dot)
     return np.stack([-l_dot[:, 1], l_dot[:, 0]], axis=1) / (mass_kg * gravity)

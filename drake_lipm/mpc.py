@@ -36,10 +36,10 @@ import math
 import numpy as np
 
 from drake_lipm.errors import DrakeLipmError
+from drake_lipm.lipm import GRAVITY_MPS2
 from drake_lipm.osqp_workspace import OsqpWorkspace
 from drake_lipm.planar import rotation
 
-GRAVITY = 9.81
 NO_BOUND = 1e30
 LIFTED_FOOT_SLOTS = 4
 CONSTRAINT_TOLERANCE = {"daqp": 1e-6, "quadprog": 1e-6, "osqp": 1e-4}
@@ -189,7 +189,7 @@ class LipmMpc:
                 u_mat[3 * k : 3 * k + 3, i] = np.linalg.matrix_power(a, k - i) @ b
         self._s = {name: s_mat[row::3] for row, name in enumerate(("pos", "vel", "acc"))}
         self._u = {name: u_mat[row::3] for row, name in enumerate(("pos", "vel", "acc"))}
-        ratio = settings.com_height_m / GRAVITY
+        ratio = settings.com_height_m / GRAVITY_MPS2
         self._s["zmp"] = self._s["pos"] - ratio * self._s["acc"]
         self._u["zmp"] = self._u["pos"] - ratio * self._u["acc"]
         names = ("pos", "vel", "acc", "zmp")
@@ -254,7 +254,7 @@ class LipmMpc:
         fixed_xy = np.array([[0.0, 0.0] if f.free else [f.x_m, f.y_m] for f in feet])
         half = self._half
         sa = 1.0 - sb
-        ratio = cfg.com_height_m / GRAVITY
+        ratio = cfg.com_height_m / GRAVITY_MPS2
         zu = self._u["zmp"]
         zmp0 = np.zeros((n, 2)) if lifted else self._s["zmp"] @ state  # (n, 2)
         if zmp_offset is not None:

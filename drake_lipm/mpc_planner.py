@@ -33,7 +33,8 @@ import numpy as np
 
 from drake_lipm import references as refs
 from drake_lipm.config import RunConfig
-from drake_lipm.mpc import GRAVITY, LipmMpc, MpcInfeasible, MpcSettings, step_state
+from drake_lipm.lipm import GRAVITY_MPS2
+from drake_lipm.mpc import LipmMpc, MpcInfeasible, MpcSettings, step_state
 from drake_lipm.mpc_walk import MpcWalk, WalkTiming
 from drake_lipm.pattern import SIDES, moved_footstep
 from drake_lipm.planner_system import PlacementPlanner
@@ -73,7 +74,7 @@ class MpcPlanner(PlacementPlanner):
         self._left_share = np.where(fa != fb, share, np.nan).tolist()
         if self.command is not None:
             self.walk.velocity_command = self.command.velocity
-        self._omega2 = GRAVITY / gait.com_height_m
+        self._omega2 = GRAVITY_MPS2 / gait.com_height_m
         self._plan = None  # (t_solve, state (3, 2), jerk (2,))
         self._next_solve_s = 0.0
         self._events_seen = 0

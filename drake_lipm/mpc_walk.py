@@ -23,7 +23,8 @@ import time
 
 import numpy as np
 
-from drake_lipm.mpc import GRAVITY, LipmMpc, MpcFoot, SupportSample, step_state
+from drake_lipm.lipm import GRAVITY_MPS2
+from drake_lipm.mpc import LipmMpc, MpcFoot, SupportSample, step_state
 from drake_lipm.zmp_lipm import lipm_from_zmp
 
 NOMINAL_DT_S = 0.01
@@ -77,7 +78,7 @@ class MpcWalk:
         grid = np.arange(0.0, self.duration_s + 2.0, NOMINAL_DT_S)
         a, b, s = self.supports(grid)
         centre = (1.0 - s)[:, None] * nominal_xy[a] + s[:, None] * nominal_xy[b]
-        tc = math.sqrt(mpc.settings.com_height_m / GRAVITY)
+        tc = math.sqrt(mpc.settings.com_height_m / GRAVITY_MPS2)
         _, self._nominal_com_vel, _, _ = lipm_from_zmp(centre, NOMINAL_DT_S, tc, centre[0])
         self.velocity_command = None
         """None (follow the nominal walk) or a function t -> commanded CoM velocity (2,) in the world."""
@@ -219,7 +220,7 @@ def simulate_ideal_lipm(walk: MpcWalk, com_start_xy, mass_kg: float = 56.0, push
     """
     mpc = walk.mpc
     dt = mpc.settings.sample_s
-    omega2 = GRAVITY / mpc.settings.com_height_m
+    omega2 = GRAVITY_MPS2 / mpc.settings.com_height_m
     c = np.array(com_start_xy, dtype=float)
     v = np.zeros(2)
     a = np.zeros(2)

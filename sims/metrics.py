@@ -17,6 +17,7 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import LeafSystem
 
 from drake_lipm import references as refs
+from drake_lipm.lipm import GRAVITY_MPS2
 from drake_lipm.planar import yaw_of
 from drake_lipm.robot import SIDES, RobotDescription, make_model_plant
 
@@ -89,7 +90,7 @@ class MetricsLogger(LeafSystem):
             self._foot_body[int(sim_plant.GetBodyByName(foot.body).index())] = foot.side
         self._sim_body_names = {int(i): sim_plant.get_body(BodyIndex(i)).name() for i in range(sim_plant.num_bodies())}
         self._soles = {f.side: self._plant.GetFrameByName(f.sole_frame, self._model) for f in robot.feet.values()}
-        self._weight_N = self._plant.CalcTotalMass(self._context) * 9.81
+        self._weight_N = self._plant.CalcTotalMass(self._context) * GRAVITY_MPS2
         self._raw = []  # (t, state, ContactResults copy, references, diagnostics) per tick
         self._rows = []  # derived from the first len(self._rows) records
         self._falls = []  # (t, text) of every fall criterion met, in the loop or in derivation
@@ -129,7 +130,7 @@ class MetricsLogger(LeafSystem):
         y = -s * (cx - p[0]) + c * (cy - p[1])
         vy = -s * float(vcom[0]) + c * float(vcom[1])
         zc = self._energy_zc
-        return 0.5 * vy * vy - 9.81 / (2.0 * zc) * y * y, self._energy_ref_y
+        return 0.5 * vy * vy - GRAVITY_MPS2 / (2.0 * zc) * y * y, self._energy_ref_y
 
     def _record(self, context):
         """The in-loop part: copy the inputs (the contact results by a C++ copy) and check the CoM height.
