@@ -25,6 +25,14 @@ from drake_lipm.lipm import GRAVITY_MPS2
 from drake_lipm.robot import RobotDescription, make_model_plant, nominal_positions
 
 
+def _nominal_model(robot: RobotDescription):
+    """(plant, model, context) of the robot's own model at its nominal posture."""
+    plant, model = make_model_plant(robot)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, model, nominal_positions(plant, model, robot))
+    return plant, model, context
+
+
 def foot_momentum_gains(robot: RobotDescription) -> dict:
     """{side: (K, G)}, each (3, 3), per m/s of sole velocity relative to the base (base frame).
 
@@ -32,9 +40,7 @@ def foot_momentum_gains(robot: RobotDescription) -> dict:
     """
     from pydrake.multibody.tree import JacobianWrtVariable
 
-    plant, model = make_model_plant(robot)
-    context = plant.CreateDefaultContext()
-    plant.SetPositions(context, model, nominal_positions(plant, model, robot))
+    plant, model, context = _nominal_model(robot)
     world = plant.world_frame()
     com = plant.CalcCenterOfMassPositionInWorld(context)
     gains = {}
@@ -61,9 +67,7 @@ def foot_momentum_gains(robot: RobotDescription) -> dict:
 
 def yaw_inertia_kgm2(robot: RobotDescription) -> float:
     """The whole robot's rotational inertia about the vertical through its CoM at the nominal posture, kg m^2."""
-    plant, model = make_model_plant(robot)
-    context = plant.CreateDefaultContext()
-    plant.SetPositions(context, model, nominal_positions(plant, model, robot))
+    plant, model, context = _nominal_model(robot)
     bodies = list(plant.GetBodyIndices(model))
     inertia = plant.CalcSpatialInertia(context, plant.world_frame(), bodies)
     return float(inertia.Shift(inertia.get_com()).CalcRotationalInertia().get_moments()[2])
@@ -79,9 +83,7 @@ def pitch_inertia_kgm2(robot: RobotDescription) -> float:
     """
     from pydrake.multibody.tree import JacobianWrtVariable
 
-    plant, model = make_model_plant(robot)
-    context = plant.CreateDefaultContext()
-    plant.SetPositions(context, model, nominal_positions(plant, model, robot))
+    plant, model, context = _nominal_model(robot)
     world = plant.world_frame()
     rows = [
         plant.CalcJacobianSpatialVelocity(

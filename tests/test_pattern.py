@@ -16,6 +16,16 @@ from drake_lipm.zmp_lipm import lipm_from_zmp
 TC = math.sqrt(0.542 / 9.81)
 
 
+def _nominal_plant(robot):
+    """(plant, model, context) of the robot's own model at its nominal posture."""
+    from drake_lipm.robot import make_model_plant, nominal_positions
+
+    plant, model = make_model_plant(robot)
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, model, nominal_positions(plant, model, robot))
+    return plant, model, ctx
+
+
 def _gait(steps=10, turn=0.0, length=0.2, ss=0.4, ds=0.1):
     return GaitParameters(steps, length, 0.12, turn, ss, ds, 0.542)
 
@@ -118,13 +128,9 @@ def test_compensated_plan_is_consistent_and_shifts_the_lipm_zmp_by_the_momentum_
 def test_momentum_model_against_drake_for_a_leg_motion():
     from pydrake.multibody.tree import JacobianWrtVariable
 
-    from drake_lipm.robot import make_model_plant, nominal_positions
-
     robot = load_robot("kajita_humanoid")
     gains = foot_momentum_gains(robot)
-    plant, model = make_model_plant(robot)
-    ctx = plant.CreateDefaultContext()
-    plant.SetPositions(ctx, model, nominal_positions(plant, model, robot))
+    plant, model, ctx = _nominal_plant(robot)
     world = plant.world_frame()
     # move the left sole at (0.3, 0.1, 0.2) m/s relative to a base translating at (0.2, -0.1, 0)
     frame = plant.GetFrameByName("left_sole", model)
@@ -239,13 +245,10 @@ def test_the_pitch_inertia_is_of_a_motion_that_holds_the_soles_and_the_com_still
     from pydrake.multibody.tree import JacobianWrtVariable
 
     from drake_lipm.momentum import pitch_inertia_kgm2
-    from drake_lipm.robot import make_model_plant, nominal_positions
 
     robot = load_robot("kajita_humanoid")
     inertia = pitch_inertia_kgm2(robot)
-    plant, model = make_model_plant(robot)
-    ctx = plant.CreateDefaultContext()
-    plant.SetPositions(ctx, model, nominal_positions(plant, model, robot))
+    plant, model, ctx = _nominal_plant(robot)
     # bounds from the bodies alone: the pelvis body's own central inertia about y below, the whole robot
     # turning as one rigid body about its CoM above (the legs turn back against the pelvis)
     body = plant.GetBodyByName(robot.base_body, model)
