@@ -72,10 +72,15 @@ class PlannerConfig:
     """Correct each next foothold by eq. 42 from the measured CoM state at lift-off."""
     compensate_momentum: bool = True
     """Shift the LIPM's ZMP by the legs' model-predicted angular-momentum rate (drake_lipm.momentum)."""
-    trunk_pitch_share: float = 0.0
+    trunk_pitch_share: typing.Optional[float] = None
     """Share in [0, 1) of the legs' pitch-momentum rate that a planned pelvis pitch takes up (drake_lipm.pattern).
 
-    The rest moves the ZMP plan and so asks the CoM to accelerate, which the feet pay for in friction."""
+    The rest moves the ZMP plan and so asks the CoM to accelerate, which the feet pay for in friction.
+    None (the default): automatic, 0 (an upright pelvis) when the upright plan's friction demand is at
+    most ``friction_demand_target``, else the least share up to 0.5 that brings it there."""
+    friction_demand_target: float = 0.75
+    """Friction demand (largest planned horizontal CoM acceleration over controller.mu g) above which the
+    automatic ``trunk_pitch_share`` pitches the pelvis, and which it aims for."""
     touchdown_height_m: float = 0.0
     """A swinging foot lands when a sole corner is this close to (or, negative, this deep into) the ground.
 
@@ -285,7 +290,12 @@ def validate_config(config: RunConfig) -> None:
     )
     require("planner.initial_stand_s", p.initial_stand_s >= 0.0, "must be >= 0 s")
     require("planner.final_stand_s", p.final_stand_s >= 0.0, "must be >= 0 s")
-    require("planner.trunk_pitch_share", 0.0 <= p.trunk_pitch_share < 1.0, "must be in [0, 1)")
+    require(
+        "planner.trunk_pitch_share",
+        p.trunk_pitch_share is None or 0.0 <= p.trunk_pitch_share < 1.0,
+        "must be in [0, 1), or null (automatic)",
+    )
+    require("planner.friction_demand_target", 0.0 < p.friction_demand_target <= 1.0, "must be in (0, 1]")
     require("planner.touchdown_height_m", -0.001 <= p.touchdown_height_m <= 0.05, "must be in [-0.001, 0.05] m")
     require("controller.period_s", 1e-4 <= c.period_s <= 0.05, "must be in [1e-4, 0.05] s")
     require("controller.mu", c.mu > 0.0, "mu must be > 0")

@@ -30,12 +30,17 @@ import numpy as np
 
 from drake_lipm.errors import FootstepPlanError
 from drake_lipm.footsteps import Footstep, GaitParameters
+from drake_lipm.lipm import GRAVITY_MPS2
 from drake_lipm.momentum import legs_momentum, zmp_shift_m
 from drake_lipm.planar import rotation, wrap_angle
 from drake_lipm.swing import swing_trajectory
 from drake_lipm.zmp_lipm import dcm_start_offset, lipm_from_zmp
 
 SIDES = ("left", "right")
+TRUNK_PITCH_SHARE_MAX = 0.5
+"""Largest share an automatic pelvis pitch takes (:func:`plan_with_pitch_share`). Measured on the fastest
+corners (0.25 m steps in 0.3 s): 0.6 slipped 4.5-15 mm and fell once where 0.5 slipped 4.3-4.5 mm, and
+0.5 already pitches the pelvis by 0.45 rad at 5 rad/s."""
 PHASE_DS, PHASE_SS_LEFT, PHASE_SS_RIGHT = 0, 1, 2
 
 
@@ -390,6 +395,35 @@ class WalkingPattern:
             raise FootstepPlanError("a replanned footstep list must keep the number of footsteps")
         self.footsteps = list(footsteps)
         self._build(self.index(t_s), np.asarray(com_now_xy, dtype=float))
+
+
+def max_horizontal_acc_mps2(pattern: WalkingPattern) -> float:
+    """Largest horizontal CoM acceleration of a pattern: the plan's total horizontal contact force over m."""
+    return float(np.max(np.hypot(pattern.com_acc[:, 0], pattern.com_acc[:, 1])))
+
+
+def plan_with_pitch_share(build, mu: float, target_demand: float, share_max: float = TRUNK_PITCH_SHARE_MAX):
+    """(pattern, share): the upright plan, or the least pelvis pitch that brings its friction demand to the target.
+
+    ``build(share)`` makes the pattern with that ``trunk_pitch_share``. The friction demand of a plan is
+    its largest horizontal CoM acceleration over mu g (the feet must supply m times it by friction,
+    and with the weight on them they give at most mu m g). The upright plan (share 0) is kept when
+    its demand is at most ``target_demand``; otherwise the demand falls with the share (the pelvis
+    takes up that share of the legs' pitch moment, :meth:`WalkingPattern._trunk_pitch`) nearly
+    linearly, about 0.8 of itself per unit share on this project's humanoid, so the share is
+    interpolated between 0 and ``share_max`` to meet the target, capped at ``share_max``.
+    """
+    g = GRAVITY_MPS2
+    upright = build(0.0)
+    demand_0 = max_horizontal_acc_mps2(upright) / (mu * g)
+    if demand_0 <= target_demand or share_max <= 0.0:
+        return upright, 0.0
+    pitched = build(share_max)
+    demand_max = max_horizontal_acc_mps2(pitched) / (mu * g)
+    if demand_max >= target_demand or demand_max >= demand_0:
+        return pitched, share_max
+    share = share_max * (demand_0 - target_demand) / (demand_0 - demand_max)
+    return build(share), share
 
 
 def counter_rotation(u: np.ndarray, start, dt_s: float, decay_s: float) -> np.ndarray:

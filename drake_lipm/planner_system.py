@@ -22,6 +22,7 @@ overrides the contact schedule from the measured state:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -34,7 +35,14 @@ from drake_lipm.footsteps import Footstep, GaitParameters, beside, closing_foots
 from drake_lipm.lifetime import weak_callback
 from drake_lipm.lipm import lipm_transition
 from drake_lipm.momentum import foot_momentum_gains, pitch_inertia_kgm2, yaw_inertia_kgm2
-from drake_lipm.pattern import SIDES, PatternSettings, WalkingPattern, moved_footstep
+from drake_lipm.pattern import (
+    SIDES,
+    PatternSettings,
+    WalkingPattern,
+    max_horizontal_acc_mps2,
+    moved_footstep,
+    plan_with_pitch_share,
+)
 from drake_lipm.planar import yaw_of
 from drake_lipm.robot import RobotDescription, make_model_plant, nominal_positions
 
@@ -95,14 +103,30 @@ class PlacementPlanner(LeafSystem):
             ground_z_m=0.0,
             compensate_momentum=p.compensate_momentum,
             swing_horizontal_fraction=config.gait.swing_horizontal_fraction,
-            trunk_pitch_share=p.trunk_pitch_share,
         )
         mass = plant.CalcTotalMass(self._ctx)
         gains = foot_momentum_gains(robot) if p.compensate_momentum else None
         inertia = yaw_inertia_kgm2(robot) if p.compensate_momentum else None
-        pitch = pitch_inertia_kgm2(robot) if p.compensate_momentum and p.trunk_pitch_share > 0.0 else None
-        self.pattern = WalkingPattern(self.gait, footsteps, com0[:2], settings, mass, gains, inertia, pitch)
-        self.planned_max_com_acc_mps2 = float(np.max(np.hypot(self.pattern.com_acc[:, 0], self.pattern.com_acc[:, 1])))
+        pitch_inertia = []  # computed once, when a share needs it
+
+        def build(share: float) -> WalkingPattern:
+            if share > 0.0 and not pitch_inertia:
+                pitch_inertia.append(pitch_inertia_kgm2(robot))
+            pitch = pitch_inertia[0] if share > 0.0 else None
+            shared = dataclasses.replace(settings, trunk_pitch_share=share)
+            return WalkingPattern(self.gait, footsteps, com0[:2], shared, mass, gains, inertia, pitch)
+
+        if p.trunk_pitch_share is not None:
+            self.pattern, self.trunk_pitch_share = build(p.trunk_pitch_share), p.trunk_pitch_share
+        elif not p.compensate_momentum:  # the pitch takes up a share of the legs' momentum the plan models
+            self.pattern, self.trunk_pitch_share = build(0.0), 0.0
+        else:
+            self.pattern, self.trunk_pitch_share = plan_with_pitch_share(
+                build, config.controller.mu, p.friction_demand_target
+            )
+        """The share of the legs' pitch moment the planned pelvis pitch takes up (``planner.trunk_pitch_share``,
+        chosen by :func:`drake_lipm.pattern.plan_with_pitch_share` when that is null)."""
+        self.planned_max_com_acc_mps2 = max_horizontal_acc_mps2(self.pattern)
         """Largest horizontal CoM acceleration of the initial plan: the total horizontal contact force it
         needs is the mass times this (Newton), so beyond mu g the plan asks for more than friction gives."""
         self.com_height_m = float(com0[2])

@@ -306,6 +306,8 @@ def run_scenario(
     if demand is not None:
         summary["planned_max_com_acc_mps2"] = sim.planner.planned_max_com_acc_mps2
         summary["plan_friction_demand"] = demand
+    if hasattr(sim.planner, "trunk_pitch_share"):
+        summary["trunk_pitch_share"] = sim.planner.trunk_pitch_share
     if hasattr(sim.controller, "joint_limit_relaxations"):
         summary["joint_limit_relaxations"] = sim.controller.joint_limit_relaxations
     if hasattr(sim.planner, "mpc_failures"):  # the MPC planner's own figures

@@ -230,6 +230,8 @@ def test_a_plan_beyond_friction_warns_in_one_line_even_when_quiet(tmp_path):
         "gait.steps=2",
         "--set",
         "planner.final_stand_s=0.5",
+        "--set",
+        "planner.trunk_pitch_share=0",  # the upright plan (the automatic share would pitch the pelvis)
     ]
     proc = cli(*args, "--set", "gait.step_length_m=0.25", "--set", "gait.single_support_s=0.3")
     lines = proc.stderr.strip().splitlines()

@@ -306,3 +306,45 @@ def test_a_pitching_pelvis_takes_up_its_share_of_the_legs_moment_and_the_com_pla
     assert np.allclose(shift[100:-100], total[100:-100], atol=1e-9)
     peak = np.max(np.hypot(*pat.com_acc.T))
     assert peak < 0.75 * np.max(np.hypot(*upright.com_acc.T))
+
+
+def test_the_automatic_pitch_share_is_the_least_that_brings_the_friction_demand_to_its_target():
+    from drake_lipm.momentum import pitch_inertia_kgm2
+    from drake_lipm.pattern import TRUNK_PITCH_SHARE_MAX, plan_with_pitch_share
+
+    robot = load_robot("kajita_humanoid")
+    gains, inertia = foot_momentum_gains(robot), pitch_inertia_kgm2(robot)
+
+    def builder(length, ss):
+        gait = GaitParameters(6, length, 0.12, 0.0, ss, 0.1, 0.542)
+        plan = plan_footsteps(gait, (0.0, 0.0, 0.0), 0.5)
+        footsteps = closing_footstep(plan.footsteps, gait.step_width_m, ss + 0.1, ss)
+        built = []
+
+        def build(share):
+            settings = PatternSettings(compensate_momentum=True, trunk_pitch_share=share)
+            built.append(share)
+            return WalkingPattern(gait, footsteps, [0.0, 0.0], settings, 56.0, gains, None, inertia)
+
+        return build, built
+
+    def demand(pattern, mu):  # oracle: the second finite difference of the planned CoM, over mu g
+        acc = np.gradient(np.gradient(pattern.com, 0.001, axis=0), 0.001, axis=0)
+        return np.max(np.hypot(acc[2:-2, 0], acc[2:-2, 1])) / (mu * 9.81)
+
+    # the default gait needs half the friction: the pelvis stays upright
+    build, built = builder(0.2, 0.4)
+    pattern, share = plan_with_pitch_share(build, 0.5, 0.75)
+    assert share == 0.0 and built == [0.0] and np.all(pattern.base_pitch == 0.0)
+    # 0.2 m in 0.3 s needs 1.04 upright: a share brings it to the target, and a smaller one would not
+    build, _ = builder(0.2, 0.3)
+    assert demand(build(0.0), 0.5) > 1.0
+    pattern, share = plan_with_pitch_share(build, 0.5, 0.75)
+    assert 0.1 < share < TRUNK_PITCH_SHARE_MAX
+    assert demand(pattern, 0.5) == pytest.approx(0.75, abs=0.02)
+    assert demand(build(0.85 * share), 0.5) > 0.77
+    assert np.max(np.abs(pattern.base_pitch[:, 0])) > 0.05
+    # on mu 0.4, 0.25 m in 0.3 s cannot reach the target: the share stops at its cap
+    build, _ = builder(0.25, 0.3)
+    pattern, share = plan_with_pitch_share(build, 0.4, 0.75)
+    assert share == TRUNK_PITCH_SHARE_MAX and 0.75 < demand(pattern, 0.4) < 1.0

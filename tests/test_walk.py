@@ -83,6 +83,10 @@ def test_short_circle_turns_by_the_planned_heading(tmp_path):
         ["gait.step_length_m=0.15", "gait.single_support_s=0.3", "gait.turn_per_step_rad=0.3927"],
         ["gait.step_length_m=0.15", "gait.single_support_s=0.3", "ground.mu=0.4", "controller.mu=0.4"],
         ["gait.step_length_m=0.25", "gait.turn_per_step_rad=0.3927", "ground.mu=0.4", "controller.mu=0.4"],
+        # the automatic pelvis pitch (planner.trunk_pitch_share): upright these slipped 21 and 18 mm
+        ["gait.step_length_m=0.2", "gait.single_support_s=0.3", "ground.mu=0.4", "controller.mu=0.4"],
+        ["gait.step_length_m=0.2", "gait.single_support_s=0.3", "gait.turn_per_step_rad=0.3927"]
+        + ["ground.mu=0.4", "controller.mu=0.4"],
     ],
     ids=[
         "short-slow",
@@ -96,6 +100,8 @@ def test_short_circle_turns_by_the_planned_heading(tmp_path):
         "fast-turn-pi/8-ss-0.3",
         "fast-ss-0.3-mu0.4",
         "long-0.25-turn-pi/8-mu0.4",
+        "fast-0.2-ss-0.3-mu0.4",
+        "fast-0.2-ss-0.3-turn-pi/8-mu0.4",
     ],
 )
 def test_parameter_sweep_walks_end_ok_with_little_slip(tmp_path, overrides):
@@ -116,9 +122,10 @@ def test_a_pi_over_8_circle_closes(tmp_path):
 
 
 def test_a_fast_gait_on_low_friction_walks_with_the_whole_swing_and_a_compliant_pelvis_tilt(tmp_path):
-    # 0.2 m in 0.3 s on mu 0.4 slips 21 mm with the defaults; spreading the swing over the whole single
-    # support and letting the torso tilt take up the swing leg's reaction brings it under 5 mm
-    knobs = ["gait.swing_horizontal_fraction=1.0", "controller.weight_base_tilt=0.5"]
+    # 0.2 m in 0.3 s on mu 0.4 slips 21 mm with an upright pelvis and the other defaults; spreading the swing
+    # over the whole single support and letting the torso tilt take up the swing leg's reaction brings it
+    # under 5 mm (the default, automatic pelvis pitch is the other way: the parameter sweep)
+    knobs = ["gait.swing_horizontal_fraction=1.0", "controller.weight_base_tilt=0.5", "planner.trunk_pitch_share=0"]
     fast = ["gait.step_length_m=0.2", "gait.single_support_s=0.3", "ground.mu=0.4", "controller.mu=0.4"]
     result, ts, steps = _walk(tmp_path, "forward", ["gait.steps=5"] + fast + knobs)
     s = result.summary
@@ -130,16 +137,17 @@ def test_a_fast_gait_on_low_friction_walks_with_the_whole_swing_and_a_compliant_
 
 def test_the_fastest_steps_on_low_friction_walk_with_a_pitching_pelvis_that_follows_its_plan(tmp_path):
     # 0.25 m in 0.3 s on mu 0.4: the plan needs 1.56 times the friction there is with the pelvis upright
-    # (it falls); a pelvis pitch that takes up half of the legs' pitch moment brings that to 0.93
+    # (it falls); by default the pelvis pitches to take up half of the legs' pitch moment (the automatic
+    # share's cap), which brings that to 0.93
     from drake_lipm import references as refs
 
     fast = ["gait.step_length_m=0.25", "gait.single_support_s=0.3", "ground.mu=0.4", "controller.mu=0.4"]
-    overrides = FAST + ["gait.steps=5", "planner.trunk_pitch_share=0.5"] + fast
+    overrides = FAST + ["gait.steps=5"] + fast
     result = run_scenario("forward", "kajita_humanoid", tmp_path / "run", overrides, True, True)
     s, steps = result.summary, _steps(tmp_path / "run")
     assert s["status"] == "ok", s["reason"]
     assert s["qp_failures"] == 0 and s["steps_completed"] == 6
-    assert s["plan_friction_demand"] < 1.0
+    assert s["trunk_pitch_share"] == 0.5 and s["plan_friction_demand"] < 1.0
     assert max(float(r["slip_m"]) for r in steps) <= 5e-3
     # the pelvis pitched as planned (the price: 0.45 rad at the peak, at 5 rad/s), tracked to 0.03 rad rms
     log = result.controller.input_log
@@ -152,10 +160,15 @@ def test_the_fastest_steps_on_low_friction_walk_with_a_pitching_pelvis_that_foll
     assert np.sqrt(np.mean((pitch - planned) ** 2)) < 0.03 and np.max(np.abs(pitch - planned)) < 0.12
 
 
-@pytest.mark.xfail(reason="known limit: 0.25 m steps in 0.3 s single supports fall (README)", strict=True)
+@pytest.mark.xfail(reason="known limit: 0.25 m steps in 0.3 s with pi/8 turns slip 7 mm (README)", strict=True)
 def test_the_fastest_corner_known_limit(tmp_path):
-    overrides = ["gait.steps=5", "gait.single_support_s=0.3", "gait.step_length_m=0.25"]
-    result, _, steps = _walk(tmp_path, "forward", overrides)
+    overrides = [
+        "gait.steps=5",
+        "gait.single_support_s=0.3",
+        "gait.step_length_m=0.25",
+        "gait.turn_per_step_rad=0.3927",
+    ]
+    result, _, steps = _walk(tmp_path, "circle", overrides)
     assert result.summary["status"] == "ok"
     assert max(float(r["slip_m"]) for r in steps) <= 5e-3
 
@@ -245,8 +258,9 @@ def test_the_plans_friction_demand_is_its_com_acceleration_over_mu_g_and_flags_t
     acc = np.gradient(np.gradient(pat.com, dt, axis=0), dt, axis=0)
     assert planner.planned_max_com_acc_mps2 == pytest.approx(np.max(np.hypot(acc[2:-2, 0], acc[2:-2, 1])), rel=0.02)
     assert plan_friction_demand(planner, config) < 0.6  # the default gait uses half of the friction at most
-    fastest, config = _planner("forward", ["gait.single_support_s=0.3", "gait.step_length_m=0.25"])
-    assert plan_friction_demand(fastest, config) > 1.15  # the known limit asks for more than mu g
+    upright = ["planner.trunk_pitch_share=0"]
+    fastest, config = _planner("forward", ["gait.single_support_s=0.3", "gait.step_length_m=0.25"] + upright)
+    assert plan_friction_demand(fastest, config) > 1.15  # with the pelvis upright it asks for more than mu g
     slower, config = _planner(
         "circle", ["gait.single_support_s=0.3", "gait.turn_per_step_rad=0.3927"] + ["gait.step_length_m=0.15"]
     )
@@ -260,7 +274,7 @@ def test_a_run_reports_the_plans_friction_demand_and_warns_above_one(tmp_path):
 
     fast = ["gait.single_support_s=0.3", "gait.step_length_m=0.25"]
     for steps, warned in ((1, False), (2, True)):  # one fast step needs 0.87 mu g, two need 1.23 mu g
-        overrides = FAST + [f"gait.steps={steps}"] + fast
+        overrides = FAST + [f"gait.steps={steps}", "planner.trunk_pitch_share=0"] + fast
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             result = run_scenario("forward", "kajita_humanoid", tmp_path / f"run{steps}", overrides, quiet=True)
