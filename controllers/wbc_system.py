@@ -38,6 +38,7 @@ from controllers.qp_solvers import make_solver
 from controllers.wbc_qp import NO_BOUND, QpFailure, WbcQpBuffers, index_slice, solution_from_x
 from drake_lipm import references as refs
 from drake_lipm.config import ControllerConfig
+from drake_lipm.errors import ConfigError
 from drake_lipm.lipm import GRAVITY_MPS2
 from drake_lipm.robot import RobotDescription
 
@@ -160,6 +161,7 @@ class WholeBodyController(LeafSystem):
         # a joint without a limit gets a far one (1000 rad or m), so the rows stay finite
         self._q_lower = np.maximum(m.plant.GetPositionLowerLimits()[m.actuated_q], -1e3)
         self._q_upper = np.minimum(m.plant.GetPositionUpperLimits()[m.actuated_q], 1e3)
+        self._keep_knees_bent(robot)
         self._base_body = m.plant.GetBodyByName(robot.base_body, m.model)
         self._state = self.DeclareVectorInputPort("state", m.nq + m.nv)
         self._refs = self.DeclareVectorInputPort("references", refs.SIZE)
@@ -193,6 +195,22 @@ class WholeBodyController(LeafSystem):
         self.last_solution = None
         self.input_log = None
         """None, or an :class:`InputRecorder` of every tick's (state, references, t_s) (:meth:`record_inputs`)."""
+
+    def _keep_knees_bent(self, robot: RobotDescription) -> None:
+        """Raise the knees' lower limits to ``knee_min_rad`` (a straight leg is singular; ControllerConfig)."""
+        m, bend = self._model, self._config.knee_min_rad
+        plant = m.plant
+        for name in robot.knee_joints:
+            joint = plant.GetJointByName(name, m.model)
+            (i,) = np.nonzero(m.actuated_q == joint.position_start())[0]
+            nominal = robot.nominal_posture[name]
+            if bend >= nominal:
+                raise ConfigError(
+                    f"invalid value {bend!r} for controller.knee_min_rad: must be below {robot.name}'s nominal knee "
+                    f"angle ({nominal:.3f} rad)",
+                    key="controller.knee_min_rad",
+                )
+            self._q_lower[i] = max(self._q_lower[i], bend)
 
     def record_inputs(self) -> InputRecorder:
         """From now on record every tick's inputs in :attr:`input_log` (the benchmark replays them)."""

@@ -38,7 +38,8 @@ class GaitConfig:
     0.25 m in 0.3 s walk; README, known limits).
     """
     com_height_m: typing.Optional[float] = None
-    """Height z_c of the LIPM constraint plane; None takes the robot's ``nominal_com_height_m``."""
+    """Height z_c of the LIPM constraint plane. None (the default): the robot's ``nominal_com_height_m``, lowered
+    as far as the plan needs to keep every stance knee bent by ``controller.knee_min_rad`` (drake_lipm.reach)."""
     exchange: str = "timed"
     """Support exchange: ``timed`` or ``energy`` (Meltran V's state-triggered exchange)."""
     lateral_alpha: float = 0.6
@@ -77,7 +78,7 @@ class PlannerConfig:
 
     The rest moves the ZMP plan and so asks the CoM to accelerate, which the feet pay for in friction.
     None (the default): automatic, 0 (an upright pelvis) when the upright plan's friction demand is at
-    most ``friction_demand_target``, else the least share up to 0.5 that brings it there."""
+    most ``friction_demand_target``, else the least share up to 0.6 that brings it there."""
     friction_demand_target: float = 0.75
     """Friction demand (largest planned horizontal CoM acceleration over controller.mu g) above which the
     automatic ``trunk_pitch_share`` pitches the pelvis, and which it aims for."""
@@ -124,6 +125,11 @@ class ControllerConfig:
     """WBC: joint velocity damping of the posture task, 1/s."""
     momentum_kd: float = 10.0
     """WBC: angular-momentum damping about the CoM toward the planned momentum, 1/s."""
+    knee_min_rad: float = 0.4
+    """WBC: the least bend of the robot's knee joints (sidecar ``knee_joints``), rad: a lower joint limit the
+    QP's joint-limit rows hold. A straight leg is singular: on 0.25 m steps in 0.3 s the knees straightened,
+    the QP lost the CoM height (it bounced by 5 cm) and, with both legs straight in a double support, its
+    no-slip rows had no solution. Must be below the nominal posture's knee angle."""
     contact_gain: float = 20.0
     """WBC: K of the stabilized no-slip condition J v_dot + Jdot v = -K J v, 1/s."""
     f_min_N: float = 2.0
@@ -302,6 +308,7 @@ def validate_config(config: RunConfig) -> None:
     require("controller.max_failed_ticks", c.max_failed_ticks >= 0, "must be >= 0")
     require("controller.joint_kp", c.joint_kp >= 0.0, "must be >= 0")
     require("controller.joint_kd", c.joint_kd >= 0.0, "must be >= 0")
+    require("controller.knee_min_rad", c.knee_min_rad >= 0.0, "must be >= 0 rad")
     for name in ("com_kp", "com_kd", "base_kp", "base_kd", "swing_kp", "swing_kd", "posture_kp", "posture_kd"):
         require("controller." + name, getattr(c, name) >= 0.0, "must be >= 0")
     for name in ("momentum_kd", "contact_gain", "f_min_N", "weight_zmp", "weight_momentum", "weight_posture"):

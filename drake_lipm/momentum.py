@@ -25,7 +25,7 @@ from drake_lipm.lipm import GRAVITY_MPS2
 from drake_lipm.robot import RobotDescription, make_model_plant, nominal_positions
 
 
-def _nominal_model(robot: RobotDescription):
+def nominal_model(robot: RobotDescription):
     """(plant, model, context) of the robot's own model at its nominal posture."""
     plant, model = make_model_plant(robot)
     context = plant.CreateDefaultContext()
@@ -40,7 +40,7 @@ def foot_momentum_gains(robot: RobotDescription) -> dict:
     """
     from pydrake.multibody.tree import JacobianWrtVariable
 
-    plant, model, context = _nominal_model(robot)
+    plant, model, context = nominal_model(robot)
     world = plant.world_frame()
     com = plant.CalcCenterOfMassPositionInWorld(context)
     gains = {}
@@ -67,7 +67,7 @@ def foot_momentum_gains(robot: RobotDescription) -> dict:
 
 def yaw_inertia_kgm2(robot: RobotDescription) -> float:
     """The whole robot's rotational inertia about the vertical through its CoM at the nominal posture, kg m^2."""
-    plant, model, context = _nominal_model(robot)
+    plant, model, context = nominal_model(robot)
     bodies = list(plant.GetBodyIndices(model))
     inertia = plant.CalcSpatialInertia(context, plant.world_frame(), bodies)
     return float(inertia.Shift(inertia.get_com()).CalcRotationalInertia().get_moments()[2])
@@ -83,7 +83,7 @@ def pitch_inertia_kgm2(robot: RobotDescription) -> float:
     """
     from pydrake.multibody.tree import JacobianWrtVariable
 
-    plant, model, context = _nominal_model(robot)
+    plant, model, context = nominal_model(robot)
     world = plant.world_frame()
     rows = [
         plant.CalcJacobianSpatialVelocity(

@@ -37,10 +37,10 @@ from drake_lipm.swing import swing_trajectory
 from drake_lipm.zmp_lipm import dcm_start_offset, lipm_from_zmp
 
 SIDES = ("left", "right")
-TRUNK_PITCH_SHARE_MAX = 0.5
-"""Largest share an automatic pelvis pitch takes (:func:`plan_with_pitch_share`). Measured on the fastest
-corners (0.25 m steps in 0.3 s): 0.6 slipped 4.5-15 mm and fell once where 0.5 slipped 4.3-4.5 mm, and
-0.5 already pitches the pelvis by 0.45 rad at 5 rad/s."""
+TRUNK_PITCH_SHARE_MAX = 0.6
+"""Largest share an automatic pelvis pitch takes (:func:`plan_with_pitch_share`). Measured over the ss 0.3 s
+corners of the parameter box (README): with the knees kept bent and the CoM plane lowered for them, a cap
+of 0.5 let 20 steps of 0.25 m in 0.3 s on mu 0.4 fall, 0.6 walked every run, 0.7 failed one."""
 PHASE_DS, PHASE_SS_LEFT, PHASE_SS_RIGHT = 0, 1, 2
 
 

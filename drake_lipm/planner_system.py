@@ -44,12 +44,17 @@ from drake_lipm.pattern import (
     plan_with_pitch_share,
 )
 from drake_lipm.planar import yaw_of
+from drake_lipm.reach import hip_height_margin_m, leg_geometry
 from drake_lipm.robot import RobotDescription, make_model_plant, nominal_positions
 
 LATE_DESCENT_MPS = 0.02
 LATE_LIMIT_S = 0.1
 EARLY_FRACTION = 0.6
 MAX_CORRECTION_M = 0.1
+KNEE_HEIGHT_SAFETY_M = 0.003
+"""How far below the knee-limited height the automatic CoM plane goes (tracking errors, the linear leg model)."""
+KNEE_HEIGHT_ITERATIONS = 3
+"""Plans made at most to find that plane (a lower plane changes the footsteps a little)."""
 LANDING_HEIGHT_M = 0.002
 
 
@@ -87,11 +92,39 @@ class PlacementPlanner(LeafSystem):
         self._points = robot.contact_points_m.T.copy()
         self.gait = gait_parameters(robot, config)
         com0 = plant.CalcCenterOfMassPositionInWorld(self._ctx)
+        self._plan_walk(com0)
+        geometry = leg_geometry(robot) if config.gait.com_height_m is None and self.gait.steps > 0 else None
+        for _ in range(KNEE_HEIGHT_ITERATIONS if geometry is not None else 0):
+            # lower the CoM plane where the plan would straighten a stance knee beyond controller.knee_min_rad
+            margin = float(np.min(self.knee_height_margin_m(geometry)))
+            if margin >= 0.0:
+                break
+            lower = self.gait.com_height_m + margin - KNEE_HEIGHT_SAFETY_M
+            self.gait = dataclasses.replace(self.gait, com_height_m=lower)
+            self._plan_walk(com0)
+        self._com_z_start = float(com0[2])
+        """The CoM height reference goes from here to the LIPM plane during the initial stand (_height_transfer)."""
+        self.com_height_m = float(com0[2])
+        self._touch = {s: None for s in SIDES}  # time of the detected touchdown of the current swing
+        self._swinging = {s: False for s in SIDES}
+        self._next_support = 1
+        self._swing_start_s = {}
+        self._swing_target = {}
+        self.events = []
+        """(t_s, kind, side, footstep index) for every lift-off and touchdown the planner saw."""
+        self._state = self.DeclareVectorInputPort("state", self._nq + self._nv)
+        self._build_table()
+        self._refs = self.DeclareDiscreteState(self._reference_at(0, {}))
+        self.DeclarePeriodicDiscreteUpdateEvent(config.controller.period_s, 0.0, self._update)
+        self.DeclareStateOutputPort("references", self._refs)
+        self.DeclareAbstractOutputPort("footsteps", lambda: AbstractValue.Make([]), weak_callback(self._calc_footsteps))
+
+    def _plan_walk(self, com0: np.ndarray) -> None:
+        """Footsteps and pattern for ``self.gait`` from the measured start (with the automatic pelvis pitch)."""
+        robot, config, p = self._robot, self._config, self._config.planner
         poses = {s: self._sole_pose(s) for s in SIDES}
         mid = 0.5 * (poses["left"][:2] + poses["right"][:2])
-        heading = poses["right"][2]
-        p = config.planner
-        footsteps, self.planned_final_yaw_rad = self._initial_footsteps(mid, heading)
+        footsteps, self.planned_final_yaw_rad = self._initial_footsteps(mid, poses["right"][2])
         for i, side in enumerate(SIDES):
             x, y, yaw = poses[side]
             footsteps[i] = moved_footstep(footsteps[i], x, y, yaw)
@@ -104,10 +137,14 @@ class PlacementPlanner(LeafSystem):
             compensate_momentum=p.compensate_momentum,
             swing_horizontal_fraction=config.gait.swing_horizontal_fraction,
         )
-        mass = plant.CalcTotalMass(self._ctx)
-        gains = foot_momentum_gains(robot) if p.compensate_momentum else None
-        inertia = yaw_inertia_kgm2(robot) if p.compensate_momentum else None
-        pitch_inertia = []  # computed once, when a share needs it
+        mass = self._plant.CalcTotalMass(self._ctx)
+        if not hasattr(self, "_momentum_model"):
+            self._momentum_model = (
+                (foot_momentum_gains(robot), yaw_inertia_kgm2(robot)) if p.compensate_momentum else (None, None)
+            )
+            self._pitch_inertia = []  # computed once, when a share needs it
+        gains, inertia = self._momentum_model
+        pitch_inertia = self._pitch_inertia
 
         def build(share: float) -> WalkingPattern:
             if share > 0.0 and not pitch_inertia:
@@ -129,20 +166,12 @@ class PlacementPlanner(LeafSystem):
         self.planned_max_com_acc_mps2 = max_horizontal_acc_mps2(self.pattern)
         """Largest horizontal CoM acceleration of the initial plan: the total horizontal contact force it
         needs is the mass times this (Newton), so beyond mu g the plan asks for more than friction gives."""
-        self.com_height_m = float(com0[2])
-        self._touch = {s: None for s in SIDES}  # time of the detected touchdown of the current swing
-        self._swinging = {s: False for s in SIDES}
-        self._next_support = 1
-        self._swing_start_s = {}
-        self._swing_target = {}
-        self.events = []
-        """(t_s, kind, side, footstep index) for every lift-off and touchdown the planner saw."""
-        self._state = self.DeclareVectorInputPort("state", self._nq + self._nv)
-        self._build_table()
-        self._refs = self.DeclareDiscreteState(self._reference_at(0, {}))
-        self.DeclarePeriodicDiscreteUpdateEvent(config.controller.period_s, 0.0, self._update)
-        self.DeclareStateOutputPort("references", self._refs)
-        self.DeclareAbstractOutputPort("footsteps", lambda: AbstractValue.Make([]), weak_callback(self._calc_footsteps))
+
+    def knee_height_margin_m(self, geometry=None) -> np.ndarray:
+        """(n,) :func:`drake_lipm.reach.hip_height_margin_m` of the current plan at ``controller.knee_min_rad``."""
+        geometry = geometry if geometry is not None else leg_geometry(self._robot)
+        bend = self._config.controller.knee_min_rad
+        return hip_height_margin_m(self.pattern, geometry, self.gait.com_height_m, bend)
 
     def _initial_footsteps(self, mid: np.ndarray, heading: float):
         """(footsteps with the closing step, planned final yaw) of the walk from the feet's midpoint and heading."""
@@ -223,10 +252,10 @@ class PlacementPlanner(LeafSystem):
         if k_from <= 0 or getattr(self, "_table", None) is None or len(self._table) != n:
             self._table, k_from = np.zeros((n, refs.SIZE)), 0
         table, r = self._table[k_from:], slice(k_from, None)
-        m = n - k_from
-        table[:, s["com"]] = np.column_stack([pat.com[r], np.full(m, self.gait.com_height_m)])
-        table[:, s["com_vel"].start : s["com_vel"].start + 2] = pat.com_vel[r]
-        table[:, s["com_acc"].start : s["com_acc"].start + 2] = pat.com_acc[r]
+        com_z = _height_transfer(self._com_z_start, self.gait.com_height_m, pat.t, self._config.planner.initial_stand_s)
+        table[:, s["com"]] = np.column_stack([pat.com[r], com_z[r, 0]])
+        table[:, s["com_vel"]] = np.column_stack([pat.com_vel[r], com_z[r, 1]])
+        table[:, s["com_acc"]] = np.column_stack([pat.com_acc[r], com_z[r, 2]])
         table[:, s["zmp"]] = pat.zmp_ref[r]
         table[:, s["momentum"]] = pat.momentum[r]
         table[:, s["momentum_rate"]] = pat.momentum_rate[r]
@@ -354,3 +383,19 @@ class PlacementPlanner(LeafSystem):
             fs[j + 1] = moved_footstep(target, target.x_m + delta[0], target.y_m + delta[1])
         pat.replan(t, fs, pat.com[k])
         self._build_table(k)
+
+
+def _height_transfer(z_start: float, z_plane: float, t: np.ndarray, stand_s: float) -> np.ndarray:
+    """(n, 3) height, rate, acceleration: a rest-to-rest quintic from z_start to z_plane in 80 % of the stand."""
+    out = np.zeros((len(t), 3))
+    out[:, 0] = z_plane
+    duration = 0.8 * stand_s
+    if duration <= 0.0 or abs(z_plane - z_start) < 1e-9:
+        return out
+    u = np.clip(t / duration, 0.0, 1.0)
+    inside = t < duration
+    d = z_plane - z_start
+    out[:, 0] = z_start + d * (10 * u**3 - 15 * u**4 + 6 * u**5)
+    out[:, 1] = np.where(inside, d * (30 * u**2 - 60 * u**3 + 30 * u**4) / duration, 0.0)
+    out[:, 2] = np.where(inside, d * (60 * u - 180 * u**2 + 120 * u**3) / duration**2, 0.0)
+    return out

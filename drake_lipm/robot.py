@@ -79,6 +79,9 @@ class RobotDescription:
     nominal_step_width_m: float
     raw: dict
     """The sidecar as read, for keys only some robots have (``total_mass_kg``, ``link_masses_kg``)."""
+    knee_joints: tuple = ()
+    """Revolute knee joints (sidecar ``knee_joints``, optional): straight, the leg is singular, so the
+    whole-body controller keeps them bent by at least ``controller.knee_min_rad``."""
 
     def sole_corners_m(self) -> np.ndarray:
         """(4, 2) corners of the sole rectangle in the sole frame, counter-clockwise."""
@@ -138,6 +141,7 @@ def load_robot(name: str) -> RobotDescription:
             nominal_com_height_m=float(data["nominal_com_height_m"]),
             nominal_step_width_m=float(data["nominal_step_width_m"]),
             raw=data,
+            knee_joints=tuple(str(name) for name in data.get("knee_joints", [])),
         )
     except (TypeError, ValueError, AttributeError) as err:
         raise RobotModelError(f"sidecar {sidecar} has a malformed value: {err}") from err
@@ -146,6 +150,9 @@ def load_robot(name: str) -> RobotDescription:
     for foot in feet.values():
         if len(foot.sole_offset_m) != 3:
             raise RobotModelError(f"sidecar {sidecar}: feet.{foot.side}.sole_offset_m must have 3 numbers")
+    unknown = [name for name in description.knee_joints if name not in description.nominal_posture]
+    if unknown:
+        raise RobotModelError(f"sidecar {sidecar}: knee_joints {unknown} are not joints of nominal_posture")
     if description.nominal_com_height_m <= 0 or description.sole_length_m <= 0 or description.sole_width_m <= 0:
         raise RobotModelError(f"sidecar {sidecar}: heights and sole sizes must be positive")
     return description

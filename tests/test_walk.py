@@ -87,6 +87,8 @@ def test_short_circle_turns_by_the_planned_heading(tmp_path):
         ["gait.step_length_m=0.2", "gait.single_support_s=0.3", "ground.mu=0.4", "controller.mu=0.4"],
         ["gait.step_length_m=0.2", "gait.single_support_s=0.3", "gait.turn_per_step_rad=0.3927"]
         + ["ground.mu=0.4", "controller.mu=0.4"],
+        # and the knees kept bent (controller.knee_min_rad): with them straight this one slipped 4.7-20 mm
+        ["gait.step_length_m=0.25", "gait.single_support_s=0.3"],
     ],
     ids=[
         "short-slow",
@@ -102,6 +104,7 @@ def test_short_circle_turns_by_the_planned_heading(tmp_path):
         "long-0.25-turn-pi/8-mu0.4",
         "fast-0.2-ss-0.3-mu0.4",
         "fast-0.2-ss-0.3-turn-pi/8-mu0.4",
+        "fastest-0.25-ss-0.3",
     ],
 )
 def test_parameter_sweep_walks_end_ok_with_little_slip(tmp_path, overrides):
@@ -147,7 +150,7 @@ def test_the_fastest_steps_on_low_friction_walk_with_a_pitching_pelvis_that_foll
     s, steps = result.summary, _steps(tmp_path / "run")
     assert s["status"] == "ok", s["reason"]
     assert s["qp_failures"] == 0 and s["steps_completed"] == 6
-    assert s["trunk_pitch_share"] == 0.5 and s["plan_friction_demand"] < 1.0
+    assert s["trunk_pitch_share"] > 0.4 and s["plan_friction_demand"] < 1.0
     assert max(float(r["slip_m"]) for r in steps) <= 5e-3
     # the pelvis pitched as planned (the price: 0.45 rad at the peak, at 5 rad/s), tracked to 0.03 rad rms
     log = result.controller.input_log
@@ -160,15 +163,10 @@ def test_the_fastest_steps_on_low_friction_walk_with_a_pitching_pelvis_that_foll
     assert np.sqrt(np.mean((pitch - planned) ** 2)) < 0.03 and np.max(np.abs(pitch - planned)) < 0.12
 
 
-@pytest.mark.xfail(reason="known limit: 0.25 m steps in 0.3 s with pi/8 turns slip 7 mm (README)", strict=True)
+@pytest.mark.xfail(reason="known limit: 0.25 m steps in 0.3 s with pi/8 turns slip 5.5-10 mm (README)", strict=True)
 def test_the_fastest_corner_known_limit(tmp_path):
-    overrides = [
-        "gait.steps=5",
-        "gait.single_support_s=0.3",
-        "gait.step_length_m=0.25",
-        "gait.turn_per_step_rad=0.3927",
-    ]
-    result, _, steps = _walk(tmp_path, "circle", overrides)
+    fast = ["gait.single_support_s=0.3", "gait.step_length_m=0.25", "gait.turn_per_step_rad=0.3927"]
+    result, _, steps = _walk(tmp_path, "circle", ["gait.steps=5"] + fast)
     assert result.summary["status"] == "ok"
     assert max(float(r["slip_m"]) for r in steps) <= 5e-3
 
@@ -285,3 +283,23 @@ def test_a_run_reports_the_plans_friction_demand_and_warns_above_one(tmp_path):
         assert len(ours) == int(warned)
         if warned:
             assert "times the friction available" in str(ours[0].message)
+
+
+def test_the_knees_stay_bent_by_the_configured_margin_on_the_fastest_steps(tmp_path):
+    # straight, a leg is singular: 0.25 m steps in 0.3 s straightened the knees (to 0.000 rad) with no margin
+    from drake_lipm.robot import load_robot, make_model_plant
+
+    plant, model = make_model_plant(load_robot("kajita_humanoid"))
+    knees = [plant.GetJointByName(name, model).position_start() for name in ("l_knee", "r_knee")]
+    fast = FAST + ["gait.steps=5", "gait.step_length_m=0.25", "gait.single_support_s=0.3"]
+    fast += ["gait.com_height_m=0.542"]  # the nominal plane: the automatic one is lowered for the knees
+    least = {}
+    for bend in (0.0, 0.4):
+        overrides = fast + [f"controller.knee_min_rad={bend}"]
+        result = run_scenario("forward", "kajita_humanoid", tmp_path / f"run{bend}", overrides, True, True)
+        x = np.array([row[0] for row in result.controller.input_log])
+        least[bend] = x[:, knees].min()
+        if bend > 0.0:
+            assert result.summary["status"] == "ok" and result.controller.joint_limit_relaxations == 0
+    assert least[0.0] < 0.05
+    assert least[0.4] > 0.4 - 0.05  # the joint-limit rows stop the knee within their 50 ms horizon (0.383)

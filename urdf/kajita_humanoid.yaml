@@ -31,6 +31,8 @@ nominal_posture:
   r_ankle_pitch: -0.311950
   r_ankle_roll: 0.0
 nominal_com_height_m: 0.542
+# Straight, a leg is singular (the whole-body controller keeps these bent: controller.knee_min_rad).
+knee_joints: [l_knee, r_knee]
 nominal_step_width_m: 0.12   # the distance between the hip joints (Table 1)
 total_mass_kg: 56.0
 link_masses_kg:  # Table 1, per leg where the table lists leg links

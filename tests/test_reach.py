@@ -1,0 +1,65 @@
+"""The legs' reach (drake_lipm.reach) against the plant, and the CoM plane the planner lowers for the knees."""
+
+import math
+
+import numpy as np
+import pytest
+
+from drake_lipm.reach import hip_height_margin_m, leg_geometry
+from drake_lipm.robot import load_robot, make_model_plant, nominal_positions
+
+
+def test_the_leg_length_with_a_bent_knee_is_the_plants_hip_to_ankle_distance():
+    robot = load_robot("kajita_humanoid")
+    geometry = leg_geometry(robot)
+    plant, model = make_model_plant(robot)
+    context = plant.CreateDefaultContext()
+    q = nominal_positions(plant, model, robot)
+    for knee in (0.0, 0.4, 0.62, 1.2):
+        for name, value in (("l_knee", knee), ("l_hip_pitch", -knee / 2), ("l_ankle_pitch", -knee / 2)):
+            q[plant.GetJointByName(name, model).position_start()] = value
+        plant.SetPositions(context, q)
+        hip, ankle = (
+            plant.GetJointByName(name, model).frame_on_child().CalcPoseInWorld(context).translation()
+            for name in ("l_hip_pitch", "l_ankle_pitch")
+        )
+        assert geometry.leg_length_m(knee) == pytest.approx(np.linalg.norm(hip - ankle), abs=1e-9)
+    assert geometry.thigh_m + geometry.shank_m == pytest.approx(0.6, abs=1e-9)  # Kajita's legs, straight
+    assert leg_geometry(load_robot("meltran_v")) is None  # telescopic legs: no knee to keep bent
+
+
+def _planner(overrides):
+    from drake_lipm.planner_system import PlacementPlanner
+    from sims.scenarios import load_scenario, resolve_config
+
+    config = resolve_config(load_scenario("forward"), "kajita_humanoid", ["gait.steps=5"] + overrides)
+    return PlacementPlanner(load_robot("kajita_humanoid"), config)
+
+
+def test_standing_the_margin_is_the_height_the_hips_gain_when_the_knees_unbend_to_the_limit():
+    robot = load_robot("kajita_humanoid")
+    geometry = leg_geometry(robot)
+    planner = _planner(["gait.com_height_m=0.542"])
+    margin = hip_height_margin_m(planner.pattern, geometry, 0.542, 0.4)
+    # at the start the hips stand straight over the ankles at the nominal bend (0.624 rad)
+    expected = 0.6 * math.cos(0.2) - 0.6 * math.cos(0.623899 / 2)
+    assert margin[0] == pytest.approx(expected, abs=2e-4)
+
+
+def test_the_planner_lowers_the_com_plane_until_no_stance_knee_must_straighten_beyond_the_limit():
+    fast = ["gait.step_length_m=0.25", "gait.single_support_s=0.3"]
+    fixed = _planner(fast + ["gait.com_height_m=0.542"])
+    assert np.min(fixed.knee_height_margin_m()) < -0.02  # at the nominal plane the knees would have to unbend
+    auto = _planner(fast)
+    assert auto.gait.com_height_m < 0.542 - 0.02
+    assert np.min(auto.knee_height_margin_m()) >= -0.001
+    # the reference goes down to the plane during the initial stand, smoothly, and stays there
+    from drake_lipm import references as refs
+
+    z = auto._table[:, refs.SLICES["com"].start + 2]
+    vz = auto._table[:, refs.SLICES["com_vel"].start + 2]
+    assert z[0] == pytest.approx(0.542, abs=1e-3) and abs(vz[0]) < 1e-9
+    assert np.allclose(z[500:], auto.gait.com_height_m)
+    assert np.max(np.abs(np.diff(z) / 0.001 - vz[1:])) < 0.01
+    # the default gait needs only millimetres
+    assert 0.542 - 0.015 < _planner([]).gait.com_height_m <= 0.542
