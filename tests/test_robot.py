@@ -128,6 +128,14 @@ def test_sidecar_missing_a_key_is_a_robot_model_error(tmp_path, monkeypatch):
         load_robot("kajita_humanoid")
 
 
+def test_a_knee_joint_the_posture_does_not_name_is_a_robot_model_error(tmp_path, monkeypatch):
+    folder = _copy_models(tmp_path, monkeypatch)
+    sidecar = folder / "kajita_humanoid.yaml"
+    sidecar.write_text(sidecar.read_text().replace("knee_joints: [l_knee, r_knee]", "knee_joints: [l_knee, r_kneee]"))
+    with pytest.raises(RobotModelError, match="r_kneee"):
+        load_robot("kajita_humanoid")
+
+
 def test_unparseable_urdf_is_a_robot_model_error(tmp_path, monkeypatch):
     folder = _copy_models(tmp_path, monkeypatch)
     (folder / "kajita_humanoid.urdf").write_text("<robot name='x'><link name='body'>")
