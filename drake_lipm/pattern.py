@@ -58,8 +58,8 @@ class PatternSettings:
     """Least time for the ZMP to move onto the first stance foot and back to the middle at the end."""
     compensate_momentum: bool = True
     swing_horizontal_fraction: float = 0.9
-    counter_yaw_decay_s: float = 0.3
-    """Time constant of the base counter-rotation's return to the heading (WalkingPattern._set_momentum)."""
+    counter_yaw_decay_s: float = 0.6
+    """Time constant of the base counter-rotation's return to the heading while walking (_set_momentum)."""
     trunk_pitch_share: float = 0.0
     """Share of the legs' pitch-momentum rate taken up by a planned pelvis pitch (WalkingPattern._trunk_pitch)."""
     trunk_pitch_decay_s: float = 0.3
@@ -334,9 +334,14 @@ class WalkingPattern:
         at peak for 0.2 m steps in 0.4 s, 23 N m in 0.3 s, where the stance foot spun by 0.36 rad. The
         base takes it instead: it is given the yaw acceleration -(dh_z/dt) / I_z (I_z the robot's yaw
         inertia at the nominal posture: the angular momentum about z is conserved), with a critically
-        damped return to the heading (time constant ``settings.counter_yaw_decay_s``). The planned
-        total momentum about z is h_z + I_z psi_dot; the foot is left the return's torque,
-        -I_z (2 w psi_dot + w^2 psi): 10 N m at peak instead of 23 on that step. Leaving the foot a
+        damped return to the heading (time constant ``settings.counter_yaw_decay_s``, 0.6 s; in the final
+        stand a quintic to rest within 80 % of it, :func:`to_rest`, so that the pelvis ends on the
+        heading). The planned total momentum about z is h_z + I_z psi_dot; the foot is left the return's
+        torque, -I_z (2 w psi_dot + w^2 psi): 10 N m at peak instead of 23 on that step with 0.3 s. That
+        torque spends the stance foot's torsional friction, which the fastest turns (0.25 m in 0.3 s,
+        pi/8 per step) need too: they slipped 5.5-9.7 mm with 0.3 s, 3.5-6.6 mm with 0.6 s (0.45 s:
+        5.2-5.8 mm; 0.2 s: a fall). A slower return swings the pelvis further (0.36 rad instead of 0.32 on
+        the default walk) and puts the hip yaw of those turns at its 0.8 rad limit. Leaving the foot a
         share on top (clipping dh_z/dt to a torsional budget first) was measured worse: a budget of
         5 % of mu m g times the sole's half-diagonal slipped 10 mm on the fast step. The x and y parts
         are the legs' momentum alone.
@@ -347,9 +352,14 @@ class WalkingPattern:
             self.counter_yaw = np.zeros((n, 3))  # angle, rate, acceleration
         if self.gains is None or not self.yaw_inertia_kgm2:
             return
-        dt, inertia = self.settings.dt_s, self.yaw_inertia_kgm2
+        dt, inertia, cfg = self.settings.dt_s, self.yaw_inertia_kgm2, self.settings
         psi = self.counter_yaw
-        psi[k:] = counter_rotation(-hdot[:, 2] / inertia, psi[k, :2], dt, self.settings.counter_yaw_decay_s)
+        u = -hdot[:, 2] / inertia
+        k_end = self.index(self.duration_s - cfg.final_stand_s)  # the final stand: return to the heading
+        if k < k_end:
+            psi[k : k_end + 1] = counter_rotation(u[: k_end - k + 1], psi[k, :2], dt, cfg.counter_yaw_decay_s)
+        k_end = max(k, k_end)
+        psi[k_end:] = to_rest(psi[k_end], self.t[k_end:] - self.t[k_end], 0.8 * cfg.final_stand_s)
         heading, rate, acc = self.heading
         self.base_yaw[k:] = heading[k:] + psi[k:, 0]
         self.base_yaw_rate[k:] = rate[k:] + psi[k:, 1]
@@ -424,6 +434,33 @@ def plan_with_pitch_share(build, mu: float, target_demand: float, share_max: flo
         return pitched, share_max
     share = share_max * (demand_0 - target_demand) / (demand_0 - demand_max)
     return build(share), share
+
+
+def to_rest(state, t: np.ndarray, duration_s: float) -> np.ndarray:
+    """(m, 3) angle, rate, acceleration of the quintic from ``state`` (angle, rate, acc) to rest at 0 in ``duration_s``.
+
+    Held at 0 after ``duration_s``; all zeros when ``duration_s`` is 0.
+    """
+    p0, v0, a0 = (float(x) for x in state)
+    out = np.zeros((len(t), 3))
+    if duration_s <= 0.0:
+        return out
+    big_t = duration_s
+    powers = np.array(
+        [
+            [big_t**3, big_t**4, big_t**5],
+            [3 * big_t**2, 4 * big_t**3, 5 * big_t**4],
+            [6 * big_t, 12 * big_t**2, 20 * big_t**3],
+        ]
+    )
+    rest = -np.array([p0 + v0 * big_t + 0.5 * a0 * big_t**2, v0 + a0 * big_t, a0])
+    c3, c4, c5 = np.linalg.solve(powers, rest)
+    s_ = np.minimum(t, big_t)
+    inside = t < big_t
+    out[:, 0] = np.where(inside, p0 + v0 * s_ + 0.5 * a0 * s_**2 + c3 * s_**3 + c4 * s_**4 + c5 * s_**5, 0.0)
+    out[:, 1] = np.where(inside, v0 + a0 * s_ + 3 * c3 * s_**2 + 4 * c4 * s_**3 + 5 * c5 * s_**4, 0.0)
+    out[:, 2] = np.where(inside, a0 + 6 * c3 * s_ + 12 * c4 * s_**2 + 20 * c5 * s_**3, 0.0)
+    return out
 
 
 def counter_rotation(u: np.ndarray, start, dt_s: float, decay_s: float) -> np.ndarray:

@@ -348,3 +348,28 @@ def test_the_automatic_pitch_share_is_the_least_that_brings_the_friction_demand_
     build, _ = builder(0.25, 0.3)
     pattern, share = plan_with_pitch_share(build, 0.4, 0.75)
     assert share == TRUNK_PITCH_SHARE_MAX and 0.75 < demand(pattern, 0.4) < 1.0
+
+
+def test_to_rest_meets_its_start_and_rests_at_zero_and_its_derivatives_agree_with_finite_differences():
+    from drake_lipm.pattern import to_rest
+
+    t = np.arange(0.0, 0.6, 0.001)
+    out = to_rest((0.1, -0.07, -3.7), t, 0.4)
+    assert out[0] == pytest.approx([0.1, -0.07, -3.7], abs=1e-12)
+    assert np.allclose(out[t >= 0.4], 0.0, atol=1e-9)
+    assert np.max(np.abs(np.gradient(out[:, 0], 0.001) - out[:, 1])[1:-1]) < 2e-3
+    assert np.max(np.abs(np.gradient(out[:, 1], 0.001) - out[:, 2])[1:-1]) < 0.05
+    assert np.all(to_rest((0.1, 0.0, 0.0), t, 0.0) == 0.0)
+
+
+def test_the_pelvis_ends_the_walk_on_the_heading():
+    robot = load_robot("kajita_humanoid")
+    gait = GaitParameters(6, 0.2, 0.12, 0.3927, 0.4, 0.1, 0.542)
+    plan = plan_footsteps(gait, (0.0, 0.0, 0.0), 0.5)
+    footsteps = closing_footstep(plan.footsteps, gait.step_width_m, 0.5, gait.single_support_s)
+    settings = PatternSettings(compensate_momentum=True, final_stand_s=0.5)
+    pat = WalkingPattern(gait, footsteps, [0.0, 0.0], settings, 56.0, foot_momentum_gains(robot), 0.415)
+    k = pat.index(pat.duration_s - 0.5)
+    assert abs(pat.counter_yaw[k, 0]) > 0.02  # the walk ends with the pelvis still turned ...
+    assert np.allclose(pat.counter_yaw[pat.index(pat.duration_s - 0.1) :], 0.0, atol=1e-9)  # ... and it returns
+    assert pat.base_yaw[-1] == pytest.approx(pat.heading[0][-1], abs=1e-9)

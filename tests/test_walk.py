@@ -89,6 +89,8 @@ def test_short_circle_turns_by_the_planned_heading(tmp_path):
         + ["ground.mu=0.4", "controller.mu=0.4"],
         # and the knees kept bent (controller.knee_min_rad): with them straight this one slipped 4.7-20 mm
         ["gait.step_length_m=0.25", "gait.single_support_s=0.3"],
+        # and the pelvis's slower return from its counter-yaw (0.6 s): with 0.3 s this one slipped 6.2 mm
+        ["gait.step_length_m=0.25", "gait.single_support_s=0.3", "gait.turn_per_step_rad=0.3927"],
     ],
     ids=[
         "short-slow",
@@ -105,6 +107,7 @@ def test_short_circle_turns_by_the_planned_heading(tmp_path):
         "fast-0.2-ss-0.3-mu0.4",
         "fast-0.2-ss-0.3-turn-pi/8-mu0.4",
         "fastest-0.25-ss-0.3",
+        "fastest-0.25-ss-0.3-turn-pi/8",
     ],
 )
 def test_parameter_sweep_walks_end_ok_with_little_slip(tmp_path, overrides):
@@ -163,10 +166,10 @@ def test_the_fastest_steps_on_low_friction_walk_with_a_pitching_pelvis_that_foll
     assert np.sqrt(np.mean((pitch - planned) ** 2)) < 0.03 and np.max(np.abs(pitch - planned)) < 0.12
 
 
-@pytest.mark.xfail(reason="known limit: 0.25 m steps in 0.3 s with pi/8 turns slip 5.5-10 mm (README)", strict=True)
+@pytest.mark.xfail(reason="known limit: 0.25 m steps in 0.3 s, pi/8 turns, mu 0.4 slip 6.6 mm (README)", strict=True)
 def test_the_fastest_corner_known_limit(tmp_path):
     fast = ["gait.single_support_s=0.3", "gait.step_length_m=0.25", "gait.turn_per_step_rad=0.3927"]
-    result, _, steps = _walk(tmp_path, "circle", ["gait.steps=5"] + fast)
+    result, _, steps = _walk(tmp_path, "circle", ["gait.steps=5", "ground.mu=0.4", "controller.mu=0.4"] + fast)
     assert result.summary["status"] == "ok"
     assert max(float(r["slip_m"]) for r in steps) <= 5e-3
 
