@@ -120,19 +120,19 @@ def _copy_models(tmp_path, monkeypatch):
     return tmp_path
 
 
-def test_sidecar_missing_a_key_is_a_robot_model_error(tmp_path, monkeypatch):
+@pytest.mark.parametrize(
+    "old,new,message",
+    [
+        ("nominal_com_height_m: 0.542", "", "missing key 'nominal_com_height_m'"),
+        ("knee_joints: [l_knee, r_knee]", "knee_joints: [l_knee, r_kneee]", "r_kneee"),  # not a posture joint
+    ],
+)
+def test_a_malformed_sidecar_is_a_robot_model_error(tmp_path, monkeypatch, old, new, message):
     folder = _copy_models(tmp_path, monkeypatch)
     sidecar = folder / "kajita_humanoid.yaml"
-    sidecar.write_text(sidecar.read_text().replace("nominal_com_height_m: 0.542", ""))
-    with pytest.raises(RobotModelError, match="missing key 'nominal_com_height_m'"):
-        load_robot("kajita_humanoid")
-
-
-def test_a_knee_joint_the_posture_does_not_name_is_a_robot_model_error(tmp_path, monkeypatch):
-    folder = _copy_models(tmp_path, monkeypatch)
-    sidecar = folder / "kajita_humanoid.yaml"
-    sidecar.write_text(sidecar.read_text().replace("knee_joints: [l_knee, r_knee]", "knee_joints: [l_knee, r_kneee]"))
-    with pytest.raises(RobotModelError, match="r_kneee"):
+    assert old in sidecar.read_text()
+    sidecar.write_text(sidecar.read_text().replace(old, new))
+    with pytest.raises(RobotModelError, match=message):
         load_robot("kajita_humanoid")
 
 
