@@ -46,6 +46,7 @@ from drake_lipm.pattern import (
 from drake_lipm.planar import yaw_of
 from drake_lipm.reach import hip_height_margin_m, leg_geometry
 from drake_lipm.robot import RobotDescription, make_model_plant, nominal_positions
+from drake_lipm.swing import quintic_blend
 
 LATE_DESCENT_MPS = 0.02
 LATE_LIMIT_S = 0.1
@@ -92,8 +93,14 @@ class PlacementPlanner(LeafSystem):
         self._points = robot.contact_points_m.T.copy()
         self.gait = gait_parameters(robot, config)
         com0 = plant.CalcCenterOfMassPositionInWorld(self._ctx)
+        compensate = config.planner.compensate_momentum
+        self._mass_kg = plant.CalcTotalMass(self._ctx)
+        self._gains = foot_momentum_gains(robot) if compensate else None
+        self._yaw_inertia = yaw_inertia_kgm2(robot) if compensate else None
+        self._pitch_inertia = None  # computed when a pitch share first needs it
         self._plan_walk(com0)
-        geometry = leg_geometry(robot) if config.gait.com_height_m is None and self.gait.steps > 0 else None
+        auto_height = config.gait.com_height_m is None and self.gait.steps > 0
+        geometry = leg_geometry(robot, self._gains) if auto_height else None
         for _ in range(KNEE_HEIGHT_ITERATIONS if geometry is not None else 0):
             # lower the CoM plane where the plan would straighten a stance knee beyond controller.knee_min_rad
             margin = float(np.min(self.knee_height_margin_m(geometry)))
@@ -102,9 +109,8 @@ class PlacementPlanner(LeafSystem):
             lower = self.gait.com_height_m + margin - KNEE_HEIGHT_SAFETY_M
             self.gait = dataclasses.replace(self.gait, com_height_m=lower)
             self._plan_walk(com0)
-        self._com_z_start = float(com0[2])
-        """The CoM height reference goes from here to the LIPM plane during the initial stand (_height_transfer)."""
         self.com_height_m = float(com0[2])
+        """The CoM's height at the start: its reference goes from here to the LIPM plane in the initial stand."""
         self._touch = {s: None for s in SIDES}  # time of the detected touchdown of the current swing
         self._swinging = {s: False for s in SIDES}
         self._next_support = 1
@@ -137,21 +143,14 @@ class PlacementPlanner(LeafSystem):
             compensate_momentum=p.compensate_momentum,
             swing_horizontal_fraction=config.gait.swing_horizontal_fraction,
         )
-        mass = self._plant.CalcTotalMass(self._ctx)
-        if not hasattr(self, "_momentum_model"):
-            self._momentum_model = (
-                (foot_momentum_gains(robot), yaw_inertia_kgm2(robot)) if p.compensate_momentum else (None, None)
-            )
-            self._pitch_inertia = []  # computed once, when a share needs it
-        gains, inertia = self._momentum_model
-        pitch_inertia = self._pitch_inertia
 
         def build(share: float) -> WalkingPattern:
-            if share > 0.0 and not pitch_inertia:
-                pitch_inertia.append(pitch_inertia_kgm2(robot))
-            pitch = pitch_inertia[0] if share > 0.0 else None
+            if share > 0.0 and self._pitch_inertia is None:
+                self._pitch_inertia = pitch_inertia_kgm2(robot)
+            pitch = self._pitch_inertia if share > 0.0 else None
             shared = dataclasses.replace(settings, trunk_pitch_share=share)
-            return WalkingPattern(self.gait, footsteps, com0[:2], shared, mass, gains, inertia, pitch)
+            gains, mass, yaw = self._gains, self._mass_kg, self._yaw_inertia
+            return WalkingPattern(self.gait, footsteps, com0[:2], shared, mass, gains, yaw, pitch)
 
         if p.trunk_pitch_share is not None:
             self.pattern, self.trunk_pitch_share = build(p.trunk_pitch_share), p.trunk_pitch_share
@@ -252,7 +251,7 @@ class PlacementPlanner(LeafSystem):
         if k_from <= 0 or getattr(self, "_table", None) is None or len(self._table) != n:
             self._table, k_from = np.zeros((n, refs.SIZE)), 0
         table, r = self._table[k_from:], slice(k_from, None)
-        com_z = _height_transfer(self._com_z_start, self.gait.com_height_m, pat.t, self._config.planner.initial_stand_s)
+        com_z = _height_transfer(self.com_height_m, self.gait.com_height_m, pat.t, self._config.planner.initial_stand_s)
         table[:, s["com"]] = np.column_stack([pat.com[r], com_z[r, 0]])
         table[:, s["com_vel"]] = np.column_stack([pat.com_vel[r], com_z[r, 1]])
         table[:, s["com_acc"]] = np.column_stack([pat.com_acc[r], com_z[r, 2]])
@@ -392,10 +391,9 @@ def _height_transfer(z_start: float, z_plane: float, t: np.ndarray, stand_s: flo
     duration = 0.8 * stand_s
     if duration <= 0.0 or abs(z_plane - z_start) < 1e-9:
         return out
-    u = np.clip(t / duration, 0.0, 1.0)
-    inside = t < duration
+    s, ds, dds = quintic_blend(t / duration)
     d = z_plane - z_start
-    out[:, 0] = z_start + d * (10 * u**3 - 15 * u**4 + 6 * u**5)
-    out[:, 1] = np.where(inside, d * (30 * u**2 - 60 * u**3 + 30 * u**4) / duration, 0.0)
-    out[:, 2] = np.where(inside, d * (60 * u - 180 * u**2 + 120 * u**3) / duration**2, 0.0)
+    out[:, 0] = z_start + d * s
+    out[:, 1] = d * ds / duration
+    out[:, 2] = d * dds / duration**2
     return out

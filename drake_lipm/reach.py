@@ -57,8 +57,11 @@ class LegGeometry:
         return math.sqrt(a * a + b * b + 2.0 * a * b * math.cos(knee_rad))
 
 
-def leg_geometry(robot: RobotDescription) -> LegGeometry | None:
-    """The legs' reach from the robot's plant; None for a robot without ``knee_joints``."""
+def leg_geometry(robot: RobotDescription, momentum_gains: dict | None = None) -> LegGeometry | None:
+    """The legs' reach from the robot's plant; None for a robot without ``knee_joints``.
+
+    ``momentum_gains``: :func:`drake_lipm.momentum.foot_momentum_gains` of the robot when the caller has them.
+    """
     from drake_lipm.momentum import foot_momentum_gains, nominal_model
 
     if not robot.knee_joints:
@@ -91,7 +94,7 @@ def leg_geometry(robot: RobotDescription) -> LegGeometry | None:
         base_mass_share=float(base.get_mass(context) / plant.CalcTotalMass(context)),
         base_com_from_hip_m=np.asarray(base_com - mid_hip),
         sole_from_com_m=soles,
-        com_gains={side: g for side, (_, g) in foot_momentum_gains(robot).items()},
+        com_gains={side: g for side, (_, g) in (momentum_gains or foot_momentum_gains(robot)).items()},
     )
 
 
