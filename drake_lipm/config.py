@@ -73,6 +73,10 @@ class PlannerConfig:
     """Correct each next foothold by eq. 42 from the measured CoM state at lift-off."""
     compensate_momentum: bool = True
     """Shift the LIPM's ZMP by the legs' model-predicted angular-momentum rate (drake_lipm.momentum)."""
+    momentum_model: str = "nominal"
+    """The legs' roll and pitch momentum the plan compensates: ``nominal`` (linear gains at the nominal posture,
+    drake_lipm.momentum) or ``kinematic`` (the robot's postures solved along the plan, drake_lipm.centroidal:
+    the ZMP tracks its reference ten times closer, the fastest turns slip more; README)."""
     trunk_pitch_share: typing.Optional[float] = None
     """Share in [0, 1) of the legs' pitch-momentum rate that a planned pelvis pitch takes up (drake_lipm.pattern).
 
@@ -234,6 +238,7 @@ CHOICES = {
     "gait.exchange": ("timed", "energy"),
     "planner.kind": ("placement", "mpc"),
     "planner.solver": ("daqp", "quadprog", "osqp"),
+    "planner.momentum_model": ("kinematic", "nominal"),
     "controller.kind": ("wbc", "pd"),
     "controller.solver": ("daqp", "proxqp", "quadprog", "osqp"),
     "sim.contact_approximation": ("lagged", "sap", "similar", "tamsi"),

@@ -41,6 +41,20 @@ TRUNK_PITCH_SHARE_MAX = 0.6
 """Largest share an automatic pelvis pitch takes (:func:`plan_with_pitch_share`). Measured over the ss 0.3 s
 corners of the parameter box (README): with the knees kept bent and the CoM plane lowered for them, a cap
 of 0.5 let 20 steps of 0.25 m in 0.3 s on mu 0.4 fall, 0.6 walked every run, 0.7 failed one."""
+MAX_PASSES = 10
+MOMENTUM_TOLERANCE_KGM2PS = 0.02
+"""The CoM plan and the legs' momentum depend on each other (the momentum's ZMP shift moves the CoM, whose
+velocity drags the legs): _build iterates until the momentum changes by less than this between passes.
+Each pass shrinks the change to about 0.37 of the last; the three fixed passes of before left the plan's
+pitch momentum 0.45 kg m^2/s (7 %) off the momentum of its own CoM motion."""
+MOMENTUM_GRID_S = 0.02
+"""Spacing of the solved postures of the momentum map (a cubic spline between them)."""
+MAP_COLUMNS = [2, 5, 6, 7, 8, 11, 12, 13, 14, 15, 16]
+"""Task velocities a plan makes nonzero (drake_lipm.centroidal.TASK_SIZE): the pelvis's and the soles' yaw
+rates, the soles' velocities, the CoM's horizontal velocity."""
+REPLAN_POSTURE_PERIODS = 1.25
+"""A replan solves the postures again over this many step periods ahead; beyond, the map is kept (the
+footholds move by centimetres, and the next replans solve those postures again before they come)."""
 PHASE_DS, PHASE_SS_LEFT, PHASE_SS_RIGHT = 0, 1, 2
 
 
@@ -86,6 +100,7 @@ class WalkingPattern:
         momentum_gains: dict | None = None,
         yaw_inertia_kgm2: float | None = None,
         pitch_inertia_kgm2: float | None = None,
+        momentum_map=None,
     ):
         if settings.initial_stand_s < settings.transfer_s and len(footsteps) > 2:
             raise FootstepPlanError(
@@ -96,6 +111,15 @@ class WalkingPattern:
         self.settings = settings
         self.mass_kg = mass_kg
         self.gains = momentum_gains if settings.compensate_momentum else None
+        self.momentum_map = momentum_map if settings.compensate_momentum else None
+        """A :class:`drake_lipm.centroidal.MomentumMap`: the legs' momentum from the solved postures along the
+        plan instead of the nominal-posture gains (which then only give the CoM's drag in drake_lipm.reach)."""
+        self.compensates = self.gains is not None
+        if self.momentum_map is not None and self.gains is None:
+            raise ValueError("a momentum map needs the nominal momentum gains too (the yaw row)")
+        self._matrix_grid = None  # (grid sample indices, (m, 2, 11) momentum matrix entries) of the momentum map
+        self._matrix_cache = None  # (k_from, the entries interpolated to the samples from k_from on)
+        self._feet_velocity_cache = None  # (k_from, the soles' task velocities)
         self.yaw_inertia_kgm2 = yaw_inertia_kgm2
         self.pitch_inertia_kgm2 = pitch_inertia_kgm2
         self.counter_yaw = None
@@ -231,16 +255,80 @@ class WalkingPattern:
         spline = CubicSpline(self.t[knots], np.unwrap(mean[knots]), bc_type="clamped")
         return spline(self.t), spline(self.t, 1), spline(self.t, 2)
 
-    def _momentum(self, com_vel: np.ndarray, k_from: int):
-        """Planned angular momentum of the legs about the CoM and its rate from sample ``k_from`` on, (n, 3) each."""
+    def _momentum(self, com: np.ndarray, com_vel: np.ndarray, k_from: int, postures_until: int | None = None):
+        """Planned angular momentum of the legs about the CoM and its rate from sample ``k_from`` on, (n, 3) each.
+
+        With a momentum map the postures are solved again on the grid samples from ``k_from`` to
+        ``postures_until`` (all when None; none when ``k_from`` is past it) and kept elsewhere.
+        """
         n = len(com_vel)
-        if self.gains is None:
+        if not self.compensates:
             return np.zeros((n, 3)), np.zeros((n, 3))
         vel3 = np.zeros((n, 3))
         vel3[:, :2] = com_vel
         feet = {side: self.feet[side]["vel"][k_from:] for side in SIDES}
         h = legs_momentum(self.gains, self.base_yaw[k_from:], vel3, feet)
+        if self.momentum_map is not None:  # roll and pitch from the solved postures; yaw as the nominal model
+            h[:, :2] = self._mapped_momentum(com, vel3, k_from, postures_until)
         return h, np.gradient(h, self.settings.dt_s, axis=0)
+
+    def _mapped_momentum(self, com_xy, vel3, k_from: int, postures_until: int | None) -> np.ndarray:
+        """(n, 2) the legs' roll and pitch momentum from sample k_from on by :mod:`drake_lipm.centroidal`.
+
+        The postures put the pelvis on the heading turned by the planned counter-yaw (from the previous
+        pass) and upright; the counter-yaw's rate enters through the solved postures too. Only the
+        matrix entries that meet a nonzero planned velocity are kept and interpolated (MAP_COLUMNS).
+        """
+        from scipy.interpolate import CubicSpline
+
+        from drake_lipm.centroidal import task_velocities
+
+        n_all, dt = len(self.t), self.settings.dt_s
+        psi = (
+            self.counter_yaw
+            if self.counter_yaw is not None and len(self.counter_yaw) == n_all
+            else np.zeros((n_all, 3))
+        )
+        com = np.column_stack([com_xy, np.full(len(com_xy), self.gait.com_height_m)])
+        if self._matrix_grid is None:
+            step = max(1, int(round(MOMENTUM_GRID_S / dt)))
+            grid = np.unique(np.append(np.arange(0, n_all, step), n_all - 1))
+            self._matrix_grid = (grid, np.zeros((len(grid), 2, len(MAP_COLUMNS))))
+            solve = np.ones(len(grid), dtype=bool)
+        else:
+            grid = self._matrix_grid[0]
+            solve = grid >= k_from
+            if postures_until is not None:
+                solve &= grid <= postures_until
+        grid, mats = self._matrix_grid
+        sel = np.flatnonzero(solve)
+        if len(sel):
+            j = grid[sel]
+            full = self.momentum_map.matrices(
+                com[j - k_from],
+                self.heading[0][j] + psi[j, 0],
+                [self.feet[side]["yaw"][j] for side in SIDES],
+                [self.feet[side]["pos"][j] for side in SIDES],
+            )
+            mats[sel] = full[:, :2, MAP_COLUMNS]
+        cached = self._matrix_cache
+        if len(sel) or cached is None or cached[0] != k_from:
+            first = max(0, int(np.searchsorted(grid, k_from, side="right")) - 2)
+            spline = CubicSpline(self.t[grid[first:]], mats[first:].reshape(len(grid) - first, -1), axis=0)
+            cached = self._matrix_cache = (k_from, spline(self.t[k_from:]).reshape(-1, 2, len(MAP_COLUMNS)))
+        if self._feet_velocity_cache is None or self._feet_velocity_cache[0] != k_from:
+            feet = [self.feet[side] for side in SIDES]
+            vel = task_velocities(
+                np.zeros(len(vel3)),
+                [f["yaw_rate"][k_from:] for f in feet],
+                [f["vel"][k_from:] for f in feet],
+                np.zeros_like(vel3),
+            )[:, MAP_COLUMNS]
+            self._feet_velocity_cache = (k_from, vel)  # the soles' part: the same in every pass
+        vel = self._feet_velocity_cache[1].copy()
+        vel[:, 0] = self.heading[1][k_from:] + psi[k_from:, 1]  # the pelvis: the heading and its counter-yaw
+        vel[:, 9:11] = vel3[:, :2]
+        return np.einsum("nij,nj->ni", cached[1], vel)
 
     def _trunk_pitch(self, k: int, h: np.ndarray, hdot: np.ndarray):
         """Plan the pelvis pitch from sample k on and add its momentum to the legs' (h, hdot), returned.
@@ -290,6 +378,7 @@ class WalkingPattern:
         points = np.array(points)
         zmp_ref = np.stack([np.interp(self.t, times, points[:, i]) for i in range(2)], axis=1)
         self.feet = self._feet()
+        self._matrix_cache = self._feet_velocity_cache = None
         self.heading = self._heading()
         self.base_yaw, self.base_yaw_rate, self.base_yaw_acc = (a.copy() for a in self.heading)
         phase = np.full(len(self.t), PHASE_DS)
@@ -301,12 +390,27 @@ class WalkingPattern:
         lipm_zmp = ref.copy()
         offset = np.zeros_like(ref)
         h = hdot = np.zeros((len(ref), 3))
-        for _ in range(3 if self.gains is not None else 1):
+        replanned = getattr(self, "com", None) is not None
+        window = k_from + int(round(REPLAN_POSTURE_PERIODS * self.period_s / dt)) if replanned else None
+        if replanned and self.compensates:  # start from the previous plan's momentum: one or two passes then
+            h = self.momentum[k_from:]
+            lipm_zmp = ref - zmp_shift_m(self.momentum_rate[k_from:], self.mass_kg)
+        for it in range(MAX_PASSES if self.compensates else 1):
             if k_from == 0:
                 offset = self._launch_offset(lipm_zmp)
             c, cd, cdd, _ = lipm_from_zmp(lipm_zmp + offset, dt, tc, com_from)
-            h, hdot = self._trunk_pitch(k_from, *self._momentum(cd, k_from))
-            lipm_zmp = ref - zmp_shift_m(hdot, self.mass_kg) if self.gains is not None else ref
+            # postures on the first two passes of a plan (the second with the first's counter-yaw), on the
+            # first of a replan (the counter-yaw is already planned), kept on the others
+            posture_passes = 1 if replanned else 2
+            until = window if it < posture_passes else -1
+            h_prev = h
+            h, hdot = self._trunk_pitch(k_from, *self._momentum(c, cd, k_from, until))
+            if self.compensates:
+                if self.momentum_map is not None and not replanned and it == 0:
+                    self._plan_counter_yaw(k_from, hdot)  # for the second pass's postures
+                lipm_zmp = ref - zmp_shift_m(hdot, self.mass_kg)
+                if it >= posture_passes and np.max(np.abs(h[:, :2] - h_prev[:, :2])) < MOMENTUM_TOLERANCE_KGM2PS:
+                    break
         if k_from == 0:
             offset = self._launch_offset(lipm_zmp)
         c, cd, cdd, _ = lipm_from_zmp(lipm_zmp + offset, dt, tc, com_from)
@@ -347,11 +451,23 @@ class WalkingPattern:
         are the legs' momentum alone.
         """
         self.momentum[k:], self.momentum_rate[k:] = h, hdot
+        if not self._plan_counter_yaw(k, hdot):
+            return
+        psi, inertia = self.counter_yaw, self.yaw_inertia_kgm2
+        heading, rate, acc = self.heading
+        self.base_yaw[k:] = heading[k:] + psi[k:, 0]
+        self.base_yaw_rate[k:] = rate[k:] + psi[k:, 1]
+        self.base_yaw_acc[k:] = acc[k:] + psi[k:, 2]
+        self.momentum[k:, 2] = h[:, 2] + inertia * psi[k:, 1]
+        self.momentum_rate[k:, 2] = hdot[:, 2] + inertia * psi[k:, 2]
+
+    def _plan_counter_yaw(self, k: int, hdot: np.ndarray) -> bool:
+        """Plan the base counter-yaw from sample k on for the legs' yaw-momentum rate (_set_momentum); False if none."""
         n = len(self.t)
         if self.counter_yaw is None or len(self.counter_yaw) != n:
             self.counter_yaw = np.zeros((n, 3))  # angle, rate, acceleration
-        if self.gains is None or not self.yaw_inertia_kgm2:
-            return
+        if not self.compensates or not self.yaw_inertia_kgm2:
+            return False
         dt, inertia, cfg = self.settings.dt_s, self.yaw_inertia_kgm2, self.settings
         psi = self.counter_yaw
         u = -hdot[:, 2] / inertia
@@ -360,12 +476,7 @@ class WalkingPattern:
             psi[k : k_end + 1] = counter_rotation(u[: k_end - k + 1], psi[k, :2], dt, cfg.counter_yaw_decay_s)
         k_end = max(k, k_end)
         psi[k_end:] = to_rest(psi[k_end], self.t[k_end:] - self.t[k_end], 0.8 * cfg.final_stand_s)
-        heading, rate, acc = self.heading
-        self.base_yaw[k:] = heading[k:] + psi[k:, 0]
-        self.base_yaw_rate[k:] = rate[k:] + psi[k:, 1]
-        self.base_yaw_acc[k:] = acc[k:] + psi[k:, 2]
-        self.momentum[k:, 2] = h[:, 2] + inertia * psi[k:, 1]
-        self.momentum_rate[k:, 2] = hdot[:, 2] + inertia * psi[k:, 2]
+        return True
 
     # ----------------------------------------------------------------- replanning
     def move_feet(self, t_s: float, footsteps: list) -> None:
@@ -382,6 +493,7 @@ class WalkingPattern:
         for side in SIDES:
             for name, value in feet[side].items():
                 self.feet[side][name][k:] = value[k:]
+        self._matrix_cache = self._feet_velocity_cache = None
         self.heading = self._heading()
         for mine, new in zip((self.base_yaw, self.base_yaw_rate, self.base_yaw_acc), self.heading):
             mine[k:] = new[k:]
@@ -389,10 +501,11 @@ class WalkingPattern:
 
     def refresh_momentum(self, t_s: float) -> None:
         """Recompute the legs' planned momentum and its ZMP shift from ``t_s`` on (after the feet changed)."""
-        if self.gains is None:
+        if not self.compensates:
             return
         k = self.index(t_s)
-        h, hdot = self._trunk_pitch(k, *self._momentum(self.com_vel[k:], k))
+        until = k + int(round(REPLAN_POSTURE_PERIODS * self.period_s / self.settings.dt_s))
+        h, hdot = self._trunk_pitch(k, *self._momentum(self.com[k:], self.com_vel[k:], k, until))
         self.zmp_lipm[k:] = self.zmp_ref[k:] - zmp_shift_m(hdot, self.mass_kg)
         self._set_momentum(k, h, hdot)
 

@@ -30,6 +30,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from drake_lipm import references as refs
+from drake_lipm.centroidal import MomentumMap
 from drake_lipm.config import RunConfig
 from drake_lipm.footsteps import Footstep, GaitParameters, beside, closing_footstep, place_next_foot, plan_footsteps
 from drake_lipm.lifetime import weak_callback
@@ -98,6 +99,8 @@ class PlacementPlanner(LeafSystem):
         self._gains = foot_momentum_gains(robot) if compensate else None
         self._yaw_inertia = yaw_inertia_kgm2(robot) if compensate else None
         self._pitch_inertia = None  # computed when a pitch share first needs it
+        kinematic = compensate and config.planner.momentum_model == "kinematic"
+        self._momentum_map = MomentumMap(robot) if kinematic else None
         self._plan_walk(com0)
         auto_height = config.gait.com_height_m is None and self.gait.steps > 0
         geometry = leg_geometry(robot, self._gains) if auto_height else None
@@ -150,7 +153,7 @@ class PlacementPlanner(LeafSystem):
             pitch = self._pitch_inertia if share > 0.0 else None
             shared = dataclasses.replace(settings, trunk_pitch_share=share)
             gains, mass, yaw = self._gains, self._mass_kg, self._yaw_inertia
-            return WalkingPattern(self.gait, footsteps, com0[:2], shared, mass, gains, yaw, pitch)
+            return WalkingPattern(self.gait, footsteps, com0[:2], shared, mass, gains, yaw, pitch, self._momentum_map)
 
         if p.trunk_pitch_share is not None:
             self.pattern, self.trunk_pitch_share = build(p.trunk_pitch_share), p.trunk_pitch_share

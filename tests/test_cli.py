@@ -153,6 +153,7 @@ BAD_INPUTS = [
     (["run", "forward", "--set", "planner.trunk_pitch_share=1"], "planner.trunk_pitch_share"),
     (["run", "forward", "--set", "planner.friction_demand_target=0"], "planner.friction_demand_target"),
     (["run", "forward", "--set", "controller.knee_min_rad=-0.1"], "controller.knee_min_rad"),
+    (["run", "forward", "--set", "planner.momentum_model=exact"], "planner.momentum_model"),
     (["run", "forward", "--set", "controller.knee_min_rad=0.7"], "nominal knee angle"),
     (["run", "forward", "--set", "planner.initial_stand_s=0.05"], "planner.initial_stand_s"),
     (["run", "push", "--set", "planner.solver=gurobi"], "planner.solver"),

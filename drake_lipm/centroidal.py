@@ -1,0 +1,225 @@
+"""The legs' centroidal angular momentum along a planned motion, from the robot's full kinematics.
+
+:func:`drake_lipm.momentum.foot_momentum_gains` linearizes the momentum at the nominal posture. On
+the humanoid that is 30 % off in the middle of a swing (the swing knee bends to lift the foot, the
+stance leg leans, the CoM plane is lowered): measured on Kajita's circle, the pitch momentum
+peaked at 3.7 kg m^2/s against the nominal model's 4.9, and the multibody ZMP strayed 3-5 cm from
+its reference in every single support, since the CoM plan paid for momentum the legs never had.
+
+Here the posture itself is solved along the plan. With the pelvis orientation, both sole poses and
+the CoM position given (18 task coordinates for 18 velocities: 6 of the floating base, 12 of the
+joints), the posture q is fixed, and Newton's method on the 15 position residuals (the pelvis
+orientation is set directly) finds it from the previous sample. At q the task Jacobian J (pelvis
+angular velocity, both soles' spatial velocities, CoM velocity) is square, and
+
+    h = H(q) J(q)^-1 [w_pelvis; V_left; V_right; c_dot]
+
+is the exact angular momentum about the CoM (H: the rows of the mass matrix that give the
+floating base's angular momentum, shifted from the base origin to the CoM). :class:`MomentumMap`
+returns the 3 x 18 matrix A = H J^-1 on a time grid; the pattern interpolates it and multiplies the
+planned velocities (:meth:`drake_lipm.pattern.WalkingPattern._momentum`).
+
+The pattern uses the roll and pitch rows (they move the ZMP), with the world-frame velocities of
+the plan (:func:`task_velocities`: the pelvis turning with the heading and its counter-yaw, the
+soles, the CoM). The yaw row stays the nominal model's, with which the counter-yaw and its
+locked yaw inertia I_z were measured (drake_lipm.pattern.WalkingPattern._momentum).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from drake_lipm.errors import RobotModelError
+from drake_lipm.robot import RobotDescription, make_model_plant, nominal_positions
+
+NEWTON_ITERATIONS = 6
+NEWTON_TOLERANCE_M = 1e-5
+NEWTON_DAMPING = 1e-8
+MAX_STEP = 0.3
+KNEE_LEAST_RAD = 0.2
+"""Least knee bend of a solved posture (half the controller's default knee_min_rad)."""
+LOWER_STEP_M = 0.01
+LOWER_ATTEMPTS = 15
+"""Largest change of a joint angle (rad) or of the pelvis position (m) in one Newton step."""
+TASK_SIZE = 18
+"""[w_pelvis (3); left sole (w, v) (6); right sole (w, v) (6); c_dot (3)]."""
+
+
+def _rot_z(yaw: float) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _quaternion_wxyz(rot: np.ndarray) -> np.ndarray:
+    from pydrake.math import RotationMatrix
+
+    return RotationMatrix(rot).ToQuaternion().wxyz()
+
+
+class MomentumMap:
+    """Postures and momentum matrices of a robot along planned CoM, pelvis and sole poses.
+
+    Robots with two 6-DOF legs and a quaternion floating base first in q and v (both of this
+    project's 12-DOF bipeds); anything else is a :class:`~drake_lipm.errors.RobotModelError`.
+    """
+
+    def __init__(self, robot: RobotDescription):
+        from pydrake.multibody.tree import JacobianWrtVariable
+
+        self._kv = JacobianWrtVariable.kV
+        self.robot = robot
+        self.plant, self.model = make_model_plant(robot)
+        plant = self.plant
+        self.context = plant.CreateDefaultContext()
+        self.nq, self.nv = plant.num_positions(), plant.num_velocities()
+        base = plant.GetBodyByName(robot.base_body, self.model)
+        if (
+            self.nv != TASK_SIZE
+            or not base.is_floating_base_body()
+            or not base.has_quaternion_dofs()
+            or base.floating_positions_start() != 0
+            or base.floating_velocities_start_in_v() != 0
+        ):
+            raise RobotModelError(
+                f"{robot.name}: the kinematic momentum model needs a quaternion floating base first and "
+                f"two 6-DOF legs ({TASK_SIZE} velocities), not {self.nv}"
+            )
+        self._base = base
+        self.lowered = 0
+        self.unsolved = 0
+        """Poses with no posture at all: their matrix is the previous pose's (MomentumMap.matrices)."""
+        """Poses solved with a lowered CoM (out of the legs' reach, or a knee nearly straight)."""
+        self._knees = np.array(
+            [plant.GetJointByName(name, self.model).position_start() for name in robot.knee_joints], dtype=int
+        )
+        self._world = plant.world_frame()
+        self._soles = [plant.GetFrameByName(robot.feet[s].sole_frame, self.model) for s in ("left", "right")]
+        self.mass_kg = plant.CalcTotalMass(self.context)
+        self.q_nominal = nominal_positions(plant, self.model, robot)
+        plant.SetPositions(self.context, self.q_nominal)
+        com = plant.CalcCenterOfMassPositionInWorld(self.context)
+        self._base_from_com = self.q_nominal[4:7] - com
+        """The pelvis origin relative to the CoM at the nominal posture, heading frame (a first guess)."""
+
+    # ------------------------------------------------------------------ kinematics
+    def _jacobian(self) -> np.ndarray:
+        """(18, 18) task Jacobian at the context's posture: pelvis w, left sole [w; v], right sole [w; v], CoM."""
+        plant, ctx, world = self.plant, self.context, self._world
+        rows = [np.eye(3, self.nv)]
+        for frame in self._soles:
+            rows.append(plant.CalcJacobianSpatialVelocity(ctx, self._kv, frame, np.zeros(3), world, world))
+        rows.append(plant.CalcJacobianCenterOfMassTranslationalVelocity(ctx, self._kv, world, world))
+        return np.vstack(rows)
+
+    def _residual(self, com: np.ndarray, soles: list) -> np.ndarray:
+        """(15,) sole orientation and position errors (world frame) and the CoM error."""
+        plant, ctx = self.plant, self.context
+        out = np.empty(15)
+        for i, (frame, (rot_des, p_des)) in enumerate(zip(self._soles, soles)):
+            pose = frame.CalcPoseInWorld(ctx)
+            r = pose.rotation().matrix() @ rot_des.T
+            out[6 * i : 6 * i + 3] = 0.5 * np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+            out[6 * i + 3 : 6 * i + 6] = pose.translation() - p_des
+        out[12:] = plant.CalcCenterOfMassPositionInWorld(ctx) - com
+        return out
+
+    def solve_posture(self, q_guess: np.ndarray, com: np.ndarray, base_yaw: float, soles: list) -> np.ndarray:
+        """Q with the pelvis upright at ``base_yaw``, the CoM at ``com`` and each sole at (yaw, position).
+
+        ``soles``: [(yaw_rad, xyz), (yaw_rad, xyz)] for left and right, soles flat. Damped Newton steps
+        on the positions from ``q_guess`` (the pelvis orientation is set exactly). A pose beyond the
+        legs' reach, or one that leaves a knee (sidecar ``knee_joints``) bent less than
+        ``KNEE_LEAST_RAD``, is solved with the CoM lowered in steps of ``LOWER_STEP_M`` instead and
+        counted in :attr:`lowered`: near a straight knee the joint rates, and so the momentum, blow up,
+        and the planner lowers such a plan's CoM plane anyway (drake_lipm.reach).
+        """
+        q = np.array(q_guess, dtype=float)
+        q[:4] = _quaternion_wxyz(_rot_z(base_yaw))
+        targets = [(_rot_z(yaw), np.asarray(p, dtype=float)) for yaw, p in soles]
+        com = np.array(com, dtype=float)
+        for attempt in range(LOWER_ATTEMPTS + 1):
+            if attempt > 0:  # from the nominal posture again: a failed solve may have bent a knee backwards
+                q = self.first_guess(com, base_yaw)
+            if self._newton(q, com, targets) and np.min(q[self._knees], initial=np.inf) >= KNEE_LEAST_RAD:
+                return q
+            if attempt == 0:
+                self.lowered += 1
+                continue  # the same height once more from the nominal posture
+            com[2] -= LOWER_STEP_M
+        raise RobotModelError(
+            f"{self.robot.name}: no posture puts the CoM within {LOWER_ATTEMPTS * LOWER_STEP_M:.2f} m below "
+            f"{np.round(com + [0, 0, LOWER_ATTEMPTS * LOWER_STEP_M], 3)} over the planned soles"
+        )
+
+    def first_guess(self, com: np.ndarray, base_yaw: float) -> np.ndarray:
+        """The nominal posture with the pelvis turned to ``base_yaw`` and placed for the CoM at ``com``."""
+        q = self.q_nominal.copy()
+        q[:4] = _quaternion_wxyz(_rot_z(base_yaw))
+        q[4:7] = np.asarray(com, dtype=float) + _rot_z(base_yaw) @ self._base_from_com
+        return q
+
+    def _newton(self, q: np.ndarray, com: np.ndarray, targets: list) -> bool:
+        """Damped Newton steps on q (in place) toward the targets; True when they are met."""
+        plant, ctx = self.plant, self.context
+        for _ in range(NEWTON_ITERATIONS):
+            plant.SetPositions(ctx, q)
+            err = self._residual(com, targets)
+            if np.max(np.abs(err)) < NEWTON_TOLERANCE_M:
+                return True
+            jac = self._jacobian()[3:, 3:]  # the pelvis orientation is fixed: its angular velocity is 0
+            step = np.linalg.solve(jac.T @ jac + NEWTON_DAMPING * np.eye(15), -jac.T @ err)
+            step *= min(1.0, MAX_STEP / max(np.max(np.abs(step)), 1e-12))
+            q[4:7] += step[:3]
+            q[7:] += step[3:]
+        plant.SetPositions(ctx, q)
+        return bool(np.max(np.abs(self._residual(com, targets))) < NEWTON_TOLERANCE_M)
+
+    def momentum_matrix(self, q: np.ndarray) -> np.ndarray:
+        """(3, 18) A with h_about_CoM = A [w_pelvis; V_left; V_right; c_dot] at posture q."""
+        plant, ctx = self.plant, self.context
+        plant.SetPositions(ctx, q)
+        mass_matrix = plant.CalcMassMatrix(ctx)
+        arm = plant.CalcCenterOfMassPositionInWorld(ctx) - q[4:7]
+        skew = np.array([[0.0, -arm[2], arm[1]], [arm[2], 0.0, -arm[0]], [-arm[1], arm[0], 0.0]])
+        h_rows = mass_matrix[:3] - skew @ mass_matrix[3:6]
+        return np.linalg.solve(self._jacobian().T, h_rows.T).T
+
+    # ------------------------------------------------------------------ along a plan
+    def matrices(self, com: np.ndarray, base_yaw: np.ndarray, sole_yaw: list, sole_pos: list) -> np.ndarray:
+        """(m, 3, 18) momentum matrices at m poses.
+
+        ``com`` (m, 3), ``base_yaw`` (m,) the upright pelvis's yaw, ``sole_yaw`` and ``sole_pos``: [left, right]
+        of (m,) and (m, 3). Each posture starts from the previous one.
+        """
+        m = len(com)
+        out = np.empty((m, 3, TASK_SIZE))
+        q = self.first_guess(com[0], base_yaw[0])
+        last = None
+        for j in range(m):
+            soles = [(sole_yaw[i][j], sole_pos[i][j]) for i in range(2)]
+            try:
+                q = self.solve_posture(q, com[j], base_yaw[j], soles)
+            except RobotModelError:
+                # no posture (a replanned foothold far off): keep the previous sample's matrix and count it
+                self.unsolved += 1
+                q = self.first_guess(com[j], base_yaw[j])
+                out[j] = last if last is not None else self.momentum_matrix(q)
+                continue
+            out[j] = last = self.momentum_matrix(q)
+        return out
+
+
+def task_velocities(pelvis_yaw_rate, sole_yaw_rate: list, sole_vel: list, com_vel: np.ndarray) -> np.ndarray:
+    """(n, 18) world-frame task velocities of an upright pelvis and flat soles: [w_pelvis; V_left; V_right; c_dot].
+
+    The pelvis and each sole turn about the vertical only (``*_yaw_rate`` (n,)); ``sole_vel`` [left, right]
+    and ``com_vel`` are (n, 3).
+    """
+    n = len(com_vel)
+    out = np.zeros((n, TASK_SIZE))
+    out[:, 2] = pelvis_yaw_rate
+    for i in range(2):
+        out[:, 3 + 6 * i + 2] = sole_yaw_rate[i]
+        out[:, 6 + 6 * i : 9 + 6 * i] = sole_vel[i]
+    out[:, 15:] = com_vel
+    return out
