@@ -337,6 +337,11 @@ def validate_config(config: RunConfig) -> None:
     require("command.stop_s", c.stop_s >= c.start_s + c.ramp_s, "must be >= command.start_s + command.ramp_s")
     require("command.enabled", not c.enabled or config.planner.kind == "mpc", "needs planner.kind=mpc")
     require(
+        "planner.momentum_model",
+        p.momentum_model == "nominal" or p.kind == "placement",
+        "kinematic needs planner.kind=placement (with the MPC's replans it was measured worse: README)",
+    )
+    require(
         "gait.exchange",
         g.exchange == "timed" or config.planner.kind == "placement",
         "energy (Meltran V's stepping controller) needs planner.kind=placement",

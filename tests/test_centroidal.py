@@ -68,7 +68,9 @@ def test_a_planned_swing_has_the_momentum_of_its_finite_differenced_postures():
 
     robot = load_robot("kajita_humanoid")
     config = resolve_config(
-        load_scenario("forward"), "kajita_humanoid", ["gait.steps=3", "planner.trunk_pitch_share=0"]
+        load_scenario("forward"),
+        "kajita_humanoid",
+        ["gait.steps=3", "planner.trunk_pitch_share=0", "planner.momentum_model=kinematic"],
     )
     planner = PlacementPlanner(robot, config)
     pat, z = planner.pattern, planner.gait.com_height_m

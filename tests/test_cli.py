@@ -154,6 +154,7 @@ BAD_INPUTS = [
     (["run", "forward", "--set", "planner.friction_demand_target=0"], "planner.friction_demand_target"),
     (["run", "forward", "--set", "controller.knee_min_rad=-0.1"], "controller.knee_min_rad"),
     (["run", "forward", "--set", "planner.momentum_model=exact"], "planner.momentum_model"),
+    (["run", "push", "--set", "planner.momentum_model=kinematic"], "needs planner.kind=placement"),
     (["run", "forward", "--set", "controller.knee_min_rad=0.7"], "nominal knee angle"),
     (["run", "forward", "--set", "planner.initial_stand_s=0.05"], "planner.initial_stand_s"),
     (["run", "push", "--set", "planner.solver=gurobi"], "planner.solver"),
@@ -239,6 +240,7 @@ def test_a_plan_beyond_friction_warns_in_one_line_even_when_quiet(tmp_path):
     ]
     proc = cli(*args, "--set", "gait.step_length_m=0.25", "--set", "gait.single_support_s=0.3")
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("warning: the plan needs 1.2"), proc.stderr
-    assert json.loads((out / "summary.json").read_text())["plan_friction_demand"] > 1.0
+    assert len(lines) == 1 and lines[0].startswith("warning: the plan needs 1.1"), proc.stderr
+    demand = json.loads((out / "summary.json").read_text())["plan_friction_demand"]
+    assert demand > 1.0 and f"needs {demand:.2f} times" in lines[0]
     assert (out / "plots" / "steps.png").exists()

@@ -336,9 +336,9 @@ def test_the_automatic_pitch_share_is_the_least_that_brings_the_friction_demand_
     build, built = builder(0.2, 0.4)
     pattern, share = plan_with_pitch_share(build, 0.5, 0.75)
     assert share == 0.0 and built == [0.0] and np.all(pattern.base_pitch == 0.0)
-    # 0.2 m in 0.3 s needs 1.04 upright: a share brings it to the target, and a smaller one would not
+    # 0.2 m in 0.3 s needs 0.97 upright: a share brings it to the target, and a smaller one would not
     build, _ = builder(0.2, 0.3)
-    assert demand(build(0.0), 0.5) > 1.0
+    assert demand(build(0.0), 0.5) > 0.95
     pattern, share = plan_with_pitch_share(build, 0.5, 0.75)
     assert 0.1 < share < TRUNK_PITCH_SHARE_MAX
     assert demand(pattern, 0.5) == pytest.approx(0.75, abs=0.02)

@@ -306,3 +306,22 @@ def test_the_knees_stay_bent_by_the_configured_margin_on_the_fastest_steps(tmp_p
             assert result.summary["status"] == "ok" and result.controller.joint_limit_relaxations == 0
     assert least[0.0] < 0.05
     assert least[0.4] > 0.4 - 0.05  # the joint-limit rows stop the knee within their 50 ms horizon (0.383)
+
+
+def test_the_kinematic_momentum_model_puts_the_measured_zmp_on_its_reference(tmp_path):
+    """planner.momentum_model=kinematic: the multibody ZMP the contact forces make stays within millimetres of the
+    planned ZMP in single support (measured on the 20-step walk: p95 2.6 mm, against 46 mm with the nominal
+    model), because the CoM plan pays for the momentum the legs really have."""
+    errors = {}
+    for model in ("kinematic", "nominal"):
+        result, _, _ = _walk(tmp_path, "forward", ["gait.steps=4", f"planner.momentum_model={model}"], name=model)
+        assert result.summary["status"] == "ok" and result.summary["max_slip_m"] < 0.002
+        with open(tmp_path / model / "timeseries.csv") as handle:
+            rows = [r for r in csv.DictReader(handle) if r["phase"] != "ds"]
+        err = [
+            math.hypot(float(r["zmp_x_m"]) - float(r["zmp_ref_x_m"]), float(r["zmp_y_m"]) - float(r["zmp_ref_y_m"]))
+            for r in rows
+        ]
+        errors[model] = np.percentile(err, 95)
+    assert errors["kinematic"] < 0.008, errors
+    assert errors["nominal"] > 3 * errors["kinematic"], errors
