@@ -73,10 +73,11 @@ class PlannerConfig:
     """Correct each next foothold by eq. 42 from the measured CoM state at lift-off."""
     compensate_momentum: bool = True
     """Shift the LIPM's ZMP by the legs' model-predicted angular-momentum rate (drake_lipm.momentum)."""
-    momentum_model: str = "nominal"
-    """The legs' roll and pitch momentum the plan compensates: ``nominal`` (linear gains at the nominal posture,
-    drake_lipm.momentum) or ``kinematic`` (the robot's postures solved along the plan, drake_lipm.centroidal:
-    the ZMP tracks its reference ten times closer, the fastest turns slip more; README)."""
+    momentum_model: typing.Optional[str] = None
+    """The legs' roll and pitch momentum the plan compensates: ``kinematic`` (the robot's postures solved along
+    the plan, drake_lipm.centroidal) or ``nominal`` (linear gains at the nominal posture, drake_lipm.momentum).
+    None (the default): kinematic with the placement planner, nominal with the MPC (see
+    :func:`momentum_model`)."""
     trunk_pitch_share: typing.Optional[float] = None
     """Share in [0, 1) of the legs' pitch-momentum rate that a planned pelvis pitch takes up (drake_lipm.pattern).
 
@@ -238,7 +239,7 @@ CHOICES = {
     "gait.exchange": ("timed", "energy"),
     "planner.kind": ("placement", "mpc"),
     "planner.solver": ("daqp", "quadprog", "osqp"),
-    "planner.momentum_model": ("kinematic", "nominal"),
+    "planner.momentum_model": (None, "kinematic", "nominal"),
     "controller.kind": ("wbc", "pd"),
     "controller.solver": ("daqp", "proxqp", "quadprog", "osqp"),
     "sim.contact_approximation": ("lagged", "sap", "similar", "tamsi"),
@@ -262,6 +263,19 @@ def get_value(config: RunConfig, key: str):
     return getattr(getattr(config, section), name)
 
 
+def momentum_model(config: RunConfig) -> str:
+    """The legs' momentum model a run uses: ``planner.momentum_model``, or by planner when that is null.
+
+    Kinematic with the placement planner (its ZMP tracks the reference within 3 mm p95 on the default walks,
+    46 mm with the nominal gains); nominal with the MPC, whose replans every 0.1 s it made slower and,
+    under a push, worse (README).
+    """
+    p = config.planner
+    if p.momentum_model is not None:
+        return p.momentum_model
+    return "kinematic" if p.kind == "placement" else "nominal"
+
+
 def validate_config(config: RunConfig) -> None:
     """Raise :class:`ConfigError` naming the first key whose value is out of range."""
 
@@ -278,7 +292,8 @@ def validate_config(config: RunConfig) -> None:
         if isinstance(value, float):
             require(key, finite(key), "must be a finite number")
     for key, allowed in CHOICES.items():
-        require(key, get_value(config, key) in allowed, "must be one of " + ", ".join(allowed))
+        named = ", ".join(str(a) for a in allowed if a is not None) + (", or null" if None in allowed else "")
+        require(key, get_value(config, key) in allowed, "must be one of " + named)
     g, p, c, s, u = config.gait, config.planner, config.controller, config.sim, config.push
     require("gait.steps", g.steps >= 0, "must be >= 0")
     require("gait.step_length_m", abs(g.step_length_m) <= 1.0, "must be within [-1, 1] m")
@@ -338,7 +353,7 @@ def validate_config(config: RunConfig) -> None:
     require("command.enabled", not c.enabled or config.planner.kind == "mpc", "needs planner.kind=mpc")
     require(
         "planner.momentum_model",
-        p.momentum_model == "nominal" or p.kind == "placement",
+        p.momentum_model != "kinematic" or p.kind == "placement",
         "kinematic needs planner.kind=placement (with the MPC's replans it was measured worse: README)",
     )
     require(

@@ -401,13 +401,16 @@ class WalkingPattern:
             c, cd, cdd, _ = lipm_from_zmp(lipm_zmp + offset, dt, tc, com_from)
             # postures on the first two passes of a plan (the second with the first's counter-yaw), on the
             # first of a replan (the counter-yaw is already planned), kept on the others
-            posture_passes = 1 if replanned else 2
+            # (a plan: three, each after the counter-yaw of the one before; the first pass's CoM has no ZMP
+            # shift yet, so its counter-yaw lacks the ground force's moment)
+            posture_passes = 1 if replanned else 3
             until = window if it < posture_passes else -1
             h_prev = h
             h, hdot = self._trunk_pitch(k_from, *self._momentum(c, cd, k_from, until))
             if self.compensates:
-                if self.momentum_map is not None and not replanned and it == 0:
-                    self._plan_counter_yaw(k_from, hdot)  # for the second pass's postures
+                if self.momentum_map is not None and not replanned and it < posture_passes - 1:
+                    moment = ground_force_yaw_moment(ref, c, cdd, self.mass_kg)
+                    self._plan_counter_yaw(k_from, hdot, moment)  # for the second pass's postures
                 lipm_zmp = ref - zmp_shift_m(hdot, self.mass_kg)
                 if it >= posture_passes and np.max(np.abs(h[:, :2] - h_prev[:, :2])) < MOMENTUM_TOLERANCE_KGM2PS:
                     break
@@ -436,8 +439,14 @@ class WalkingPattern:
         A swing leg moving forward beside the CoM carries angular momentum h_z about the vertical. With
         the base held on its heading the stance foot must supply dh_z/dt by torsional friction: 13 N m
         at peak for 0.2 m steps in 0.4 s, 23 N m in 0.3 s, where the stance foot spun by 0.36 rad. The
-        base takes it instead: it is given the yaw acceleration -(dh_z/dt) / I_z (I_z the robot's yaw
-        inertia at the nominal posture: the angular momentum about z is conserved), with a critically
+        base takes it instead: it is given the yaw acceleration (M_z - dh_z/dt) / I_z, I_z the robot's yaw
+        inertia at the nominal posture and M_z the planned ground force's moment about the CoM's vertical
+        (:func:`ground_force_yaw_moment`): with the foot giving no torsion, the momentum about z changes
+        by M_z alone. Leaving M_z to the foot, as until this release, the fastest turns (0.25 m in 0.3 s,
+        pi/8 per step) spun their stance foot 0.03 rad at the second turning step and slipped 4.2 mm on
+        mu 0.5 and 6.0 mm on mu 0.4; with it, 1.6 and 2.7 mm, and every run of the parameter box is under
+        5 mm (README). The pelvis swings further: 0.68 rad instead of 0.47 on 0.25 m steps in 0.3 s. The
+        counter-yaw returns with a critically
         damped return to the heading (time constant ``settings.counter_yaw_decay_s``, 0.6 s; in the final
         stand a quintic to rest within 80 % of it, :func:`to_rest`, so that the pelvis ends on the
         heading). The planned total momentum about z is h_z + I_z psi_dot; the foot is left the return's
@@ -451,7 +460,8 @@ class WalkingPattern:
         are the legs' momentum alone.
         """
         self.momentum[k:], self.momentum_rate[k:] = h, hdot
-        if not self._plan_counter_yaw(k, hdot):
+        moment = ground_force_yaw_moment(self.zmp_ref[k:], self.com[k:], self.com_acc[k:], self.mass_kg)
+        if not self._plan_counter_yaw(k, hdot, moment):
             return
         psi, inertia = self.counter_yaw, self.yaw_inertia_kgm2
         heading, rate, acc = self.heading
@@ -461,8 +471,12 @@ class WalkingPattern:
         self.momentum[k:, 2] = h[:, 2] + inertia * psi[k:, 1]
         self.momentum_rate[k:, 2] = hdot[:, 2] + inertia * psi[k:, 2]
 
-    def _plan_counter_yaw(self, k: int, hdot: np.ndarray) -> bool:
-        """Plan the base counter-yaw from sample k on for the legs' yaw-momentum rate (_set_momentum); False if none."""
+    def _plan_counter_yaw(self, k: int, hdot: np.ndarray, moment_z: np.ndarray) -> bool:
+        """Plan the base counter-yaw from sample k on (_set_momentum); False if there is none.
+
+        ``hdot`` (m, 3) is the legs' momentum rate, ``moment_z`` (m,) the planned ground force's yaw moment
+        about the CoM (:func:`ground_force_yaw_moment`).
+        """
         n = len(self.t)
         if self.counter_yaw is None or len(self.counter_yaw) != n:
             self.counter_yaw = np.zeros((n, 3))  # angle, rate, acceleration
@@ -470,7 +484,7 @@ class WalkingPattern:
             return False
         dt, inertia, cfg = self.settings.dt_s, self.yaw_inertia_kgm2, self.settings
         psi = self.counter_yaw
-        u = -hdot[:, 2] / inertia
+        u = (moment_z - hdot[:, 2]) / inertia
         k_end = self.index(self.duration_s - cfg.final_stand_s)  # the final stand: return to the heading
         if k < k_end:
             psi[k : k_end + 1] = counter_rotation(u[: k_end - k + 1], psi[k, :2], dt, cfg.counter_yaw_decay_s)
@@ -518,6 +532,21 @@ class WalkingPattern:
             raise FootstepPlanError("a replanned footstep list must keep the number of footsteps")
         self.footsteps = list(footsteps)
         self._build(self.index(t_s), np.asarray(com_now_xy, dtype=float))
+
+
+def ground_force_yaw_moment(zmp: np.ndarray, com: np.ndarray, com_acc: np.ndarray, mass_kg: float) -> np.ndarray:
+    """(n,) moment about the vertical through the CoM of the planned ground force acting at the planned ZMP, N m.
+
+    The feet push the robot with m c_dd horizontally (Newton) at the multibody ZMP p, so about the CoM's
+    vertical that force has the moment ((p - c) x m c_dd)_z. On the point-mass LIPM it is zero: the force
+    points along c - p. With the legs' momentum compensated it is not: the CoM accelerates away from the
+    LIPM's ZMP, p - shift, while the force acts at p, and the moment is m (shift x c_dd)_z, up to about
+    10 N m on 0.25 m steps in 0.3 s (a 0.2 m shift across a force of 55 N). Either the stance foot gives
+    it by torsional friction, or the robot's yaw momentum takes it: the counter-yaw plans for it
+    (WalkingPattern._set_momentum).
+    """
+    arm = zmp - com
+    return mass_kg * (arm[:, 0] * com_acc[:, 1] - arm[:, 1] * com_acc[:, 0])
 
 
 def max_horizontal_acc_mps2(pattern: WalkingPattern) -> float:

@@ -115,17 +115,20 @@ class MetricsLogger(LeafSystem):
         """Controller diagnostics input (optional)."""
         return self._diagnostics
 
-    def _lateral_energy(self, ref, share, poses, cx, cy, vcom, yaw):
+    def _lateral_energy(self, ref, share, poses, cx, cy, vcom):
         """(energy_y, energy_ref_y) in J/kg: Meltran V's lateral orbital energy (eq. 26) about the support foot.
 
-        y is the CoM's offset from the support sole sideways to the heading; the support foot is the
-        stance foot in single support and, in double support, the one the plan loads more.
+        y is the CoM's offset from the support sole sideways to that sole's own heading (not the pelvis's,
+        which counter-yaws by up to 0.6 rad); the support foot is the stance foot in single support and, in
+        double support, the one the plan loads more.
         """
         if share is None or self._energy_ref_y is None:
             return "", ""
         phase = int(ref[4])
         side = "left" if phase == 1 or (phase == 0 and share >= 0.5) else "right"
-        p = poses[side][:, 3]
+        pose = poses[side]
+        p = pose[:, 3]
+        yaw = math.atan2(pose[1, 0], pose[0, 0])
         c, s = math.cos(yaw), math.sin(yaw)
         y = -s * (cx - p[0]) + c * (cy - p[1])
         vy = -s * float(vcom[0]) + c * float(vcom[1])
@@ -234,5 +237,5 @@ class MetricsLogger(LeafSystem):
             ft = math.hypot(fx, fy)
             ratio = ft / (self._mu * fn) if fn >= LOAD_FRACTION * self._weight_N else 0.0
             row += [*pose[:, 3].tolist(), yaw_of(pose), int(contact), fn, ft, slip, ratio]
-        row += [PHASE_NAMES[int(ref[4])], *qp, *cmd, *self._lateral_energy(ref, share, poses, cx, cy, vcom, base_yaw)]
+        row += [PHASE_NAMES[int(ref[4])], *qp, *cmd, *self._lateral_energy(ref, share, poses, cx, cy, vcom)]
         return row

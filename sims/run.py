@@ -309,6 +309,7 @@ def run_scenario(
     if hasattr(sim.planner, "trunk_pitch_share"):
         summary["trunk_pitch_share"] = sim.planner.trunk_pitch_share
         summary["planned_com_height_m"] = sim.planner.gait.com_height_m
+        summary["momentum_model"] = sim.planner.momentum_model
     if hasattr(sim.controller, "joint_limit_relaxations"):
         summary["joint_limit_relaxations"] = sim.controller.joint_limit_relaxations
     if hasattr(sim.planner, "mpc_failures"):  # the MPC planner's own figures

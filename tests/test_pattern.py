@@ -8,7 +8,7 @@ from scipy.integrate import solve_ivp
 
 from drake_lipm.footsteps import GaitParameters, closing_footstep, plan_footsteps
 from drake_lipm.momentum import foot_momentum_gains, legs_momentum
-from drake_lipm.pattern import PHASE_DS, PatternSettings, WalkingPattern
+from drake_lipm.pattern import PHASE_DS, PatternSettings, WalkingPattern, ground_force_yaw_moment
 from drake_lipm.robot import load_robot
 from drake_lipm.swing import lift_profile, swing_trajectory
 from drake_lipm.zmp_lipm import lipm_from_zmp
@@ -205,12 +205,16 @@ def test_the_base_counter_rotates_so_the_stance_foot_is_asked_for_little_yaw_tor
     inertia = yaw_inertia_kgm2(robot)
     pat = WalkingPattern(gait, footsteps, [0.0, 0.0], settings, 56.0, gains, inertia)
     legs = WalkingPattern(gait, footsteps, [0.0, 0.0], settings, 56.0, gains)  # base held on its heading
-    legs_torque = np.max(np.abs(legs.momentum_rate[:, 2]))
+
+    def foot_torque(p):  # about the vertical: the momentum rate less the ground force's moment about the CoM
+        return p.momentum_rate[:, 2] - ground_force_yaw_moment(p.zmp_ref, p.com, p.com_acc, 56.0)
+
+    legs_torque = np.max(np.abs(foot_torque(legs)))
     assert legs_torque > 15.0  # N m: what the stance foot would have to twist with
-    # the base's yaw follows -dh_z/dt / I_z, so the planned total momentum rate about z is only the
-    # return's (-I_z (2 w psi_dot + w^2 psi)): 10 N m at peak instead of 23
-    assert np.max(np.abs(pat.momentum_rate[:, 2])) < 0.5 * legs_torque
-    assert np.max(np.abs(pat.base_yaw)) < 0.6  # within the hip yaw range, and back on the heading at the end
+    # the base's yaw follows (M_z - dh_z/dt) / I_z, so the foot is left the return's torque
+    # (-I_z (2 w psi_dot + w^2 psi)) only
+    assert np.max(np.abs(foot_torque(pat))) < 0.5 * legs_torque
+    assert np.max(np.abs(pat.base_yaw)) < 0.8  # within the hip yaw range, and back on the heading at the end
     assert abs(pat.base_yaw[-1]) < 0.01
     # angular momentum is conserved by construction: I_z psi_dot + h_z is the planned total
     psi_rate = pat.base_yaw_rate - legs.base_yaw_rate
@@ -373,3 +377,14 @@ def test_the_pelvis_ends_the_walk_on_the_heading():
     assert abs(pat.counter_yaw[k, 0]) > 0.02  # the walk ends with the pelvis still turned ...
     assert np.allclose(pat.counter_yaw[pat.index(pat.duration_s - 0.1) :], 0.0, atol=1e-9)  # ... and it returns
     assert pat.base_yaw[-1] == pytest.approx(pat.heading[0][-1], abs=1e-9)
+
+
+def test_the_ground_force_yaw_moment_is_the_cross_product_of_the_arm_and_the_force():
+    rng = np.random.default_rng(5)
+    zmp, com, acc = rng.normal(size=(3, 50, 2))
+    arm = np.column_stack([zmp - com, np.zeros(50)])
+    force = np.column_stack([56.0 * acc, np.full(50, 56.0 * 9.81)])
+    truth = np.cross(arm, force)[:, 2]
+    np.testing.assert_allclose(ground_force_yaw_moment(zmp, com, acc, 56.0), truth, atol=1e-9)
+    # a LIPM about its own ZMP pushes the CoM straight away from it: no moment
+    np.testing.assert_allclose(ground_force_yaw_moment(zmp, com, 18.0 * (com - zmp), 56.0), 0.0, atol=1e-9)

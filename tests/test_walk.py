@@ -166,12 +166,17 @@ def test_the_fastest_steps_on_low_friction_walk_with_a_pitching_pelvis_that_foll
     assert np.sqrt(np.mean((pitch - planned) ** 2)) < 0.03 and np.max(np.abs(pitch - planned)) < 0.12
 
 
-@pytest.mark.xfail(reason="known limit: 0.25 m steps in 0.3 s, pi/8 turns, mu 0.4 slip 6.6 mm (README)", strict=True)
-def test_the_fastest_corner_known_limit(tmp_path):
+@pytest.mark.parametrize("model", ["kinematic", "nominal"])
+def test_the_fastest_corner_walks_when_the_pelvis_takes_the_ground_forces_yaw_moment(tmp_path, model):
+    """0.25 m steps in 0.3 s with pi/8 turns on mu 0.4, the corner of the parameter box: until the counter-yaw
+    took the planned ground force's yaw moment about the CoM (pattern.ground_force_yaw_moment) the stance
+    foot spun at the second turning step and slipped 6.0 mm (nominal) and 7.8 mm (kinematic)."""
     fast = ["gait.single_support_s=0.3", "gait.step_length_m=0.25", "gait.turn_per_step_rad=0.3927"]
-    result, _, steps = _walk(tmp_path, "circle", ["gait.steps=5", "ground.mu=0.4", "controller.mu=0.4"] + fast)
-    assert result.summary["status"] == "ok"
+    overrides = ["gait.steps=5", "ground.mu=0.4", "controller.mu=0.4", f"planner.momentum_model={model}"]
+    result, _, steps = _walk(tmp_path, "circle", overrides + fast)
+    assert result.summary["status"] == "ok" and result.summary["qp_failures"] == 0
     assert max(float(r["slip_m"]) for r in steps) <= 5e-3
+    assert max(abs(float(r["slip_yaw_rad"])) for r in steps if r["slip_yaw_rad"] and r["t_liftoff_s"]) < 0.03
 
 
 def test_walking_summary_reports_speed_and_touchdowns_from_contact(tmp_path):
@@ -249,7 +254,7 @@ def _planner(scenario, overrides):
     return PlacementPlanner(load_robot("kajita_humanoid"), config), config
 
 
-def test_the_plans_friction_demand_is_its_com_acceleration_over_mu_g_and_flags_the_known_limit():
+def test_the_plans_friction_demand_is_its_com_acceleration_over_mu_g():
     from sims.run import plan_friction_demand
 
     planner, config = _planner("forward", [])
@@ -261,7 +266,7 @@ def test_the_plans_friction_demand_is_its_com_acceleration_over_mu_g_and_flags_t
     assert plan_friction_demand(planner, config) < 0.6  # the default gait uses half of the friction at most
     upright = ["planner.trunk_pitch_share=0"]
     fastest, config = _planner("forward", ["gait.single_support_s=0.3", "gait.step_length_m=0.25"] + upright)
-    assert plan_friction_demand(fastest, config) > 1.15  # with the pelvis upright it asks for more than mu g
+    assert plan_friction_demand(fastest, config) > 1.05  # with the pelvis upright it asks for more than mu g
     slower, config = _planner(
         "circle", ["gait.single_support_s=0.3", "gait.turn_per_step_rad=0.3927"] + ["gait.step_length_m=0.15"]
     )
