@@ -301,6 +301,9 @@ def test_the_knees_stay_bent_by_the_configured_margin_on_the_fastest_steps(tmp_p
     knees = [plant.GetJointByName(name, model).position_start() for name in ("l_knee", "r_knee")]
     fast = FAST + ["gait.steps=5", "gait.step_length_m=0.25", "gait.single_support_s=0.3"]
     fast += ["gait.com_height_m=0.542"]  # the nominal plane: the automatic one is lowered for the knees
+    # the nominal momentum model: on this plane the plan's stance knees straighten, where the kinematic model
+    # has no posture (it solves them with the CoM lowered) and the knee then dips to 0.35 rad
+    fast += ["planner.momentum_model=nominal"]
     least = {}
     for bend in (0.0, 0.4):
         overrides = fast + [f"controller.knee_min_rad={bend}"]
