@@ -36,11 +36,12 @@ NEWTON_ITERATIONS = 6
 NEWTON_TOLERANCE_M = 1e-5
 NEWTON_DAMPING = 1e-8
 MAX_STEP = 0.3
+"""Largest change of a joint angle (rad) or of the pelvis position (m) in one Newton step."""
 KNEE_LEAST_RAD = 0.2
 """Least knee bend of a solved posture (half the controller's default knee_min_rad)."""
 LOWER_STEP_M = 0.01
 LOWER_ATTEMPTS = 15
-"""Largest change of a joint angle (rad) or of the pelvis position (m) in one Newton step."""
+"""A pose out of reach is solved with the CoM lowered by LOWER_STEP_M up to this many times."""
 TASK_SIZE = 18
 """[w_pelvis (3); left sole (w, v) (6); right sole (w, v) (6); c_dot (3)]."""
 
