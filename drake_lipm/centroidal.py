@@ -30,7 +30,8 @@ from __future__ import annotations
 import numpy as np
 
 from drake_lipm.errors import RobotModelError
-from drake_lipm.robot import RobotDescription, make_model_plant, nominal_positions
+from drake_lipm.momentum import nominal_model
+from drake_lipm.robot import RobotDescription
 
 NEWTON_ITERATIONS = 6
 NEWTON_TOLERANCE_M = 1e-5
@@ -69,10 +70,9 @@ class MomentumMap:
 
         self._kv = JacobianWrtVariable.kV
         self.robot = robot
-        self.plant, self.model = make_model_plant(robot)
+        self.plant, self.model, self.context = nominal_model(robot)
         plant = self.plant
-        self.context = plant.CreateDefaultContext()
-        self.nq, self.nv = plant.num_positions(), plant.num_velocities()
+        self.nv = plant.num_velocities()
         base = plant.GetBodyByName(robot.base_body, self.model)
         if (
             self.nv != TASK_SIZE
@@ -85,19 +85,16 @@ class MomentumMap:
                 f"{robot.name}: the kinematic momentum model needs a quaternion floating base first and "
                 f"two 6-DOF legs ({TASK_SIZE} velocities), not {self.nv}"
             )
-        self._base = base
         self.lowered = 0
+        """Poses solved with a lowered CoM (out of the legs' reach, or a knee nearly straight)."""
         self.unsolved = 0
         """Poses with no posture at all: their matrix is the previous pose's (MomentumMap.matrices)."""
-        """Poses solved with a lowered CoM (out of the legs' reach, or a knee nearly straight)."""
         self._knees = np.array(
             [plant.GetJointByName(name, self.model).position_start() for name in robot.knee_joints], dtype=int
         )
         self._world = plant.world_frame()
         self._soles = [plant.GetFrameByName(robot.feet[s].sole_frame, self.model) for s in ("left", "right")]
-        self.mass_kg = plant.CalcTotalMass(self.context)
-        self.q_nominal = nominal_positions(plant, self.model, robot)
-        plant.SetPositions(self.context, self.q_nominal)
+        self.q_nominal = plant.GetPositions(self.context)
         com = plant.CalcCenterOfMassPositionInWorld(self.context)
         self._base_from_com = self.q_nominal[4:7] - com
         """The pelvis origin relative to the CoM at the nominal posture, heading frame (a first guess)."""

@@ -272,6 +272,10 @@ class WalkingPattern:
             h[:, :2] = self._mapped_momentum(com, vel3, k_from, postures_until)
         return h, np.gradient(h, self.settings.dt_s, axis=0)
 
+    def _posture_window(self, k: int) -> int:
+        """Last sample whose posture a replan from sample k solves again (REPLAN_POSTURE_PERIODS ahead)."""
+        return k + int(round(REPLAN_POSTURE_PERIODS * self.period_s / self.settings.dt_s))
+
     def _mapped_momentum(self, com_xy, vel3, k_from: int, postures_until: int | None) -> np.ndarray:
         """(n, 2) the legs' roll and pitch momentum from sample k_from on by :mod:`drake_lipm.centroidal`.
 
@@ -391,7 +395,7 @@ class WalkingPattern:
         offset = np.zeros_like(ref)
         h = hdot = np.zeros((len(ref), 3))
         replanned = getattr(self, "com", None) is not None
-        window = k_from + int(round(REPLAN_POSTURE_PERIODS * self.period_s / dt)) if replanned else None
+        window = self._posture_window(k_from) if replanned else None
         if replanned and self.compensates:  # start from the previous plan's momentum: one or two passes then
             h = self.momentum[k_from:]
             lipm_zmp = ref - zmp_shift_m(self.momentum_rate[k_from:], self.mass_kg)
@@ -399,10 +403,9 @@ class WalkingPattern:
             if k_from == 0:
                 offset = self._launch_offset(lipm_zmp)
             c, cd, cdd, _ = lipm_from_zmp(lipm_zmp + offset, dt, tc, com_from)
-            # postures on the first two passes of a plan (the second with the first's counter-yaw), on the
-            # first of a replan (the counter-yaw is already planned), kept on the others
-            # (a plan: three, each after the counter-yaw of the one before; the first pass's CoM has no ZMP
-            # shift yet, so its counter-yaw lacks the ground force's moment)
+            # postures solved on the first three passes of a plan, each with the counter-yaw planned after
+            # the pass before (the first pass's CoM has no ZMP shift yet, so its counter-yaw lacks the ground
+            # force's moment); on the first pass of a replan (its counter-yaw is already planned); kept on the others
             posture_passes = 1 if replanned else 3
             until = window if it < posture_passes else -1
             h_prev = h
@@ -445,16 +448,16 @@ class WalkingPattern:
         by M_z alone. Leaving M_z to the foot, as until this release, the fastest turns (0.25 m in 0.3 s,
         pi/8 per step) spun their stance foot 0.03 rad at the second turning step and slipped 4.2 mm on
         mu 0.5 and 6.0 mm on mu 0.4; with it, 1.6 and 2.7 mm, and every run of the parameter box is under
-        5 mm (README). The pelvis swings further: 0.68 rad instead of 0.47 on 0.25 m steps in 0.3 s. The
-        counter-yaw returns with a critically
-        damped return to the heading (time constant ``settings.counter_yaw_decay_s``, 0.6 s; in the final
+        5 mm (README). The pelvis swings further: 0.68 rad instead of 0.47 on 0.25 m steps in 0.3 s, 0.62
+        instead of 0.36 on the default walk. The counter-yaw has a critically damped return to the heading
+        (time constant ``settings.counter_yaw_decay_s``, 0.6 s; in the final
         stand a quintic to rest within 80 % of it, :func:`to_rest`, so that the pelvis ends on the
         heading). The planned total momentum about z is h_z + I_z psi_dot; the foot is left the return's
         torque, -I_z (2 w psi_dot + w^2 psi): 10 N m at peak instead of 23 on that step with 0.3 s. That
         torque spends the stance foot's torsional friction, which the fastest turns (0.25 m in 0.3 s,
         pi/8 per step) need too: they slipped 5.5-9.7 mm with 0.3 s, 3.5-6.6 mm with 0.6 s (0.45 s:
-        5.2-5.8 mm; 0.2 s: a fall). A slower return swings the pelvis further (0.36 rad instead of 0.32 on
-        the default walk) and puts the hip yaw of those turns at its 0.8 rad limit. Leaving the foot a
+        5.2-5.8 mm; 0.2 s: a fall; these figures are from before M_z was planned). A slower return swings
+        the pelvis further and puts the hip yaw of those turns near its 0.8 rad limit. Leaving the foot a
         share on top (clipping dh_z/dt to a torsional budget first) was measured worse: a budget of
         5 % of mu m g times the sole's half-diagonal slipped 10 mm on the fast step. The x and y parts
         are the legs' momentum alone.
@@ -518,7 +521,7 @@ class WalkingPattern:
         if not self.compensates:
             return
         k = self.index(t_s)
-        until = k + int(round(REPLAN_POSTURE_PERIODS * self.period_s / self.settings.dt_s))
+        until = self._posture_window(k)
         h, hdot = self._trunk_pitch(k, *self._momentum(self.com[k:], self.com_vel[k:], k, until))
         self.zmp_lipm[k:] = self.zmp_ref[k:] - zmp_shift_m(hdot, self.mass_kg)
         self._set_momentum(k, h, hdot)

@@ -99,10 +99,9 @@ class PlacementPlanner(LeafSystem):
         self._gains = foot_momentum_gains(robot) if compensate else None
         self._yaw_inertia = yaw_inertia_kgm2(robot) if compensate else None
         self._pitch_inertia = None  # computed when a pitch share first needs it
-        kinematic = compensate and momentum_model(config) == "kinematic"
-        self._momentum_map = MomentumMap(robot) if kinematic else None
         self.momentum_model = momentum_model(config) if compensate else "none"
         """The legs' momentum model of the plan (``planner.momentum_model`` resolved; none when not compensated)."""
+        self._momentum_map = MomentumMap(robot) if self.momentum_model == "kinematic" else None
         self._plan_walk(com0)
         auto_height = config.gait.com_height_m is None and self.gait.steps > 0
         geometry = leg_geometry(robot, self._gains) if auto_height else None

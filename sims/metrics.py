@@ -128,7 +128,7 @@ class MetricsLogger(LeafSystem):
         side = "left" if phase == 1 or (phase == 0 and share >= 0.5) else "right"
         pose = poses[side]
         p = pose[:, 3]
-        yaw = math.atan2(pose[1, 0], pose[0, 0])
+        yaw = yaw_of(pose)
         c, s = math.cos(yaw), math.sin(yaw)
         y = -s * (cx - p[0]) + c * (cy - p[1])
         vy = -s * float(vcom[0]) + c * float(vcom[1])
