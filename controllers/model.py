@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from drake_lipm.robot import RobotDescription, make_model_plant, nominal_positions
+from drake_lipm.robot.description import RobotDescription, make_model_plant, nominal_positions
 
 
 class RobotModel:

@@ -11,8 +11,8 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from controllers.model import RobotModel
-from drake_lipm.lipm import GRAVITY_MPS2
-from drake_lipm.robot import RobotDescription
+from drake_lipm.lipm.dynamics import GRAVITY_MPS2
+from drake_lipm.robot.description import RobotDescription
 
 
 def static_standing_torque(model: RobotModel) -> np.ndarray:

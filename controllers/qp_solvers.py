@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from controllers.wbc_qp import NO_BOUND, QpFailure, WbcQp
-from drake_lipm.osqp_workspace import OsqpWorkspace
+from drake_lipm.qp.osqp_workspace import OsqpWorkspace
 
 SOLVERS = ("daqp", "osqp", "quadprog", "proxqp")
 

@@ -1,6 +1,6 @@
 """The whole-body QP controller as a LeafSystem: it tracks the planner's references at the control rate.
 
-Ports: inputs ``state`` (plant state) and ``references`` (:mod:`drake_lipm.references`); outputs
+Ports: inputs ``state`` (plant state) and ``references`` (:mod:`drake_lipm.planners.references`); outputs
 ``torque`` (actuator order) and ``diagnostics`` (qp_status 0 solved / 1 failed, qp_solve_us,
 tick_us, then the QP's desired corner forces, 3 per corner of the left then the right sole, world
 frame, zero on a foot that is not a support). It owns its plant model and context
@@ -36,11 +36,11 @@ from pydrake.systems.framework import LeafSystem
 from controllers.model import RobotModel
 from controllers.qp_solvers import make_solver
 from controllers.wbc_qp import NO_BOUND, QpFailure, WbcQpBuffers, index_slice, solution_from_x
-from drake_lipm import references as refs
 from drake_lipm.config import ControllerConfig
 from drake_lipm.errors import ConfigError
-from drake_lipm.lipm import GRAVITY_MPS2
-from drake_lipm.robot import RobotDescription
+from drake_lipm.lipm.dynamics import GRAVITY_MPS2
+from drake_lipm.planners import references as refs
+from drake_lipm.robot.description import RobotDescription
 
 SIDES = ("left", "right")
 N_DIAG = 3

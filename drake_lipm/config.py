@@ -39,7 +39,7 @@ class GaitConfig:
     """
     com_height_m: typing.Optional[float] = None
     """Height z_c of the LIPM constraint plane. None (the default): the robot's ``nominal_com_height_m``, lowered
-    as far as the plan needs to keep every stance knee bent by ``controller.knee_min_rad`` (drake_lipm.reach)."""
+    as far as the plan needs to keep every stance knee bent by ``controller.knee_min_rad`` (drake_lipm.robot.reach)."""
     exchange: str = "timed"
     """Support exchange: ``timed`` or ``energy`` (Meltran V's state-triggered exchange)."""
     lateral_alpha: float = 0.6
@@ -72,14 +72,16 @@ class PlannerConfig:
     replan_footsteps: bool = True
     """Correct each next foothold by eq. 42 from the measured CoM state at lift-off."""
     compensate_momentum: bool = True
-    """Shift the LIPM's ZMP by the legs' model-predicted angular-momentum rate (drake_lipm.momentum)."""
+    """Shift the LIPM's ZMP by the legs' model-predicted angular-momentum rate (drake_lipm.robot.momentum)."""
     momentum_model: typing.Optional[str] = None
     """The legs' roll and pitch momentum the plan compensates: ``kinematic`` (the robot's postures solved along
-    the plan, drake_lipm.centroidal) or ``nominal`` (linear gains at the nominal posture, drake_lipm.momentum).
+    the plan, drake_lipm.robot.centroidal) or ``nominal`` (linear gains at the nominal posture,
+    drake_lipm.robot.momentum).
     None (the default): kinematic with the placement planner, nominal with the MPC (see
     :func:`momentum_model`)."""
     trunk_pitch_share: typing.Optional[float] = None
-    """Share in [0, 1) of the legs' pitch-momentum rate that a planned pelvis pitch takes up (drake_lipm.pattern).
+    """Share in [0, 1) of the legs' pitch-momentum rate that a planned pelvis pitch takes up
+    (drake_lipm.planners.pattern).
 
     The rest moves the ZMP plan and so asks the CoM to accelerate, which the feet pay for in friction.
     None (the default): automatic, 0 (an upright pelvis) when the upright plan's friction demand is at
@@ -188,7 +190,7 @@ class SimConfig:
 
 @dataclasses.dataclass
 class CommandConfig:
-    """A walking-velocity command that changes during the run (drake_lipm.velocity_command; MPC planner)."""
+    """A walking-velocity command that changes during the run (drake_lipm.planners.velocity_command; MPC planner)."""
 
     enabled: bool = False
     """Walk the profile below instead of ``gait.steps`` steps of ``gait.step_length_m``."""

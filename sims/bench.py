@@ -46,7 +46,7 @@ def replay_ticks(robot_name: str, config, inputs: list) -> tuple:
     """(tick_us, solve_us) arrays of a fresh controller fed the recorded ``inputs`` one after the other."""
     from controllers.wbc_qp import QpFailure
     from controllers.wbc_system import WholeBodyController
-    from drake_lipm.robot import load_robot
+    from drake_lipm.robot.description import load_robot
 
     controller = WholeBodyController(load_robot(robot_name), config.controller)
     ticks, solves = [], []
@@ -64,14 +64,15 @@ def replay_ticks(robot_name: str, config, inputs: list) -> tuple:
 def measure_mpc(steps: int = 10) -> dict:
     """The LIPM MPC's update (horizon + assembly + solve) and solve, medians over a closed-loop walk.
 
-    The walk is the humanoid's forward gait on the ideal LIPM (:func:`drake_lipm.mpc_walk.simulate_ideal_lipm`),
+    The walk is the humanoid's forward gait on the ideal LIPM
+    (:func:`drake_lipm.planners.mpc_walk.simulate_ideal_lipm`),
     footstep adaptation on, 1.6 s horizon (16 x 0.1 s), with a 20 N s push at mid single support so
     that the footholds move.
     """
-    from drake_lipm.footsteps import GaitParameters, closing_footstep, plan_footsteps
-    from drake_lipm.mpc import LipmMpc, MpcSettings
-    from drake_lipm.mpc_walk import MpcWalk, WalkTiming, simulate_ideal_lipm
-    from drake_lipm.robot import load_robot
+    from drake_lipm.lipm.footsteps import GaitParameters, closing_footstep, plan_footsteps
+    from drake_lipm.lipm.mpc import LipmMpc, MpcSettings
+    from drake_lipm.planners.mpc_walk import MpcWalk, WalkTiming, simulate_ideal_lipm
+    from drake_lipm.robot.description import load_robot
 
     robot = load_robot("kajita_humanoid")
     zc = robot.nominal_com_height_m

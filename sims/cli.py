@@ -56,13 +56,13 @@ def main(argv=None) -> int:
         return int(exc.code or 0)
     try:
         if args.command == "list":
-            from drake_lipm.robot import list_robots
+            from drake_lipm.robot.description import list_robots
             from sims.scenarios import list_scenarios, load_scenario
 
             for name in list_scenarios():
                 print(f"scenario {name}: {load_scenario(name).description}")
             for name in list_robots():
-                from drake_lipm.robot import load_robot
+                from drake_lipm.robot.description import load_robot
 
                 print(f"robot {name}: {load_robot(name).raw.get('description', '')}")
             return 0

@@ -20,7 +20,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from drake_lipm.config import PushConfig, RunConfig
 from drake_lipm.lifetime import release_diagram, weak_callback
-from drake_lipm.robot import RobotDescription, add_robot
+from drake_lipm.robot.description import RobotDescription, add_robot
 
 
 @dataclasses.dataclass
@@ -108,7 +108,7 @@ def build_simulation(robot: RobotDescription, config: RunConfig, make_controller
     returns (controller, planner); ``make_logger(builder, plant, model, controller, planner)`` adds
     the logger.
     """
-    from drake_lipm.robot import nominal_positions
+    from drake_lipm.robot.description import nominal_positions
 
     builder = DiagramBuilder()
     plant, _, model = add_sim_plant(builder, robot, config)

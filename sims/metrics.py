@@ -16,10 +16,10 @@ from pydrake.multibody.plant import ContactResults
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import LeafSystem
 
-from drake_lipm import references as refs
-from drake_lipm.lipm import GRAVITY_MPS2
-from drake_lipm.planar import yaw_of
-from drake_lipm.robot import SIDES, RobotDescription, make_model_plant
+from drake_lipm.lipm.dynamics import GRAVITY_MPS2
+from drake_lipm.lipm.planar import yaw_of
+from drake_lipm.planners import references as refs
+from drake_lipm.robot.description import SIDES, RobotDescription, make_model_plant
 
 FOOT_PREFIX = {"left": "lf_", "right": "rf_"}
 FOOT_COLUMNS = ("x_m", "y_m", "z_m", "yaw_rad", "contact", "fn_N", "ft_N", "slip_mps", "friction_ratio")
@@ -51,7 +51,7 @@ class MetricsLogger(LeafSystem):
     """Records one row per ``period_s``: raw inputs in the loop, the columns derived when :attr:`rows` is read.
 
     Input ports: ``state`` (plant state), ``contact_results`` (abstract ContactResults), and the
-    optional ``references`` (the planner's vector, :mod:`drake_lipm.references`) and ``diagnostics``
+    optional ``references`` (the planner's vector, :mod:`drake_lipm.planners.references`) and ``diagnostics``
     (qp_status, qp_solve_us, tick_us, then anything); when those two are not connected the logger
     writes the fixed ``static_reference`` (com_ref_x, com_ref_y, zmp_ref_x, zmp_ref_y, phase index
     into PHASE_NAMES) and leaves the QP columns empty.

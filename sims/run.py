@@ -21,9 +21,9 @@ from pydrake.systems.analysis import Simulator
 
 from drake_lipm.config import RunConfig
 from drake_lipm.errors import DrakeLipmError, FrictionDemandWarning
-from drake_lipm.lipm import GRAVITY_MPS2
-from drake_lipm.planar import wrap_angle
-from drake_lipm.robot import RobotDescription, load_robot
+from drake_lipm.lipm.dynamics import GRAVITY_MPS2
+from drake_lipm.lipm.planar import wrap_angle
+from drake_lipm.robot.description import RobotDescription, load_robot
 from sims.diagram import build_simulation
 from sims.metrics import TIMESERIES_COLUMNS, MetricsLogger
 from sims.outputs import STEPS_COLUMNS, write_csv, write_json, write_plots, write_stepping_plots
@@ -54,11 +54,11 @@ def _make_controller(robot: RobotDescription, config: RunConfig):
 
     def make(builder, plant, model):
         if config.gait.exchange == "energy":
-            from drake_lipm.energy_planner import EnergyStepPlanner as Planner
+            from drake_lipm.planners.energy import EnergyStepPlanner as Planner
         elif config.planner.kind == "mpc":
-            from drake_lipm.mpc_planner import MpcPlanner as Planner
+            from drake_lipm.planners.mpc import MpcPlanner as Planner
         else:
-            from drake_lipm.planner_system import PlacementPlanner as Planner
+            from drake_lipm.planners.placement import PlacementPlanner as Planner
 
         planner = builder.AddSystem(Planner(robot, config))
         planner.set_name("planner")
@@ -86,7 +86,7 @@ def _make_controller(robot: RobotDescription, config: RunConfig):
 def _make_logger(robot: RobotDescription, config: RunConfig):
     def make(builder, plant, model, controller, planner):
         diag = controller.GetOutputPort("diagnostics").size() if controller.HasOutputPort("diagnostics") else 3
-        from drake_lipm.lateral import energy_reference
+        from drake_lipm.lipm.lateral import energy_reference
 
         zc = config.gait.com_height_m or robot.nominal_com_height_m
         width = config.gait.step_width_m or robot.nominal_step_width_m

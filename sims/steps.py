@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from drake_lipm.planar import wrap_angle
+from drake_lipm.lipm.planar import wrap_angle
 from sims.metrics import FOOT_PREFIX
 
 GAP_S = 0.03

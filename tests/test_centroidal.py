@@ -1,10 +1,10 @@
-"""The kinematic momentum map (drake_lipm.centroidal) against Drake's own momentum and finite differences."""
+"""The kinematic momentum map (drake_lipm.robot.centroidal) against Drake's own momentum and finite differences."""
 
 import numpy as np
 import pytest
 
-from drake_lipm.centroidal import MomentumMap
-from drake_lipm.robot import load_robot
+from drake_lipm.robot.centroidal import MomentumMap
+from drake_lipm.robot.description import load_robot
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +63,7 @@ def test_the_momentum_matrix_gives_drakes_angular_momentum_about_the_com(humanoi
 def test_a_planned_swing_has_the_momentum_of_its_finite_differenced_postures():
     """The pattern's roll and pitch momentum (kinematic model) = Drake's momentum of the postures it plans, moved
     by finite differences: the oracle never sees the task velocities or the momentum matrix."""
-    from drake_lipm.planner_system import PlacementPlanner
+    from drake_lipm.planners.placement import PlacementPlanner
     from sims.scenarios import load_scenario, resolve_config
 
     robot = load_robot("kajita_humanoid")

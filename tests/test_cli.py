@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from drake_lipm.robot import load_robot
+from drake_lipm.robot.description import load_robot
 from sims.metrics import TIMESERIES_COLUMNS
 from sims.outputs import STEPS_COLUMNS
 

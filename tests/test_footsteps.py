@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from drake_lipm.errors import FootstepPlanError
-from drake_lipm.footsteps import GaitParameters, plan_footsteps, steady_start_state
-from drake_lipm.lipm import lipm_transition
+from drake_lipm.lipm.dynamics import lipm_transition
+from drake_lipm.lipm.footsteps import GaitParameters, plan_footsteps, steady_start_state
 
 
 def _gait(**kw):
@@ -74,7 +74,7 @@ def test_supports_follow_the_closed_form_and_the_double_support_is_straight():
 
 
 def test_steady_state_is_a_fixed_point_and_straight_walk_has_the_periodic_one():
-    from drake_lipm.footsteps import periodic_start_state
+    from drake_lipm.lipm.footsteps import periodic_start_state
 
     rel, vel = steady_start_state(_gait())
     p_rel, p_vel = periodic_start_state(_gait(), -1.0)

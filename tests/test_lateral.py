@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from drake_lipm import lateral, lipm
+from drake_lipm.lipm import dynamics as lipm
+from drake_lipm.lipm import lateral
 
 ZC = 0.80
 TC = lipm.time_constant_s(ZC)

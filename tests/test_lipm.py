@@ -1,4 +1,4 @@
-"""Tests of drake_lipm.lipm against numerical integration and numerical search."""
+"""Tests of drake_lipm.lipm.dynamics against numerical integration and numerical search."""
 
 import math
 
@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
-from drake_lipm import lipm
+from drake_lipm.lipm import dynamics as lipm
 
 ZC = 0.542
 TC = lipm.time_constant_s(ZC)

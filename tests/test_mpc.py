@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
-from drake_lipm.footsteps import GaitParameters, closing_footstep, plan_footsteps
-from drake_lipm.mpc import LipmMpc, MpcInfeasible, MpcSettings
-from drake_lipm.mpc_walk import MpcWalk, WalkTiming, simulate_ideal_lipm
+from drake_lipm.lipm.footsteps import GaitParameters, closing_footstep, plan_footsteps
+from drake_lipm.lipm.mpc import LipmMpc, MpcInfeasible, MpcSettings
+from drake_lipm.planners.mpc_walk import MpcWalk, WalkTiming, simulate_ideal_lipm
 
 ZC = 0.542
 SOLE = (0.21, 0.10)

@@ -6,19 +6,19 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from drake_lipm.footsteps import GaitParameters, closing_footstep, plan_footsteps
-from drake_lipm.momentum import foot_momentum_gains, legs_momentum
-from drake_lipm.pattern import PHASE_DS, PatternSettings, WalkingPattern, ground_force_yaw_moment
-from drake_lipm.robot import load_robot
-from drake_lipm.swing import lift_profile, swing_trajectory
-from drake_lipm.zmp_lipm import lipm_from_zmp
+from drake_lipm.lipm.footsteps import GaitParameters, closing_footstep, plan_footsteps
+from drake_lipm.lipm.swing import lift_profile, swing_trajectory
+from drake_lipm.lipm.zmp_lipm import lipm_from_zmp
+from drake_lipm.planners.pattern import PHASE_DS, PatternSettings, WalkingPattern, ground_force_yaw_moment
+from drake_lipm.robot.description import load_robot
+from drake_lipm.robot.momentum import foot_momentum_gains, legs_momentum
 
 TC = math.sqrt(0.542 / 9.81)
 
 
 def _nominal_plant(robot):
     """(plant, model, context) of the robot's own model at its nominal posture."""
-    from drake_lipm.robot import make_model_plant, nominal_positions
+    from drake_lipm.robot.description import make_model_plant, nominal_positions
 
     plant, model = make_model_plant(robot)
     ctx = plant.CreateDefaultContext()
@@ -179,7 +179,7 @@ def test_pattern_agrees_with_drakes_zmp_planner():
 
 
 def test_counter_rotation_filter_matches_the_integration_it_stands_for():
-    from drake_lipm.pattern import counter_rotation
+    from drake_lipm.planners.pattern import counter_rotation
 
     u = np.random.default_rng(3).normal(size=3000)
     dt, decay = 0.001, 0.3
@@ -194,7 +194,7 @@ def test_counter_rotation_filter_matches_the_integration_it_stands_for():
 
 
 def test_the_base_counter_rotates_so_the_stance_foot_is_asked_for_little_yaw_torque():
-    from drake_lipm.momentum import yaw_inertia_kgm2
+    from drake_lipm.robot.momentum import yaw_inertia_kgm2
 
     robot = load_robot("kajita_humanoid")
     gait = GaitParameters(6, 0.2, 0.12, 0.0, 0.3, 0.1, 0.542)
@@ -248,7 +248,7 @@ def test_the_base_heading_turns_at_a_steady_rate_through_the_double_supports():
 def test_the_pitch_inertia_is_of_a_motion_that_holds_the_soles_and_the_com_still():
     from pydrake.multibody.tree import JacobianWrtVariable
 
-    from drake_lipm.momentum import pitch_inertia_kgm2
+    from drake_lipm.robot.momentum import pitch_inertia_kgm2
 
     robot = load_robot("kajita_humanoid")
     inertia = pitch_inertia_kgm2(robot)
@@ -284,7 +284,7 @@ def test_the_pitch_inertia_is_of_a_motion_that_holds_the_soles_and_the_com_still
 
 
 def test_a_pitching_pelvis_takes_up_its_share_of_the_legs_moment_and_the_com_plan_accelerates_less():
-    from drake_lipm.momentum import pitch_inertia_kgm2
+    from drake_lipm.robot.momentum import pitch_inertia_kgm2
 
     robot = load_robot("kajita_humanoid")
     gait = GaitParameters(6, 0.25, 0.12, 0.0, 0.3, 0.1, 0.542)
@@ -313,8 +313,8 @@ def test_a_pitching_pelvis_takes_up_its_share_of_the_legs_moment_and_the_com_pla
 
 
 def test_the_automatic_pitch_share_is_the_least_that_brings_the_friction_demand_to_its_target():
-    from drake_lipm.momentum import pitch_inertia_kgm2
-    from drake_lipm.pattern import TRUNK_PITCH_SHARE_MAX, plan_with_pitch_share
+    from drake_lipm.planners.pattern import TRUNK_PITCH_SHARE_MAX, plan_with_pitch_share
+    from drake_lipm.robot.momentum import pitch_inertia_kgm2
 
     robot = load_robot("kajita_humanoid")
     gains, inertia = foot_momentum_gains(robot), pitch_inertia_kgm2(robot)
@@ -355,7 +355,7 @@ def test_the_automatic_pitch_share_is_the_least_that_brings_the_friction_demand_
 
 
 def test_to_rest_meets_its_start_and_rests_at_zero_and_its_derivatives_agree_with_finite_differences():
-    from drake_lipm.pattern import to_rest
+    from drake_lipm.planners.pattern import to_rest
 
     t = np.arange(0.0, 0.6, 0.001)
     out = to_rest((0.1, -0.07, -3.7), t, 0.4)

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from drake_lipm import lipm, placement
+from drake_lipm.lipm import dynamics as lipm
+from drake_lipm.lipm import placement
 
 TC = lipm.time_constant_s(0.542)
 

@@ -1,12 +1,12 @@
-"""The legs' reach (drake_lipm.reach) against the plant, and the CoM plane the planner lowers for the knees."""
+"""The legs' reach (drake_lipm.robot.reach) against the plant, and the CoM plane the planner lowers for the knees."""
 
 import math
 
 import numpy as np
 import pytest
 
-from drake_lipm.reach import hip_height_margin_m, leg_geometry
-from drake_lipm.robot import load_robot, make_model_plant, nominal_positions
+from drake_lipm.robot.description import load_robot, make_model_plant, nominal_positions
+from drake_lipm.robot.reach import hip_height_margin_m, leg_geometry
 
 
 def test_the_leg_length_with_a_bent_knee_is_the_plants_hip_to_ankle_distance():
@@ -29,7 +29,7 @@ def test_the_leg_length_with_a_bent_knee_is_the_plants_hip_to_ankle_distance():
 
 
 def _planner(overrides):
-    from drake_lipm.planner_system import PlacementPlanner
+    from drake_lipm.planners.placement import PlacementPlanner
     from sims.scenarios import load_scenario, resolve_config
 
     config = resolve_config(load_scenario("forward"), "kajita_humanoid", ["gait.steps=5"] + overrides)
@@ -54,7 +54,7 @@ def test_the_planner_lowers_the_com_plane_until_no_stance_knee_must_straighten_b
     assert auto.gait.com_height_m < 0.542 - 0.02
     assert np.min(auto.knee_height_margin_m()) >= -0.001
     # the reference goes down to the plane during the initial stand, smoothly, and stays there
-    from drake_lipm import references as refs
+    from drake_lipm.planners import references as refs
 
     z = auto._table[:, refs.SLICES["com"].start + 2]
     vz = auto._table[:, refs.SLICES["com_vel"].start + 2]

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from drake_lipm.errors import RobotModelError, UnknownRobotError
-from drake_lipm.robot import list_robots, load_robot, make_model_plant, nominal_positions
+from drake_lipm.robot.description import list_robots, load_robot, make_model_plant, nominal_positions
 
 ROBOTS = ["kajita_humanoid", "meltran_v"]
 
@@ -87,7 +87,7 @@ def test_sidecar_contact_points_are_the_lowest_points_of_the_urdf_corner_spheres
     from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
     from pydrake.systems.framework import DiagramBuilder
 
-    from drake_lipm.robot import add_robot
+    from drake_lipm.robot.description import add_robot
 
     robot = load_robot(name)
     builder = DiagramBuilder()
@@ -112,7 +112,7 @@ def test_unknown_robot_is_a_specific_error():
 
 
 def _copy_models(tmp_path, monkeypatch):
-    from drake_lipm.robot import urdf_dir
+    from drake_lipm.robot.description import urdf_dir
 
     for p in urdf_dir().glob("kajita_humanoid.*"):
         shutil.copy(p, tmp_path / p.name)

@@ -12,17 +12,17 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from drake_lipm.config import RunConfig
-from drake_lipm.energy_planner import (
+from drake_lipm.errors import ConfigError
+from drake_lipm.lipm.dynamics import GRAVITY_MPS2, time_constant_s
+from drake_lipm.lipm.lateral import energy_reference, exchange_speed_mps, half_period_s
+from drake_lipm.planners.energy import (
     MIN_DOUBLE_SUPPORT_S,
     SteppingTiming,
     free_time_to_reach_s,
     predicted_double_support_s,
     stepping_timing,
 )
-from drake_lipm.errors import ConfigError
-from drake_lipm.lateral import energy_reference, exchange_speed_mps, half_period_s
-from drake_lipm.lipm import GRAVITY_MPS2, time_constant_s
-from drake_lipm.robot import load_robot
+from drake_lipm.robot.description import load_robot
 from sims.run import run_scenario
 
 ZC = 0.798

@@ -50,7 +50,7 @@ def test_forward_walk_takes_every_step_where_planned_without_slipping(tmp_path):
     ratio = np.concatenate([ts["lf_friction_ratio"], ts["rf_friction_ratio"]])
     assert np.nanmax(ratio) <= 1.0  # foot-level friction never reaches the ground's (outputs.md)
     # Meltran's lateral orbital energy columns (eq. 26 about the support foot, E_ref of eq. 27)
-    from drake_lipm.lateral import energy_reference
+    from drake_lipm.lipm.lateral import energy_reference
 
     assert np.allclose(ts["energy_ref_y"], energy_reference(0.6, 0.06, 0.542))
     single = np.isin(np.arange(len(ts["t_s"])), np.flatnonzero((ts["t_s"] > 1.0) & (ts["t_s"] < 2.4)))
@@ -145,7 +145,7 @@ def test_the_fastest_steps_on_low_friction_walk_with_a_pitching_pelvis_that_foll
     # 0.25 m in 0.3 s on mu 0.4: the plan needs 1.56 times the friction there is with the pelvis upright
     # (it falls); by default the pelvis pitches to take up half of the legs' pitch moment (the automatic
     # share's cap), which brings that to 0.93
-    from drake_lipm import references as refs
+    from drake_lipm.planners import references as refs
 
     fast = ["gait.step_length_m=0.25", "gait.single_support_s=0.3", "ground.mu=0.4", "controller.mu=0.4"]
     overrides = FAST + ["gait.steps=5"] + fast
@@ -246,8 +246,8 @@ def test_the_mpc_recovers_from_a_100_N_push_by_moving_its_footholds(tmp_path):
 
 
 def _planner(scenario, overrides):
-    from drake_lipm.planner_system import PlacementPlanner
-    from drake_lipm.robot import load_robot
+    from drake_lipm.planners.placement import PlacementPlanner
+    from drake_lipm.robot.description import load_robot
     from sims.scenarios import load_scenario, resolve_config
 
     config = resolve_config(load_scenario(scenario), "kajita_humanoid", ["gait.steps=5"] + overrides)
@@ -295,7 +295,7 @@ def test_a_run_reports_the_plans_friction_demand_and_warns_above_one(tmp_path):
 
 def test_the_knees_stay_bent_by_the_configured_margin_on_the_fastest_steps(tmp_path):
     # straight, a leg is singular: 0.25 m steps in 0.3 s straightened the knees (to 0.000 rad) with no margin
-    from drake_lipm.robot import load_robot, make_model_plant
+    from drake_lipm.robot.description import load_robot, make_model_plant
 
     plant, model = make_model_plant(load_robot("kajita_humanoid"))
     knees = [plant.GetJointByName(name, model).position_start() for name in ("l_knee", "r_knee")]

@@ -5,7 +5,7 @@ import pytest
 
 from controllers.model import RobotModel
 from controllers.wbc_qp import QpFailure, Task, build_wbc_qp, solve_wbc_qp
-from drake_lipm.robot import load_robot
+from drake_lipm.robot.description import load_robot
 
 MU = 0.5
 

@@ -1,4 +1,4 @@
-# Robot description sidecar for urdf/kajita_humanoid.urdf (read by drake_lipm.robot).
+# Robot description sidecar for urdf/kajita_humanoid.urdf (read by drake_lipm.robot.description).
 # Source: Kajita et al. 2001, "The 3D Linear Inverted Pendulum Mode", section 5 and Table 1.
 robot: kajita_humanoid
 urdf: kajita_humanoid.urdf

@@ -1,4 +1,4 @@
-# Robot description sidecar for urdf/meltran_v.urdf (read by drake_lipm.robot).
+# Robot description sidecar for urdf/meltran_v.urdf (read by drake_lipm.robot.description).
 # Source: Kajita, Matsumoto and Saigo, "Real-time 3D walking pattern generation for a biped robot
 # with telescopic legs" (Meltran V), section 2 and Table 1.
 robot: meltran_v

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from drake_lipm.lipm import lipm_transition
+from drake_lipm.lipm.dynamics import lipm_transition
 
 
 def placement_initial_position_m(

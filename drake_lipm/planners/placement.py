@@ -1,10 +1,10 @@
 """The placement planner as a LeafSystem: footsteps by Kajita's law, the LIPM pattern, touchdown from contact.
 
-Ports: input ``state`` (plant state); outputs ``references`` (:mod:`drake_lipm.references`) and
-``footsteps`` (abstract: the current list of :class:`~drake_lipm.footsteps.Footstep`). It runs at
+Ports: input ``state`` (plant state); outputs ``references`` (:mod:`drake_lipm.planners.references`) and
+``footsteps`` (abstract: the current list of :class:`~drake_lipm.lipm.footsteps.Footstep`). It runs at
 the control period and owns a model plant of its own (sole-corner heights, CoM).
 
-Per tick it reads the :class:`~drake_lipm.pattern.WalkingPattern` at the current time, then
+Per tick it reads the :class:`~drake_lipm.planners.pattern.WalkingPattern` at the current time, then
 overrides the contact schedule from the measured state:
 
 * touchdown: a swinging foot becomes a support as soon as one of its sole corners is within
@@ -29,14 +29,21 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from drake_lipm import references as refs
-from drake_lipm.centroidal import MomentumMap
 from drake_lipm.config import RunConfig, momentum_model
-from drake_lipm.footsteps import Footstep, GaitParameters, beside, closing_footstep, place_next_foot, plan_footsteps
 from drake_lipm.lifetime import weak_callback
-from drake_lipm.lipm import lipm_transition
-from drake_lipm.momentum import foot_momentum_gains, pitch_inertia_kgm2, yaw_inertia_kgm2
-from drake_lipm.pattern import (
+from drake_lipm.lipm.dynamics import lipm_transition
+from drake_lipm.lipm.footsteps import (
+    Footstep,
+    GaitParameters,
+    beside,
+    closing_footstep,
+    place_next_foot,
+    plan_footsteps,
+)
+from drake_lipm.lipm.planar import yaw_of
+from drake_lipm.lipm.swing import quintic_blend
+from drake_lipm.planners import references as refs
+from drake_lipm.planners.pattern import (
     SIDES,
     PatternSettings,
     WalkingPattern,
@@ -44,10 +51,10 @@ from drake_lipm.pattern import (
     moved_footstep,
     plan_with_pitch_share,
 )
-from drake_lipm.planar import yaw_of
-from drake_lipm.reach import hip_height_margin_m, leg_geometry
-from drake_lipm.robot import RobotDescription, make_model_plant, nominal_positions
-from drake_lipm.swing import quintic_blend
+from drake_lipm.robot.centroidal import MomentumMap
+from drake_lipm.robot.description import RobotDescription, make_model_plant, nominal_positions
+from drake_lipm.robot.momentum import foot_momentum_gains, pitch_inertia_kgm2, yaw_inertia_kgm2
+from drake_lipm.robot.reach import hip_height_margin_m, leg_geometry
 
 LATE_DESCENT_MPS = 0.02
 LATE_LIMIT_S = 0.1
@@ -165,13 +172,13 @@ class PlacementPlanner(LeafSystem):
                 build, config.controller.mu, p.friction_demand_target
             )
         """The share of the legs' pitch moment the planned pelvis pitch takes up (``planner.trunk_pitch_share``,
-        chosen by :func:`drake_lipm.pattern.plan_with_pitch_share` when that is null)."""
+        chosen by :func:`drake_lipm.planners.pattern.plan_with_pitch_share` when that is null)."""
         self.planned_max_com_acc_mps2 = max_horizontal_acc_mps2(self.pattern)
         """Largest horizontal CoM acceleration of the initial plan: the total horizontal contact force it
         needs is the mass times this (Newton), so beyond mu g the plan asks for more than friction gives."""
 
     def knee_height_margin_m(self, geometry=None) -> np.ndarray:
-        """(n,) :func:`drake_lipm.reach.hip_height_margin_m` of the current plan at ``controller.knee_min_rad``."""
+        """(n,) :func:`drake_lipm.robot.reach.hip_height_margin_m` of the plan at ``controller.knee_min_rad``."""
         geometry = geometry if geometry is not None else leg_geometry(self._robot)
         bend = self._config.controller.knee_min_rad
         return hip_height_margin_m(self.pattern, geometry, self.gait.com_height_m, bend)

@@ -23,9 +23,9 @@ import time
 
 import numpy as np
 
-from drake_lipm.lipm import GRAVITY_MPS2
-from drake_lipm.mpc import LipmMpc, MpcFoot, SupportSample, step_state
-from drake_lipm.zmp_lipm import lipm_from_zmp
+from drake_lipm.lipm.dynamics import GRAVITY_MPS2
+from drake_lipm.lipm.mpc import LipmMpc, MpcFoot, SupportSample, step_state
+from drake_lipm.lipm.zmp_lipm import lipm_from_zmp
 
 NOMINAL_DT_S = 0.01
 SUPPORT_DT_S = 0.001
@@ -175,7 +175,7 @@ class MpcWalk:
     def plan(self, t: float, state: np.ndarray, zmp_offset=None):
         """Solve the MPC at time t from the CoM ``state`` (3, 2); store and return (solution, feet, first).
 
-        ``zmp_offset`` (N, 2): see :meth:`drake_lipm.mpc.LipmMpc.build`.
+        ``zmp_offset`` (N, 2): see :meth:`drake_lipm.lipm.mpc.LipmMpc.build`.
         """
         start = time.perf_counter()
         feet, support, velocity, first = self.horizon(t)

@@ -9,11 +9,11 @@ ZMP reference (the *multibody* ZMP the controller should see): the stance-sole c
 support, a straight line between the two sole centres in double support, the initial CoM while
 standing. Kajita's double support crosses at constant CoM velocity instead, which makes the ZMP
 jump between the CoM and the sole centre at every exchange; we keep the ZMP (and the contact
-forces) continuous and keep his footholds (eqs. 42-43, from :mod:`drake_lipm.footsteps`).
+forces) continuous and keep his footholds (eqs. 42-43, from :mod:`drake_lipm.lipm.footsteps`).
 
-CoM reference: the exact bounded LIPM solution for that ZMP (:func:`drake_lipm.zmp_lipm.lipm_from_zmp`);
+CoM reference: the exact bounded LIPM solution for that ZMP (:func:`drake_lipm.lipm.zmp_lipm.lipm_from_zmp`);
 in single support it is eq. 41, the zero-input pendulum about the sole. The LIPM's ZMP is shifted
-by the legs' predicted angular-momentum rate (:mod:`drake_lipm.momentum`) so that the multibody ZMP,
+by the legs' predicted angular-momentum rate (:mod:`drake_lipm.robot.momentum`) so that the multibody ZMP,
 not the point-mass one, lands on the reference: the CoM plan absorbs the swing leg's moment
 ahead of time (the role of Kajita 2003's second preview stage). Both the reference ZMP and the
 shifted one are kept so tests can check each.
@@ -29,12 +29,12 @@ import dataclasses
 import numpy as np
 
 from drake_lipm.errors import FootstepPlanError
-from drake_lipm.footsteps import Footstep, GaitParameters
-from drake_lipm.lipm import GRAVITY_MPS2
-from drake_lipm.momentum import legs_momentum, zmp_shift_m
-from drake_lipm.planar import rotation, wrap_angle
-from drake_lipm.swing import swing_trajectory
-from drake_lipm.zmp_lipm import dcm_start_offset, lipm_from_zmp
+from drake_lipm.lipm.dynamics import GRAVITY_MPS2
+from drake_lipm.lipm.footsteps import Footstep, GaitParameters
+from drake_lipm.lipm.planar import rotation, wrap_angle
+from drake_lipm.lipm.swing import swing_trajectory
+from drake_lipm.lipm.zmp_lipm import dcm_start_offset, lipm_from_zmp
+from drake_lipm.robot.momentum import legs_momentum, zmp_shift_m
 
 SIDES = ("left", "right")
 TRUNK_PITCH_SHARE_MAX = 0.6
@@ -50,7 +50,7 @@ pitch momentum 0.45 kg m^2/s (7 %) off the momentum of its own CoM motion."""
 MOMENTUM_GRID_S = 0.02
 """Spacing of the solved postures of the momentum map (a cubic spline between them)."""
 MAP_COLUMNS = [2, 5, 6, 7, 8, 11, 12, 13, 14, 15, 16]
-"""Task velocities a plan makes nonzero (drake_lipm.centroidal.TASK_SIZE): the pelvis's and the soles' yaw
+"""Task velocities a plan makes nonzero (drake_lipm.robot.centroidal.TASK_SIZE): the pelvis's and the soles' yaw
 rates, the soles' velocities, the CoM's horizontal velocity."""
 REPLAN_POSTURE_PERIODS = 1.25
 """A replan solves the postures again over this many step periods ahead; beyond, the map is kept (the
@@ -112,8 +112,8 @@ class WalkingPattern:
         self.mass_kg = mass_kg
         self.gains = momentum_gains if settings.compensate_momentum else None
         self.momentum_map = momentum_map if settings.compensate_momentum else None
-        """A :class:`drake_lipm.centroidal.MomentumMap`: the legs' momentum from the solved postures along the
-        plan instead of the nominal-posture gains (which then only give the CoM's drag in drake_lipm.reach)."""
+        """A :class:`drake_lipm.robot.centroidal.MomentumMap`: the legs' momentum from the solved postures along the
+        plan instead of the nominal-posture gains (which then only give the CoM's drag in drake_lipm.robot.reach)."""
         self.compensates = self.gains is not None
         if self.momentum_map is not None and self.gains is None:
             raise ValueError("a momentum map needs the nominal momentum gains too (the yaw row)")
@@ -277,7 +277,7 @@ class WalkingPattern:
         return k + int(round(REPLAN_POSTURE_PERIODS * self.period_s / self.settings.dt_s))
 
     def _mapped_momentum(self, com_xy, vel3, k_from: int, postures_until: int | None) -> np.ndarray:
-        """(n, 2) the legs' roll and pitch momentum from sample k_from on by :mod:`drake_lipm.centroidal`.
+        """(n, 2) the legs' roll and pitch momentum from sample k_from on by :mod:`drake_lipm.robot.centroidal`.
 
         The postures put the pelvis on the heading turned by the planned counter-yaw (from the previous
         pass) and upright; the counter-yaw's rate enters through the solved postures too. Only the
@@ -285,7 +285,7 @@ class WalkingPattern:
         """
         from scipy.interpolate import CubicSpline
 
-        from drake_lipm.centroidal import task_velocities
+        from drake_lipm.robot.centroidal import task_velocities
 
         n_all, dt = len(self.t), self.settings.dt_s
         psi = (
@@ -338,13 +338,13 @@ class WalkingPattern:
         """Plan the pelvis pitch from sample k on and add its momentum to the legs' (h, hdot), returned.
 
         The CoM plan pays for the legs' pitch-momentum rate dh_p/dt (h_p = h . a, a the heading's lateral
-        axis) with a ZMP shift of dh_p/dt / (m g) (:func:`drake_lipm.momentum.zmp_shift_m`): the CoM then
+        axis) with a ZMP shift of dh_p/dt / (m g) (:func:`drake_lipm.robot.momentum.zmp_shift_m`): the CoM then
         accelerates by omega^2 times that shift, and the feet supply the force by friction. On a fast
         gait that is most of the plan's horizontal acceleration (0.25 m steps in 0.3 s: 6 of 4.9 m/s^2
         at its peak, the LIPM's own part -1.1). A pelvis pitching the other way takes up a share ``s``
         of it: theta_dd = -s (dh_p/dt) / I_p - 2 w theta_d - w^2 theta, the same filter as the base's
         counter-yaw (:func:`counter_rotation`), with I_p the robot's pitch inertia for a pitching
-        pelvis (:func:`drake_lipm.momentum.pitch_inertia_kgm2`) and a critically damped return to upright
+        pelvis (:func:`drake_lipm.robot.momentum.pitch_inertia_kgm2`) and a critically damped return to upright
         (time constant ``settings.trunk_pitch_decay_s``). The planned momentum is then
         h + I_p theta_d a, and its rate, which moves the ZMP plan, h_dot + I_p theta_dd a: the share
         leaves the CoM plan (and the friction) and goes into the pelvis, at the price of a tilt.

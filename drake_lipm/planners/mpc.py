@@ -1,12 +1,12 @@
 """The LIPM MPC as the walking-pattern generator: a LeafSystem with the placement planner's ports.
 
-:class:`MpcPlanner` keeps everything of :class:`~drake_lipm.planner_system.PlacementPlanner` that
+:class:`MpcPlanner` keeps everything of :class:`~drake_lipm.planners.placement.PlacementPlanner` that
 is not the CoM plan: the footstep sequence and timing, the swing trajectories, the legs' momentum
 model, touchdown detection from the sole corners, the lift-off from the measured foot pose and the
 closing step. What it replaces:
 
-* **CoM and ZMP references** come from the receding-horizon LIPM MPC (:mod:`drake_lipm.mpc`,
-  :mod:`drake_lipm.mpc_walk`), re-solved every sample (0.1 s, aligned with the phase boundaries) and
+* **CoM and ZMP references** come from the receding-horizon LIPM MPC (:mod:`drake_lipm.lipm.mpc`,
+  :mod:`drake_lipm.planners.mpc_walk`), re-solved every sample (0.1 s, aligned with the phase boundaries) and
   at every lift-off and touchdown. It starts from its own plan while the measured divergent component
   of motion (xi = c + c_dot / omega) stays within ``DCM_DEADBAND_M`` of the planned one, and moves its
   start toward the measured CoM state by the part of the error beyond that band (a push). Restarting
@@ -31,16 +31,16 @@ import time
 
 import numpy as np
 
-from drake_lipm import references as refs
 from drake_lipm.config import RunConfig
-from drake_lipm.lipm import GRAVITY_MPS2
-from drake_lipm.mpc import LipmMpc, MpcInfeasible, MpcSettings, step_state
-from drake_lipm.mpc_walk import MpcWalk, WalkTiming
-from drake_lipm.pattern import SIDES, moved_footstep
-from drake_lipm.planner_system import PlacementPlanner
-from drake_lipm.robot import RobotDescription
-from drake_lipm.swing import quintic_blend
-from drake_lipm.velocity_command import VelocityCommand, command_footsteps
+from drake_lipm.lipm.dynamics import GRAVITY_MPS2
+from drake_lipm.lipm.mpc import LipmMpc, MpcInfeasible, MpcSettings, step_state
+from drake_lipm.lipm.swing import quintic_blend
+from drake_lipm.planners import references as refs
+from drake_lipm.planners.mpc_walk import MpcWalk, WalkTiming
+from drake_lipm.planners.pattern import SIDES, moved_footstep
+from drake_lipm.planners.placement import PlacementPlanner
+from drake_lipm.planners.velocity_command import VelocityCommand, command_footsteps
+from drake_lipm.robot.description import RobotDescription
 
 MOVE_TOLERANCE_M = 0.002
 FREEZE_FRACTION = 0.6
@@ -52,7 +52,7 @@ class MpcPlanner(PlacementPlanner):
     """The receding-horizon LIPM MPC with footstep adaptation (see the module text)."""
 
     command = None
-    """The :class:`~drake_lipm.velocity_command.VelocityCommand` of the run (``command.enabled``), or None."""
+    """The :class:`~drake_lipm.planners.velocity_command.VelocityCommand` of the run (``command.enabled``), or None."""
 
     def __init__(self, robot: RobotDescription, config: RunConfig, initial_positions: np.ndarray | None = None):
         planner = dataclasses.replace(config.planner, replan_footsteps=False)

@@ -21,7 +21,7 @@ import numpy as np
 
 from drake_lipm.config import CommandConfig
 from drake_lipm.errors import FootstepPlanError
-from drake_lipm.footsteps import Footstep, closing_footstep
+from drake_lipm.lipm.footsteps import Footstep, closing_footstep
 
 SAMPLES_PER_S = 1000
 

@@ -37,7 +37,7 @@ REQUIRED_KEYS = (
 def urdf_dir() -> Path:
     """The folder of robot models: ``$DRAKE_LIPM_URDF_DIR`` or the repository's ``urdf/``."""
     env = os.environ.get("DRAKE_LIPM_URDF_DIR")
-    return Path(env) if env else Path(__file__).resolve().parent.parent / "urdf"
+    return Path(env) if env else Path(__file__).resolve().parents[2] / "urdf"
 
 
 def list_robots() -> list[str]:

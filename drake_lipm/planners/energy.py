@@ -6,7 +6,7 @@ relative to a foot.
 
 * **Single support** on foot S (section 4.2). Lateral: the pendulum runs free (eq. 20) except
   for the orbital-energy feedback u_r = sign(y_dot) k_E (E_ref - E) (eqs. 25-27), realized as a
-  CoP offset -u_r / (m g) from the sole centre (:mod:`drake_lipm.lateral`, which explains the sign),
+  CoP offset -u_r / (m g) from the sole centre (:mod:`drake_lipm.lipm.lateral`, which explains the sign),
   clipped to the sole less ``COP_MARGIN_M``. The lateral CoM references are the measured state
   and its LIPM acceleration about that CoP, so the controller tracks the CoP and adds no position
   feedback of its own. Sagittal (section 5): the ideal LIPM trajectory from the state at lift-off
@@ -18,11 +18,11 @@ relative to a foot.
   The foothold: beside the support foot at the step width laterally, and sagittally by the
   placement law (eqs. 32-33) for the steady walk of ``gait.step_length_m`` with the double
   support's travel d = v_f 2 beta s / v_ex (eq. 34). Touchdown is detected from the sole corners
-  as in :class:`~drake_lipm.planner_system.PlacementPlanner`.
+  as in :class:`~drake_lipm.planners.placement.PlacementPlanner`.
 * **Double support** after the touchdown: the body is driven toward the foot that just landed at
   the exchange speed v_ex (eq. 30) by a speed feedback through the ZMP (the paper's "simple
   torque control"); sagittally at constant speed. The next single support starts when the
-  orbital energy about that foot reaches E_ref (:func:`drake_lipm.lateral.exchange_due`): the
+  orbital energy about that foot reaches E_ref (:func:`drake_lipm.lipm.lateral.exchange_due`): the
   state-triggered exchange. If it has not come after ``MAX_DOUBLE_SUPPORT_FACTOR`` times the
   nominal double support, the run fails with that reason.
 * Start and end: a stand of ``planner.initial_stand_s``; the first double support launches the
@@ -40,17 +40,27 @@ import math
 
 import numpy as np
 
-from drake_lipm import references as refs
 from drake_lipm.config import RunConfig
 from drake_lipm.errors import ConfigError
-from drake_lipm.footsteps import Footstep
-from drake_lipm.lateral import cop_offset_m, energy_feedback_input, energy_reference, exchange_due, exchange_speed_mps
-from drake_lipm.lipm import GRAVITY_MPS2, lipm_transition, time_constant_s
-from drake_lipm.placement import meltran_double_support_travel_m, periodic_sagittal_state, placement_initial_position_m
-from drake_lipm.planar import rotation
-from drake_lipm.planner_system import EARLY_FRACTION, LATE_DESCENT_MPS, LATE_LIMIT_S, PlacementPlanner
-from drake_lipm.robot import RobotDescription
-from drake_lipm.swing import swing_trajectory
+from drake_lipm.lipm.dynamics import GRAVITY_MPS2, lipm_transition, time_constant_s
+from drake_lipm.lipm.footsteps import Footstep
+from drake_lipm.lipm.lateral import (
+    cop_offset_m,
+    energy_feedback_input,
+    energy_reference,
+    exchange_due,
+    exchange_speed_mps,
+)
+from drake_lipm.lipm.placement import (
+    meltran_double_support_travel_m,
+    periodic_sagittal_state,
+    placement_initial_position_m,
+)
+from drake_lipm.lipm.planar import rotation
+from drake_lipm.lipm.swing import swing_trajectory
+from drake_lipm.planners import references as refs
+from drake_lipm.planners.placement import EARLY_FRACTION, LATE_DESCENT_MPS, LATE_LIMIT_S, PlacementPlanner
+from drake_lipm.robot.description import RobotDescription
 
 COP_MARGIN_M = 0.01
 """The commanded CoP stays this far inside the sole's edges."""

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_lipm.planar import wrap_angle
+from drake_lipm.lipm.planar import wrap_angle
 
 
 def quintic_blend(u):

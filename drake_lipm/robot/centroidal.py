@@ -1,6 +1,6 @@
 """The legs' centroidal angular momentum along a planned motion, from the robot's full kinematics.
 
-:func:`drake_lipm.momentum.foot_momentum_gains` linearizes the momentum at the nominal posture. On
+:func:`drake_lipm.robot.momentum.foot_momentum_gains` linearizes the momentum at the nominal posture. On
 the humanoid that is 30 % off in the middle of a swing (the swing knee bends to lift the foot, the
 stance leg leans, the CoM plane is lowered): measured on Kajita's circle, the pitch momentum
 peaked at 3.7 kg m^2/s against the nominal model's 4.9, and the multibody ZMP strayed 3-5 cm from
@@ -17,12 +17,12 @@ angular velocity, both soles' spatial velocities, CoM velocity) is square, and
 is the exact angular momentum about the CoM (H: the rows of the mass matrix that give the
 floating base's angular momentum, shifted from the base origin to the CoM). :class:`MomentumMap`
 returns the 3 x 18 matrix A = H J^-1 on a time grid; the pattern interpolates it and multiplies the
-planned velocities (:meth:`drake_lipm.pattern.WalkingPattern._momentum`).
+planned velocities (:meth:`drake_lipm.planners.pattern.WalkingPattern._momentum`).
 
 The pattern uses the roll and pitch rows (they move the ZMP), with the world-frame velocities of
 the plan (:func:`task_velocities`: the pelvis turning with the heading and its counter-yaw, the
 soles, the CoM). The yaw row stays the nominal model's, with which the counter-yaw and its
-locked yaw inertia I_z were measured (drake_lipm.pattern.WalkingPattern._momentum).
+locked yaw inertia I_z were measured (drake_lipm.planners.pattern.WalkingPattern._momentum).
 """
 
 from __future__ import annotations
@@ -30,8 +30,8 @@ from __future__ import annotations
 import numpy as np
 
 from drake_lipm.errors import RobotModelError
-from drake_lipm.momentum import nominal_model
-from drake_lipm.robot import RobotDescription
+from drake_lipm.robot.description import RobotDescription
+from drake_lipm.robot.momentum import nominal_model
 
 NEWTON_ITERATIONS = 6
 NEWTON_TOLERANCE_M = 1e-5
@@ -129,7 +129,7 @@ class MomentumMap:
         legs' reach, or one that leaves a knee (sidecar ``knee_joints``) bent less than
         ``KNEE_LEAST_RAD``, is solved with the CoM lowered in steps of ``LOWER_STEP_M`` instead and
         counted in :attr:`lowered`: near a straight knee the joint rates, and so the momentum, blow up,
-        and the planner lowers such a plan's CoM plane anyway (drake_lipm.reach).
+        and the planner lowers such a plan's CoM plane anyway (drake_lipm.robot.reach).
         """
         q = np.array(q_guess, dtype=float)
         q[:4] = _quaternion_wxyz(_rot_z(base_yaw))

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from drake_lipm.lipm import GRAVITY_MPS2, orbital_energy
+from drake_lipm.lipm.dynamics import GRAVITY_MPS2, orbital_energy
 
 
 def _check_alpha(alpha: float) -> None:

@@ -15,13 +15,13 @@ import math
 import numpy as np
 
 from drake_lipm.errors import FootstepPlanError
-from drake_lipm.lipm import lipm_transition, time_constant_s
-from drake_lipm.placement import (
+from drake_lipm.lipm.dynamics import lipm_transition, time_constant_s
+from drake_lipm.lipm.placement import (
     periodic_lateral_amplitude_m,
     periodic_sagittal_state,
     placement_initial_position_m,
 )
-from drake_lipm.planar import rotation
+from drake_lipm.lipm.planar import rotation
 
 
 @dataclasses.dataclass(frozen=True)

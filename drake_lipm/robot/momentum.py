@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_lipm.lipm import GRAVITY_MPS2
-from drake_lipm.robot import RobotDescription, make_model_plant, nominal_positions
+from drake_lipm.lipm.dynamics import GRAVITY_MPS2
+from drake_lipm.robot.description import RobotDescription, make_model_plant, nominal_positions
 
 
 def nominal_model(robot: RobotDescription):

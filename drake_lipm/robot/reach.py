@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from drake_lipm.robot import RobotDescription
+from drake_lipm.robot.description import RobotDescription
 
 SIDES = ("left", "right")
 
@@ -47,7 +47,7 @@ class LegGeometry:
     sole_from_com_m: dict
     """side -> (3,) sole frame's origin minus the whole CoM, base frame."""
     com_gains: dict
-    """side -> (3, 3) G of :func:`drake_lipm.momentum.foot_momentum_gains`: the CoM's displacement relative to the
+    """side -> (3, 3) G of :func:`drake_lipm.robot.momentum.foot_momentum_gains`: the CoM's displacement relative to the
     base per displacement of that sole relative to the base (base frame). A foot a step ahead drags the CoM
     ahead of the hips (by 4 cm for a 0.25 m step on the humanoid)."""
 
@@ -60,9 +60,9 @@ class LegGeometry:
 def leg_geometry(robot: RobotDescription, momentum_gains: dict | None = None) -> LegGeometry | None:
     """The legs' reach from the robot's plant; None for a robot without ``knee_joints``.
 
-    ``momentum_gains``: :func:`drake_lipm.momentum.foot_momentum_gains` of the robot when the caller has them.
+    ``momentum_gains``: :func:`drake_lipm.robot.momentum.foot_momentum_gains` of the robot when the caller has them.
     """
-    from drake_lipm.momentum import foot_momentum_gains, nominal_model
+    from drake_lipm.robot.momentum import foot_momentum_gains, nominal_model
 
     if not robot.knee_joints:
         return None

@@ -36,9 +36,9 @@ import math
 import numpy as np
 
 from drake_lipm.errors import DrakeLipmError
-from drake_lipm.lipm import GRAVITY_MPS2
-from drake_lipm.osqp_workspace import OsqpWorkspace
-from drake_lipm.planar import rotation
+from drake_lipm.lipm.dynamics import GRAVITY_MPS2
+from drake_lipm.lipm.planar import rotation
+from drake_lipm.qp.osqp_workspace import OsqpWorkspace
 
 NO_BOUND = 1e30
 LIFTED_FOOT_SLOTS = 4
@@ -217,7 +217,7 @@ class LipmMpc:
 
         ``support`` is a list of :class:`SupportSample` or a tuple of arrays (a, b, s). ``zmp_offset``
         (N, 2) is added to the pendulum's ZMP before it meets the support region and the centring cost:
-        the shift the legs' planned angular momentum gives the multibody ZMP (drake_lipm.momentum), so
+        the shift the legs' planned angular momentum gives the multibody ZMP (drake_lipm.robot.momentum), so
         that the ZMP the robot produces, not the pendulum's, is kept in the soles.
 
         The ZMP rows are two-sided: each pair of opposite normals n, -n of a sole is one row
@@ -405,7 +405,7 @@ class LipmMpc:
         """U for ``qp``; raise :class:`MpcInfeasible` when the solver finds none or breaks a constraint.
 
         ``osqp`` expects the lifted form (``build(..., lifted=True)``) and keeps one persistent,
-        warm-started workspace (:class:`drake_lipm.osqp_workspace.OsqpWorkspace`); ``daqp`` and
+        warm-started workspace (:class:`drake_lipm.qp.osqp_workspace.OsqpWorkspace`); ``daqp`` and
         ``quadprog`` solve either form densely.
         daqp starts cold: warm-starting it from the previous plan shifted by one sample (its
         ``primal_start``) made the median solve slower on this machine, 48 against 35 us.
