@@ -40,6 +40,8 @@ class JointPdController(LeafSystem):
         self._v_index = model.nq + model.actuated_rows
         self._q_target = model.q_nominal[self._q_index]
         self._kp, self._kd = kp, kd
+        self.failed_reason = ""
+        """Always empty: joint PD cannot fail."""
         self._limits = model.tau_limit
         self._state = self.DeclareVectorInputPort("state", model.nq + model.nv)
         self._tau_state = self.DeclareDiscreteState(len(model.actuated_rows))
@@ -49,6 +51,10 @@ class JointPdController(LeafSystem):
     def get_state_input_port(self):
         """The plant state input."""
         return self._state
+
+    def report(self) -> dict:
+        """Nothing to add to ``summary.json``."""
+        return {}
 
     def get_torque_output_port(self):
         """The actuation output, in the plant's actuator order."""

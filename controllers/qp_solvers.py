@@ -85,6 +85,8 @@ class OsqpSolver:
     """A persistent, warm-started OSQP workspace per problem (one per contact configuration), dense pattern."""
 
     name = "osqp"
+    joint_limit_relaxations = 0
+    """Always 0: this backend solves every row."""
 
     def __init__(self, eps: float = 1e-7, max_iter: int = 20000):
         self._settings = {"eps_abs": eps, "eps_rel": eps, "max_iter": max_iter}
@@ -115,6 +117,9 @@ class OsqpSolver:
 
 class QpsolversSolver:
     """Any dense backend of qpsolvers (a wrapper's copies per call; for comparison)."""
+
+    joint_limit_relaxations = 0
+    """Always 0: this backend solves every row."""
 
     def __init__(self, name: str):
         self.name = name

@@ -40,6 +40,7 @@ from drake_lipm.config import ControllerConfig
 from drake_lipm.errors import ConfigError
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
 from drake_lipm.planners import references as refs
+from drake_lipm.planners.references import INDEX as R
 from drake_lipm.robot.description import RobotDescription
 
 SIDES = ("left", "right")
@@ -51,6 +52,20 @@ JOINT_LIMIT_S = 0.05
 JOINT_LIMIT_ACC = 100.0  # rad/s^2: a joint already past its limit is pulled back at most this hard
 # rows of the stacked task matrix: CoM 3, ZMP 2, momentum 3, pelvis 3, then 6 per swing sole, then posture
 ROW_COM, ROW_ZMP, ROW_MOMENTUM, ROW_BASE, ROW_SWING = 0, 3, 5, 8, 11
+FOOT_REFERENCES = (
+    "yaw",
+    "yaw_rate",
+    "yaw_acc",
+    "pos_x",
+    "pos_y",
+    "pos_z",
+    "vel_x",
+    "vel_y",
+    "vel_z",
+    "acc_x",
+    "acc_y",
+    "acc_z",
+)
 
 
 def yaw_orientation_error(yaw: float, rot) -> tuple:
@@ -177,8 +192,9 @@ class WholeBodyController(LeafSystem):
         self._solver = make_solver(config.solver)
         tasks = ("com", "zmp", "momentum", "base", "base_tilt", "swing", "posture")
         self._sqrt_w = {name: math.sqrt(getattr(config, f"weight_{name}")) for name in tasks}
-        self._ri = {name: sl.start for name, sl in refs.SLICES.items()}  # references: name -> first index
-        self._i_stance = (self._ri["left_stance"], self._ri["right_stance"])
+        self._i_stance = (R.left_stance, R.right_stance)
+        # each side's references: yaw, yaw rate, yaw acceleration, then position, velocity, acceleration (x, y, z)
+        self._foot_index = {side: tuple(getattr(R, f"{side}_{name}") for name in FOOT_REFERENCES) for side in SIDES}
         self._k_zmp = self._sqrt_w["zmp"] / (m.mass_kg * GRAVITY_MPS2)
         self._k_momentum = self._sqrt_w["momentum"] / (m.mass_kg * GRAVITY_MPS2)
         self._configurations = {
@@ -220,7 +236,11 @@ class WholeBodyController(LeafSystem):
     @property
     def joint_limit_relaxations(self) -> int:
         """Ticks solved without the joint-limit rows because with them the QP was infeasible."""
-        return getattr(self._solver, "joint_limit_relaxations", 0)
+        return self._solver.joint_limit_relaxations
+
+    def report(self) -> dict:
+        """What the controller adds to ``summary.json``."""
+        return {"joint_limit_relaxations": self.joint_limit_relaxations}
 
     @property
     def model(self) -> RobotModel:
@@ -265,7 +285,7 @@ class WholeBodyController(LeafSystem):
 
         The returned forces array is the configuration's buffer, rewritten by the next tick.
         """
-        m, cfg, w, ri = self._model, self._config, self._sqrt_w, self._ri
+        m, cfg, w = self._model, self._config, self._sqrt_w
         m.set_state(x)
         mass_matrix, bias, cv = m.dynamics()
         nv, nc = m.nv, self._n_corner
@@ -284,48 +304,45 @@ class WholeBodyController(LeafSystem):
         np.matmul(conf.stance_jacobian, v, out=conf.stance_velocity)
         com, (bx, by, bz), (vx, vy, vz), (lx, ly, lz) = m.com_terms(mass_matrix, cv)
         # CoM: LIPM acceleration + PD; height held (J_com = M[3:6] / m)
-        i = ri["com"]
         cx, cy, cz = com.tolist()
         kp, kd = cfg.com_kp, cfg.com_kd
-        fx = kp * (rl[i] - cx) + kd * (rl[i + 3] - vx)
-        fy = kp * (rl[i + 1] - cy) + kd * (rl[i + 4] - vy)
-        fz = kp * (rl[i + 2] - cz) + kd * (rl[i + 5] - vz)
+        fx = kp * (rl[R.com_x] - cx) + kd * (rl[R.com_vel_x] - vx)
+        fy = kp * (rl[R.com_y] - cy) + kd * (rl[R.com_vel_y] - vy)
+        fz = kp * (rl[R.com_z] - cz) + kd * (rl[R.com_vel_z] - vz)
         wc = w["com"]
         np.multiply(mass_matrix[3:6], wc / m.mass_kg, out=ta[ROW_COM : ROW_COM + 3, :nv])
         # ZMP of the corner forces: sum_i f_zi (p_i - zmp) = 0, scaled by 1 / (m g); the CoM feedback
         # shifts the ZMP the LIPM implies by -feedback z / g. Angular-momentum rate about the CoM =
         # moment of the corner forces. Both rows' force entries are one block (_Configuration.force_map).
-        h_over_g = max(rl[i + 2], 1e-3) / GRAVITY_MPS2
-        j = ri["zmp"]
-        zx, zy = rl[j] - fx * h_over_g, rl[j + 1] - fy * h_over_g
+        h_over_g = max(rl[R.com_z], 1e-3) / GRAVITY_MPS2
+        zx, zy = rl[R.zmp_x] - fx * h_over_g, rl[R.zmp_y] - fy * h_over_g
         kz, km = self._k_zmp, self._k_momentum
         conf.force_map[:, 3] = (-kz * zx, -kz * zy, km * cz, -km * cy, -km * cz, km * cx, km * cy, -km * cx)
         np.matmul(conf.force_map, corners, out=conf.force_block)
         conf.task_a_flat[conf.force_index] = conf.force_block.reshape(-1)
-        j, jr = ri["momentum"], ri["momentum_rate"]
         kl = cfg.momentum_kd
         # pelvis orientation (its angular Jacobian is [I 0] with zero bias)
         # (roll 0, pitch theta about the heading's lateral axis a = (-sin yaw, cos yaw, 0): the error is the
         # yaw-only one plus theta a, the target rate and acceleration theta_d a and theta_dd a)
-        jb, jt = ri["base_yaw"], ri["base_pitch"]
+        yaw = rl[R.base_yaw]
         base_pose = self._base_body.EvalPoseInWorld(m.context).GetAsMatrix34().tolist()
-        ex, ey, ez = yaw_orientation_error(rl[jb], base_pose)
+        ex, ey, ez = yaw_orientation_error(yaw, base_pose)
         wx, wy, wz = x[m.nq : m.nq + 3].tolist()
         kpb, kdb, wb, wt = cfg.base_kp, cfg.base_kd, w["base"], w["base_tilt"]
-        ax, ay = -math.sin(rl[jb]), math.cos(rl[jb])
-        pitch = kpb * rl[jt] + kdb * rl[jt + 1] + rl[jt + 2]
+        ax, ay = -math.sin(yaw), math.cos(yaw)
+        pitch = kpb * rl[R.base_pitch] + kdb * rl[R.base_pitch_rate] + rl[R.base_pitch_acc]
         tb[:ROW_SWING] = (
-            wc * (rl[i + 6] + fx - bx),
-            wc * (rl[i + 7] + fy - by),
-            wc * (rl[i + 8] + fz - bz),
+            wc * (rl[R.com_acc_x] + fx - bx),
+            wc * (rl[R.com_acc_y] + fy - by),
+            wc * (rl[R.com_acc_z] + fz - bz),
             0.0,
             0.0,
-            km * (rl[jr] + kl * (rl[j] - lx)),
-            km * (rl[jr + 1] + kl * (rl[j + 1] - ly)),
-            km * (rl[jr + 2] + kl * (rl[j + 2] - lz)),
+            km * (rl[R.momentum_rate_x] + kl * (rl[R.momentum_x] - lx)),
+            km * (rl[R.momentum_rate_y] + kl * (rl[R.momentum_y] - ly)),
+            km * (rl[R.momentum_rate_z] + kl * (rl[R.momentum_z] - lz)),
             wt * (kpb * ex - kdb * wx + pitch * ax),
             wt * (kpb * ey - kdb * wy + pitch * ay),
-            wb * (kpb * ez + kdb * (rl[jb + 1] - wz) + rl[jb + 2]),
+            wb * (kpb * ez + kdb * (rl[R.base_yaw_rate] - wz) + rl[R.base_yaw_acc]),
         )
         # swing soles: position and yaw along the planned trajectory, kept flat
         kp, kd, ws = cfg.swing_kp, cfg.swing_kd, w["swing"]
@@ -333,8 +350,8 @@ class WholeBodyController(LeafSystem):
             jac, jdot_v = m.sole_jacobian(side)
             jl = (jac @ v).tolist()
             pose = m.sole_pose(side).tolist()
-            jy, jp = ri[f"{side}_yaw"], ri[f"{side}_pos"]
-            ex, ey, ez = yaw_orientation_error(rl[jy], pose)
+            i_yaw, i_yaw_rate, i_yaw_acc, i_px, i_py, i_pz, i_vx, i_vy, i_vz, i_ax, i_ay, i_az = self._foot_index[side]
+            ex, ey, ez = yaw_orientation_error(rl[i_yaw], pose)
             px, py, pz = pose[0][3], pose[1][3], pose[2][3]
             bl = jdot_v.tolist()
             row = ROW_SWING + 6 * n_swing
@@ -342,10 +359,10 @@ class WholeBodyController(LeafSystem):
             tb[row : row + 6] = (
                 ws * (kp * ex - kd * jl[0] - bl[0]),
                 ws * (kp * ey - kd * jl[1] - bl[1]),
-                ws * (kp * ez + kd * (rl[jy + 1] - jl[2]) + rl[jy + 2] - bl[2]),
-                ws * (rl[jp + 6] + kp * (rl[jp] - px) + kd * (rl[jp + 3] - jl[3]) - bl[3]),
-                ws * (rl[jp + 7] + kp * (rl[jp + 1] - py) + kd * (rl[jp + 4] - jl[4]) - bl[4]),
-                ws * (rl[jp + 8] + kp * (rl[jp + 2] - pz) + kd * (rl[jp + 5] - jl[5]) - bl[5]),
+                ws * (kp * ez + kd * (rl[i_yaw_rate] - jl[2]) + rl[i_yaw_acc] - bl[2]),
+                ws * (rl[i_ax] + kp * (rl[i_px] - px) + kd * (rl[i_vx] - jl[3]) - bl[3]),
+                ws * (rl[i_ay] + kp * (rl[i_py] - py) + kd * (rl[i_vy] - jl[4]) - bl[4]),
+                ws * (rl[i_az] + kp * (rl[i_pz] - pz) + kd * (rl[i_vz] - jl[5]) - bl[5]),
             )
         # posture: w (kp (q_target - q) - kd q_dot) on the actuated joints
         q_act, v_act = x[self._q_act], v[self._v_act]
@@ -354,7 +371,7 @@ class WholeBodyController(LeafSystem):
         posture *= self._posture_kp
         posture -= self._posture_kd * v_act
         if len(stance) == 2:  # each foot's planned share of the load (references: left_load_share)
-            share = min(1.0, max(0.0, rl[ri["left_load_share"]]))
+            share = min(1.0, max(0.0, rl[R.left_load_share]))
             mu = (self.load_share_mu(cfg.mu, share), self.load_share_mu(cfg.mu, 1.0 - share))
             buf.set_load_caps(self._load_caps(share, m.mass_kg * GRAVITY_MPS2))
         else:

@@ -8,8 +8,9 @@ overrides one field by its dotted name (for example ``gait.step_length_m=0.15``)
 import dataclasses
 import math
 import typing
+import warnings
 
-from drake_lipm.errors import ConfigError
+from drake_lipm.errors import ConfigError, DeprecatedKeyWarning
 
 
 @dataclasses.dataclass
@@ -40,8 +41,10 @@ class GaitConfig:
     com_height_m: typing.Optional[float] = None
     """Height z_c of the LIPM constraint plane. None (the default): the robot's ``nominal_com_height_m``, lowered
     as far as the plan needs to keep every stance knee bent by ``controller.knee_min_rad`` (drake_lipm.robot.reach)."""
-    exchange: str = "timed"
-    """Support exchange: ``timed`` or ``energy`` (Meltran V's state-triggered exchange)."""
+    exchange: typing.Optional[str] = None
+    """Deprecated (one release): ``energy`` is ``planner.kind=energy``, ``timed`` (or null) the other planners.
+
+    :func:`normalize_config` turns it into ``planner.kind`` with a :class:`~drake_lipm.errors.DeprecatedKeyWarning`."""
     lateral_alpha: float = 0.6
     """Meltran V's alpha in (0, 1): the lateral velocity changes sign at y = alpha s (eqs. 23-27)."""
     lateral_beta: float = 0.1
@@ -58,7 +61,9 @@ class PlannerConfig:
     """The walking-pattern generator."""
 
     kind: str = "placement"
-    """``placement`` (the papers' foot-placement law, closed-form LIPM phases) or ``mpc``."""
+    """The planner (:mod:`drake_lipm.planners.registry`): ``placement`` (the papers' foot-placement law, closed-form
+    LIPM phases), ``mpc`` (the LIPM MPC that also moves footsteps) or ``energy`` (Meltran V's lateral energy control
+    and state-triggered exchange), or a kind registered with ``register_planner``."""
     solver: str = "daqp"
     """The MPC's QP backend: ``daqp`` or ``quadprog`` (condensed, dense) or ``osqp`` (lifted, sparse, persistent)."""
     placement_weight_position: float = 1.0
@@ -238,8 +243,7 @@ class RunConfig:
 
 
 CHOICES = {
-    "gait.exchange": ("timed", "energy"),
-    "planner.kind": ("placement", "mpc"),
+    "gait.exchange": (None, "timed", "energy"),
     "planner.solver": ("daqp", "quadprog", "osqp"),
     "planner.momentum_model": (None, "kinematic", "nominal"),
     "controller.kind": ("wbc", "pd"),
@@ -356,20 +360,28 @@ def validate_config(config: RunConfig) -> None:
     require(
         "planner.momentum_model",
         p.momentum_model != "kinematic" or p.kind == "placement",
-        "kinematic needs planner.kind=placement (with the MPC's replans it was measured worse: README)",
+        "kinematic needs planner.kind=placement (with the MPC's replans it was measured worse: docs/design.md)",
     )
-    require(
-        "gait.exchange",
-        g.exchange == "timed" or config.planner.kind == "placement",
-        "energy (Meltran V's stepping controller) needs planner.kind=placement",
+    from drake_lipm.planners.registry import planner_class
+
+    planner_class(p.kind).check_config(config)  # an unknown kind is a ConfigError naming the registered ones
+
+
+def normalize_config(config: RunConfig) -> RunConfig:
+    """The configuration with deprecated keys turned into their replacements (a warning for each).
+
+    ``gait.exchange=energy`` becomes ``planner.kind=energy``; ``gait.exchange`` is then null.
+    """
+    exchange = config.gait.exchange
+    if exchange is None:
+        return config
+    warnings.warn(
+        DeprecatedKeyWarning(
+            f"gait.exchange={exchange} is deprecated and will be removed in the next release: "
+            + ("use planner.kind=energy" if exchange == "energy" else "leave it out (the planner decides)")
+        ),
+        stacklevel=2,
     )
-    require(
-        "gait.lateral_beta",
-        g.exchange == "timed" or 1.0 - 2.0 * g.lateral_beta > g.lateral_alpha,
-        "energy exchange needs 1 - 2 beta > alpha (the swing lands after the turning point at alpha s)",
-    )
-    require(
-        "gait.exchange",
-        g.exchange == "timed" or g.turn_per_step_rad == 0.0,
-        "energy: Meltran V's stepping controller walks straight (gait.turn_per_step_rad = 0)",
-    )
+    gait = dataclasses.replace(config.gait, exchange=None)
+    planner = dataclasses.replace(config.planner, kind="energy") if exchange == "energy" else config.planner
+    return dataclasses.replace(config, gait=gait, planner=planner)

@@ -41,7 +41,15 @@ class FootstepPlanError(DrakeLipmError):
     """A footstep plan cannot be made or executed with the given parameters."""
 
 
-class FrictionDemandWarning(UserWarning):
+class DrakeLipmWarning(UserWarning):
+    """Base of drake-lipm's warnings; the CLI prints each as one line ``warning: ...``."""
+
+
+class DeprecatedKeyWarning(DrakeLipmWarning):
+    """A configuration key that still works for one release, replaced by another."""
+
+
+class FrictionDemandWarning(DrakeLipmWarning):
     """The plan asks for more horizontal force than friction gives (``summary.json`` ``plan_friction_demand`` > 1).
 
     A warning, not an error: the controller may still press harder for a moment and walk (measured up

@@ -6,7 +6,7 @@ import argparse
 import sys
 import warnings
 
-from drake_lipm.errors import DrakeLipmError, FrictionDemandWarning
+from drake_lipm.errors import DrakeLipmError, DrakeLipmWarning
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -40,7 +40,7 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 
     Warnings of other packages keep Python's own format.
     """
-    if issubclass(category, FrictionDemandWarning):
+    if issubclass(category, DrakeLipmWarning):
         print(f"warning: {message}", file=sys.stderr)
     else:
         _SHOW_WARNING(message, category, filename, lineno, file, line)

@@ -23,6 +23,7 @@ from drake_lipm.config import RunConfig
 from drake_lipm.errors import DrakeLipmError, FrictionDemandWarning
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
 from drake_lipm.lipm.planar import wrap_angle
+from drake_lipm.planners.registry import make_planner
 from drake_lipm.robot.description import RobotDescription, load_robot
 from sims.diagram import build_simulation
 from sims.metrics import TIMESERIES_COLUMNS, MetricsLogger
@@ -53,15 +54,7 @@ def _make_controller(robot: RobotDescription, config: RunConfig):
     """A builder callback adding planner and controller, wired state -> planner -> controller -> torque."""
 
     def make(builder, plant, model):
-        if config.gait.exchange == "energy":
-            from drake_lipm.planners.energy import EnergyStepPlanner as Planner
-        elif config.planner.kind == "mpc":
-            from drake_lipm.planners.mpc import MpcPlanner as Planner
-        else:
-            from drake_lipm.planners.placement import PlacementPlanner as Planner
-
-        planner = builder.AddSystem(Planner(robot, config))
-        planner.set_name("planner")
+        planner = builder.AddSystem(make_planner(robot, config))
         builder.Connect(plant.get_state_output_port(model), planner.get_state_input_port())
         if config.controller.kind == "pd":
             from controllers.pd import JointPdController
@@ -126,7 +119,7 @@ def plan_friction_demand(planner, config: RunConfig):
     placement planner's plan includes the legs' momentum compensation, which is what grows on fast
     gaits. The energy planner plans no CoM trajectory ahead: None.
     """
-    if config.gait.exchange == "energy" or not hasattr(planner, "planned_max_com_acc_mps2"):
+    if planner.planned_max_com_acc_mps2 is None:
         return None
     return planner.planned_max_com_acc_mps2 / (_friction_mu(config) * GRAVITY_MPS2)
 
@@ -148,7 +141,7 @@ def _simulate(sim, duration_s: float, config: RunConfig, quiet: bool, label: str
     t = 0.0
 
     def failed():
-        return getattr(sim.controller, "failed_reason", "") or getattr(sim.planner, "failed_reason", "")
+        return sim.controller.failed_reason or sim.planner.failed_reason
 
     while t < duration_s - 1e-12 and not sim.logger.stop_reason and not failed():
         t = min(duration_s, t + chunk)
@@ -265,7 +258,7 @@ def run_scenario(
             ),
             stacklevel=2,
         )
-    if record_controller_inputs and hasattr(sim.controller, "record_inputs"):
+    if record_controller_inputs and config.controller.kind == "wbc":
         sim.controller.record_inputs()
     try:
         wall, sim_time = _simulate(sim, duration, config, quiet, f"{scenario_name} {robot_name}")
@@ -275,7 +268,7 @@ def run_scenario(
     derive_start = time.perf_counter()
     logger.rows  # the columns are derived from the loop's raw records once, here  # noqa: B018
     derive_s = time.perf_counter() - derive_start
-    failed = getattr(sim.controller, "failed_reason", "") or getattr(sim.planner, "failed_reason", "")
+    failed = sim.controller.failed_reason or sim.planner.failed_reason
     footsteps = sim.planner.footsteps
     steps = make_step_rows(TIMESERIES_COLUMNS, logger.rows, footsteps)
     steps_planned = sim.planner.steps_planned
@@ -291,7 +284,7 @@ def run_scenario(
     summary = summarize(
         scenario_name,
         robot,
-        config,
+        sim.planner.config,
         logger.rows,
         steps,
         status,
@@ -306,22 +299,15 @@ def run_scenario(
     if demand is not None:
         summary["planned_max_com_acc_mps2"] = sim.planner.planned_max_com_acc_mps2
         summary["plan_friction_demand"] = demand
-    if hasattr(sim.planner, "trunk_pitch_share"):
-        summary["trunk_pitch_share"] = sim.planner.trunk_pitch_share
-        summary["planned_com_height_m"] = sim.planner.gait.com_height_m
-        summary["momentum_model"] = sim.planner.momentum_model
-    if hasattr(sim.controller, "joint_limit_relaxations"):
-        summary["joint_limit_relaxations"] = sim.controller.joint_limit_relaxations
-    if hasattr(sim.planner, "mpc_failures"):  # the MPC planner's own figures
-        summary["mpc_failures"] = sim.planner.mpc_failures
-        summary["mpc_update_us_median"] = sim.planner.mpc_solve_us_median
+    summary.update(sim.planner.report())
+    summary.update(sim.controller.report())
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f".{out_dir.name}.tmp-"))
     try:
         write_csv(tmp / "timeseries.csv", TIMESERIES_COLUMNS, logger.rows)
         write_csv(tmp / "steps.csv", STEPS_COLUMNS, [[r[c] for c in STEPS_COLUMNS] for r in steps])
         write_plots(tmp, list(TIMESERIES_COLUMNS), logger.rows, steps, robot)
-        if config.gait.exchange == "energy":
+        if config.planner.kind == "energy":
             write_stepping_plots(tmp, list(TIMESERIES_COLUMNS), logger.rows)
         write_json(tmp / "summary.json", summary)
         if out_dir.exists():

@@ -8,7 +8,7 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
-from drake_lipm.config import RunConfig, field_names, validate_config
+from drake_lipm.config import RunConfig, field_names, normalize_config, validate_config
 from drake_lipm.errors import ConfigError, UnknownScenarioError
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
@@ -93,6 +93,7 @@ def resolve_config(scenario: Scenario, robot_name: str, overrides: list[str]) ->
         if "str" in expected and not isinstance(value, str):
             raise ConfigError(f"invalid value {value!r} for {key}: expected a word", key=key)
         config = _apply(config, _nest(key, value), f"--set {text}")
+    config = normalize_config(config)
     validate_config(config)
     return config
 

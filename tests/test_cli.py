@@ -161,9 +161,9 @@ BAD_INPUTS = [
     (["run", "push", "--set", "push.duration_s=-0.1"], "push.duration_s"),
     (["run", "velocity", "--set", "command.speed_mps=2"], "command.speed_mps"),
     (["run", "velocity", "--set", "command.stop_s=1.5"], "command.stop_s"),
-    (["run", "stepping", "--set", "planner.kind=mpc"], "gait.exchange"),
+    (["run", "stepping", "--set", "planner.kind=mpx"], "planner.kind"),
     (["run", "stepping", "--set", "gait.lateral_beta=0.3"], "gait.lateral_beta"),
-    (["run", "stepping", "--set", "gait.turn_per_step_rad=0.1"], "gait.exchange"),
+    (["run", "stepping", "--set", "gait.turn_per_step_rad=0.1"], "gait.turn_per_step_rad"),
     (["run", "stand", "--set", "nokey"], "KEY=VALUE"),
 ]
 

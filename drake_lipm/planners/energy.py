@@ -1,4 +1,4 @@
-"""Meltran V's stepping controller as a planner LeafSystem (``gait.exchange=energy``; Kajita, Matsumoto and Saigo).
+"""Meltran V's stepping controller as a planner LeafSystem (``planner.kind=energy``; Kajita, Matsumoto and Saigo).
 
 It makes the references online, from the measured state, in the frame of the initial heading
 (x forward, y to the left); ``s`` is half the step width, ``y`` the CoM's lateral position
@@ -173,10 +173,30 @@ def predicted_double_support_s(timing: SteppingTiming, y_m: float, ydot_mps: flo
 class EnergyStepPlanner(PlacementPlanner):
     """Meltran V's stepping: energy feedback, state-triggered exchange, placement law (see the module text)."""
 
+    kind = "energy"
+
+    @classmethod
+    def check_config(cls, config: RunConfig) -> None:
+        """Meltran V's stepping needs 1 - 2 beta > alpha and a straight walk (ConfigError otherwise)."""
+        g = config.gait
+        if not 1.0 - 2.0 * g.lateral_beta > g.lateral_alpha:
+            raise ConfigError(
+                f"invalid value {g.lateral_beta!r} for gait.lateral_beta: planner.kind=energy needs 1 - 2 beta > alpha "
+                "(the swing lands after the turning point at alpha s)",
+                key="gait.lateral_beta",
+            )
+        if g.turn_per_step_rad != 0.0:
+            raise ConfigError(
+                f"invalid value {g.turn_per_step_rad!r} for gait.turn_per_step_rad: planner.kind=energy walks straight "
+                "(Meltran V's stepping controller has no direction control)",
+                key="gait.turn_per_step_rad",
+            )
+
     def __init__(self, robot: RobotDescription, config: RunConfig, initial_positions: np.ndarray | None = None):
         self.timing = stepping_timing(robot, config)
         self._steps_wanted = config.gait.steps
         super().__init__(robot, config, initial_positions)
+        self.planned_max_com_acc_mps2 = None  # the steps are made online: no CoM plan ahead
         timing = self.timing
         self._mass = self._plant.CalcTotalMass(self._ctx)
         self._zc = timing.zc_m

@@ -51,6 +51,8 @@ MAX_FAILED_SOLVES = 2
 class MpcPlanner(PlacementPlanner):
     """The receding-horizon LIPM MPC with footstep adaptation (see the module text)."""
 
+    kind = "mpc"
+
     command = None
     """The :class:`~drake_lipm.planners.velocity_command.VelocityCommand` of the run (``command.enabled``), or None."""
 
@@ -225,6 +227,10 @@ class MpcPlanner(PlacementPlanner):
         if not math.isnan(share):
             out[s["left_load_share"]] = share
         return out
+
+    def report(self) -> dict:
+        """The placement planner's figures and the MPC's own: failed solves and the update's median time."""
+        return {**super().report(), "mpc_failures": self.mpc_failures, "mpc_update_us_median": self.mpc_solve_us_median}
 
     @property
     def mpc_solve_us_median(self) -> float | None:

@@ -26,11 +26,8 @@ import dataclasses
 import math
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem
 
 from drake_lipm.config import RunConfig, momentum_model
-from drake_lipm.lifetime import weak_callback
 from drake_lipm.lipm.dynamics import lipm_transition
 from drake_lipm.lipm.footsteps import (
     Footstep,
@@ -43,6 +40,7 @@ from drake_lipm.lipm.footsteps import (
 from drake_lipm.lipm.planar import yaw_of
 from drake_lipm.lipm.swing import quintic_blend
 from drake_lipm.planners import references as refs
+from drake_lipm.planners.base import Planner
 from drake_lipm.planners.pattern import (
     SIDES,
     PatternSettings,
@@ -83,11 +81,13 @@ def gait_parameters(robot: RobotDescription, config: RunConfig) -> GaitParameter
     )
 
 
-class PlacementPlanner(LeafSystem):
+class PlacementPlanner(Planner):
     """Kajita's foot-placement law and LIPM pattern, corrected from the measured state (see the module text)."""
 
+    kind = "placement"
+
     def __init__(self, robot: RobotDescription, config: RunConfig, initial_positions: np.ndarray | None = None):
-        super().__init__()
+        super().__init__(robot, config)
         self._robot = robot
         self._config = config
         self._plant, self._model = make_model_plant(robot)
@@ -129,12 +129,9 @@ class PlacementPlanner(LeafSystem):
         self._swing_target = {}
         self.events = []
         """(t_s, kind, side, footstep index) for every lift-off and touchdown the planner saw."""
-        self._state = self.DeclareVectorInputPort("state", self._nq + self._nv)
         self._build_table()
-        self._refs = self.DeclareDiscreteState(self._reference_at(0, {}))
-        self.DeclarePeriodicDiscreteUpdateEvent(config.controller.period_s, 0.0, self._update)
-        self.DeclareStateOutputPort("references", self._refs)
-        self.DeclareAbstractOutputPort("footsteps", lambda: AbstractValue.Make([]), weak_callback(self._calc_footsteps))
+        self.declare_ports(self._nq + self._nv, self._reference_at(0, {}), config.controller.period_s, self._update)
+        self._state = self.state_input
 
     def _plan_walk(self, com0: np.ndarray) -> None:
         """Footsteps and pattern for ``self.gait`` from the measured start (with the automatic pelvis pitch)."""
@@ -194,19 +191,7 @@ class PlacementPlanner(LeafSystem):
         footsteps = closing_footstep(plan.footsteps, gait.step_width_m, period, gait.single_support_s)
         return footsteps, heading + plan.final_yaw_rad
 
-    # ---------------------------------------------------------------- accessors
-    def get_state_input_port(self):
-        """Plant state input."""
-        return self._state
-
-    def get_references_output_port(self):
-        """The references vector."""
-        return self.GetOutputPort("references")
-
-    def get_footsteps_output_port(self):
-        """The current footstep list (abstract)."""
-        return self.GetOutputPort("footsteps")
-
+    # ---------------------------------------------------------------- the run pipeline's read-outs
     @property
     def footsteps(self) -> list:
         """Footsteps as currently planned (the two initial stances first)."""
@@ -222,8 +207,13 @@ class PlacementPlanner(LeafSystem):
         """Length of the whole pattern, standing phases included."""
         return self.pattern.duration_s
 
-    def _calc_footsteps(self, context, output):
-        output.set_value(list(self.pattern.footsteps))
+    def report(self) -> dict:
+        """The plan's pelvis pitch share, LIPM plane and momentum model (docs/outputs.md)."""
+        return {
+            "trunk_pitch_share": self.trunk_pitch_share,
+            "planned_com_height_m": self.gait.com_height_m,
+            "momentum_model": self.momentum_model,
+        }
 
     # ---------------------------------------------------------------- model queries
     def _set_positions(self) -> None:

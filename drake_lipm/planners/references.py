@@ -12,6 +12,8 @@ unloading foot's normal force with it. ``command_vel`` is the CoM velocity the p
 
 from __future__ import annotations
 
+import types
+
 import numpy as np
 
 _FIELDS = [
@@ -28,6 +30,9 @@ _FIELDS = [
     ("command_vel", 2),
 ]
 _FOOT_FIELDS = [("stance", 1), ("pos", 3), ("vel", 3), ("acc", 3), ("yaw", 3)]
+_XYZ = ("x", "y", "z")
+_ANGLE = ("", "rate", "acc")
+_COMPONENTS = {"base_yaw": _ANGLE, "base_pitch": _ANGLE, "yaw": _ANGLE}
 
 
 def _layout():
@@ -45,6 +50,25 @@ def _layout():
 SLICES, SIZE = _layout()
 """Name -> slice into the references vector; ``base_yaw``, ``base_pitch`` and ``<side>_yaw`` hold (angle, rate,
 acceleration). ``base_pitch`` is the pelvis pitch about the heading's lateral axis (positive leans forward)."""
+
+
+def _scalar_names() -> list:
+    names = []
+    for field, part in SLICES.items():
+        size = part.stop - part.start
+        if size == 1:
+            names.append(field)
+            continue
+        suffixes = _COMPONENTS.get(field, _COMPONENTS.get(field.split("_", 1)[-1], _XYZ))
+        names += [field if not s else f"{field}_{s}" for s in suffixes[:size]]
+    return names
+
+
+NAMES = tuple(_scalar_names())
+"""One name per entry of the vector, in order: ``com_x``, ``com_vel_y``, ``zmp_x``, ``base_yaw``, ``base_yaw_rate``,
+``base_yaw_acc``, ``phase``, ``left_pos_z``, ``right_yaw_rate``, ..."""
+INDEX = types.SimpleNamespace(**{name: i for i, name in enumerate(NAMES)})
+"""Name -> index into the references vector (``INDEX.com_acc_x``): what a 1 kHz loop reads by name."""
 
 
 def empty() -> np.ndarray:

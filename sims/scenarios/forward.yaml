@@ -9,4 +9,5 @@ robots:
   # control, state-triggered exchange, placement law eqs. 32-34); alpha 0.59 makes the single support
   # 0.55 s (drake_lipm.planners.energy.SteppingTiming: from y = s in to alpha s and out to (1 - 2 beta) s).
   meltran_v:
-    gait: {steps: 6, step_length_m: 0.15, single_support_s: 0.55, exchange: energy, lateral_alpha: 0.59}
+    gait: {steps: 6, step_length_m: 0.15, single_support_s: 0.55, lateral_alpha: 0.59}
+    planner: {kind: energy}

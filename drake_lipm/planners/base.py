@@ -1,0 +1,106 @@
+"""The interface every planner implements: one LeafSystem shape, picked by ``planner.kind``.
+
+A planner reads the plant state and writes the references the controller tracks. Ports, by name:
+
+* input ``state``: the plant's state [q; v] (``nq + nv``);
+* output ``references``: the vector laid out in :mod:`drake_lipm.planners.references`, held in the
+  planner's discrete state and updated every ``controller.period_s``;
+* output ``footsteps``: the current list of :class:`~drake_lipm.lipm.footsteps.Footstep` (abstract).
+
+What the run pipeline reads of a planner, besides the ports, is declared here and nothing else:
+``duration_s``, ``steps_planned``, ``footsteps``, ``planned_final_yaw_rad``, ``failed_reason``,
+``planned_max_com_acc_mps2`` (None when the planner plans no CoM trajectory ahead), ``config`` (the
+configuration the planner actually uses, which the summary reports) and :meth:`Planner.report`
+(what it adds to ``summary.json``). A new planner is one module with a subclass of :class:`Planner`
+plus one line in :mod:`drake_lipm.planners.registry` (or a call of
+:func:`~drake_lipm.planners.registry.register_planner`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from drake_lipm.config import RunConfig
+from drake_lipm.lifetime import weak_callback
+from drake_lipm.robot.description import RobotDescription
+
+
+class Planner(LeafSystem):
+    """Base of every planner: the named ports, their accessors and the run pipeline's read-outs.
+
+    Args:
+        robot: The robot description.
+        config: The run's configuration; a planner that changes a value for itself (the MPC turns the
+            eq. 42 correction off) stores the changed copy in :attr:`config`.
+    """
+
+    kind = ""
+    """The ``planner.kind`` this class is registered under."""
+
+    def __init__(self, robot: RobotDescription, config: RunConfig):
+        super().__init__()
+        self.robot = robot
+        self.config = config
+        """The configuration this planner uses (reported in ``summary.json``)."""
+        self.failed_reason = ""
+        """Set when the planner cannot go on (the run then ends ``failed`` with this reason)."""
+        self.planned_max_com_acc_mps2: float | None = None
+        """Largest horizontal CoM acceleration of the plan, m/s^2 (None: no CoM plan ahead)."""
+        self.planned_final_yaw_rad = 0.0
+        """Heading the walk should end on, rad (the summary's heading error is measured against it)."""
+
+    @classmethod
+    def check_config(cls, config: RunConfig) -> None:
+        """Raise :class:`~drake_lipm.errors.ConfigError` for a value this planner cannot work with."""
+
+    def declare_ports(self, n_state: int, initial_references: np.ndarray, period_s: float, update) -> None:
+        """Declare the ``state`` input, the ``references`` and ``footsteps`` outputs and the periodic update.
+
+        Args:
+            n_state: Size of the plant state [q; v].
+            initial_references: The references before the first update.
+            period_s: Update period in [s].
+            update: ``update(context, discrete_state)`` writing the new references into discrete state 0.
+        """
+        self.state_input = self.DeclareVectorInputPort("state", n_state)
+        """The ``state`` input port (kept for the 1 kHz update: no lookup by name)."""
+        self._references_state = self.DeclareDiscreteState(np.asarray(initial_references, dtype=float))
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, update)
+        self.DeclareStateOutputPort("references", self._references_state)
+        self.DeclareAbstractOutputPort("footsteps", lambda: AbstractValue.Make([]), weak_callback(self._calc_footsteps))
+
+    def _calc_footsteps(self, context, output):
+        output.set_value(list(self.footsteps))
+
+    def get_state_input_port(self):
+        """The plant state input ``state``."""
+        return self.state_input
+
+    def get_references_output_port(self):
+        """The references output (:mod:`drake_lipm.planners.references`)."""
+        return self.GetOutputPort("references")
+
+    def get_footsteps_output_port(self):
+        """The current footstep list (abstract)."""
+        return self.GetOutputPort("footsteps")
+
+    @property
+    def footsteps(self) -> list:
+        """Footsteps as currently planned (the two initial stances first)."""
+        raise NotImplementedError
+
+    @property
+    def steps_planned(self) -> int:
+        """Steps the robot is to take."""
+        raise NotImplementedError
+
+    @property
+    def duration_s(self) -> float:
+        """Length of the run the plan needs, standing phases included, s."""
+        raise NotImplementedError
+
+    def report(self) -> dict:
+        """What this planner adds to ``summary.json`` (keys of docs/outputs.md)."""
+        return {}

@@ -1,0 +1,132 @@
+"""The planner interface and registry: kinds, a user's planner run through the CLI, the deprecated key."""
+
+import json
+import warnings
+
+import numpy as np
+import pytest
+
+from drake_lipm.config import RunConfig, normalize_config, validate_config
+from drake_lipm.errors import ConfigError, DeprecatedKeyWarning
+from drake_lipm.lipm.footsteps import Footstep
+from drake_lipm.planners import references
+from drake_lipm.planners.base import Planner
+from drake_lipm.planners.registry import planner_class, planner_kinds, register_planner, unregister_planner
+from drake_lipm.robot.description import make_model_plant, nominal_positions
+
+
+class StandStill(Planner):
+    """A tiny planner: both feet down, the CoM held where the nominal posture puts it."""
+
+    kind = "stand_still"
+
+    def __init__(self, robot, config):
+        super().__init__(robot, config)
+        plant, model = make_model_plant(robot)
+        context = plant.CreateDefaultContext()
+        plant.SetPositions(context, nominal_positions(plant, model, robot))
+        r, s = references.empty(), references.SLICES
+        com = plant.CalcCenterOfMassPositionInWorld(context)
+        r[s["com"]] = com
+        r[s["zmp"]] = com[:2]
+        self._footsteps = []
+        for i, (side, foot) in enumerate(robot.feet.items()):
+            p = plant.GetFrameByName(foot.sole_frame, model).CalcPoseInWorld(context).translation()
+            r[s[f"{side}_stance"]] = 1.0
+            r[s[f"{side}_pos"]] = p
+            self._footsteps.append(Footstep(i, side, float(p[0]), float(p[1]), 0.0, None, None))
+        r[s["left_load_share"]] = 0.5
+        self.declare_ports(plant.num_positions() + plant.num_velocities(), r, config.controller.period_s, self._hold)
+
+    def _hold(self, context, discrete_state):
+        """The references never change."""
+
+    @property
+    def footsteps(self):
+        return self._footsteps
+
+    @property
+    def steps_planned(self):
+        return 0
+
+    @property
+    def duration_s(self):
+        return 1.0
+
+    def report(self):
+        return {"stand_still_planner": True}
+
+
+@pytest.fixture
+def stand_still_kind():
+    register_planner("stand_still", StandStill)
+    yield "stand_still"
+    unregister_planner("stand_still")
+
+
+def test_the_three_planners_are_registered_under_their_kinds():
+    assert planner_kinds()[:3] == ("placement", "mpc", "energy")
+    for kind in planner_kinds():
+        assert planner_class(kind).kind == kind
+
+
+def test_an_unknown_planner_kind_is_a_config_error_naming_the_known_ones():
+    config = RunConfig()
+    config.planner.kind = "mpx"
+    with pytest.raises(ConfigError, match="placement, mpc, energy") as err:
+        validate_config(config)
+    assert err.value.key == "planner.kind"
+
+
+def test_a_registered_planner_runs_through_the_cli_and_the_robot_stands_on_its_references(
+    stand_still_kind, tmp_path, capsys
+):
+    from sims.cli import main
+
+    out = tmp_path / "run"
+    args = ["run", "stand", "--set", f"planner.kind={stand_still_kind}", "--set", "controller.kind=wbc"]
+    assert main([*args, "--out", str(out), "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "ok"
+    assert summary["config"]["planner"]["kind"] == "stand_still"
+    assert summary["stand_still_planner"] is True  # the planner's report() reached the summary
+    assert summary["qp_failures"] == 0
+    assert summary["max_slip_m"] < 1e-4  # the whole-body QP held both feet on this planner's references
+    assert np.hypot(*np.subtract(summary["final_com_xy_m"], summary["start_com_xy_m"])) < 0.005
+
+
+def test_the_deprecated_exchange_key_becomes_the_energy_planner_with_a_warning():
+    config = RunConfig()
+    config.gait.exchange = "energy"
+    with pytest.warns(DeprecatedKeyWarning, match="planner.kind=energy"):
+        normalized = normalize_config(config)
+    assert normalized.planner.kind == "energy"
+    assert normalized.gait.exchange is None
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert normalize_config(RunConfig()) == RunConfig()  # nothing to do, nothing said
+
+
+def test_the_cli_prints_the_deprecation_as_one_line_and_runs_the_energy_planner(tmp_path):
+    from test_cli import cli
+
+    res = cli(
+        "run",
+        "stepping",
+        "--robot",
+        "meltran_v",
+        "--set",
+        "gait.exchange=energy",
+        "--set",
+        "gait.steps=0",
+        "--set",
+        "sim.duration_s=0.2",
+        "--quiet",
+        "--out",
+        str(tmp_path / "run"),
+    )
+    assert res.returncode == 0, res.stderr
+    warning_lines = [line for line in res.stderr.splitlines() if "deprecated" in line]
+    assert warning_lines == [warning_lines[0]] and warning_lines[0].startswith("warning: gait.exchange=energy")
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["config"]["planner"]["kind"] == "energy"
