@@ -242,6 +242,9 @@ class RunConfig:
     command: CommandConfig = dataclasses.field(default_factory=CommandConfig)
 
 
+MAX_STEPS = 2000
+"""The most steps one run plans (about 1000 s of walking at Kajita's 0.5 s per step)."""
+
 CHOICES = {
     "gait.exchange": (None, "timed", "energy"),
     "planner.solver": ("daqp", "quadprog", "osqp"),
@@ -301,7 +304,7 @@ def validate_config(config: RunConfig) -> None:
         named = ", ".join(str(a) for a in allowed if a is not None) + (", or null" if None in allowed else "")
         require(key, get_value(config, key) in allowed, "must be one of " + named)
     g, p, c, s, u = config.gait, config.planner, config.controller, config.sim, config.push
-    require("gait.steps", g.steps >= 0, "must be >= 0")
+    require("gait.steps", 0 <= g.steps <= MAX_STEPS, f"must be in [0, {MAX_STEPS}]")
     require("gait.step_length_m", abs(g.step_length_m) <= 1.0, "must be within [-1, 1] m")
     require("gait.step_width_m", g.step_width_m is None or 0.0 < g.step_width_m <= 1.0, "must be in (0, 1] m")
     require("gait.turn_per_step_rad", abs(g.turn_per_step_rad) <= math.pi / 2, "must be within [-pi/2, pi/2]")

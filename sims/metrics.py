@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 import math
 
+import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults
 from pydrake.multibody.tree import BodyIndex
@@ -150,6 +151,9 @@ class MetricsLogger(LeafSystem):
         d = self._diagnostics.Eval(context)[:3].copy() if self._diagnostics.HasValue(context) else None
         self._raw.append((t, x, contacts, r, d))
         if len(self._raw) % FALL_CHECK_TICKS == 0 and not self.stop_reason:
+            if not np.isfinite(x).all():
+                self.stop_reason = f"the simulation diverged: the plant state is not finite at t = {t:.3f} s"
+                return
             plant, ctx = self._plant, self._context
             plant.SetPositions(ctx, x[: self._nq])
             com_z = plant.CalcCenterOfMassPositionInWorld(ctx)[2]

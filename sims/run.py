@@ -124,7 +124,29 @@ def plan_friction_demand(planner, config: RunConfig):
     return planner.planned_max_com_acc_mps2 / (_friction_mu(config) * GRAVITY_MPS2)
 
 
+def steps_within_duration(config: RunConfig) -> RunConfig:
+    """The configuration with ``gait.steps`` cut to the steps that begin within ``sim.duration_s`` (plus one).
+
+    A plan of every step of a long walk costs time and memory before anything is simulated; a run that is
+    to end after ``sim.duration_s`` needs only the steps that start before then. Unchanged without a set
+    duration or with a velocity command (whose profile fixes the steps).
+    """
+    g, duration = config.gait, config.sim.duration_s
+    if duration is None or g.steps <= 0 or config.command.enabled:
+        return config
+    period = g.single_support_s + g.double_support_s
+    needed = max(1, math.ceil(max(0.0, duration - config.planner.initial_stand_s) / period)) + 1
+    if g.steps <= needed:
+        return config
+    return dataclasses.replace(config, gait=dataclasses.replace(g, steps=needed))
+
+
 def _prepare_out_dir(out_dir: Path) -> None:
+    for folder in [out_dir, *out_dir.parents]:
+        if folder.exists() and not folder.is_dir():
+            raise OutputDirectoryError(f"output directory {out_dir}: {folder} exists and is not a directory")
+        if folder.exists():
+            break
     if out_dir.exists() and any(out_dir.iterdir()) and not (out_dir / "summary.json").exists():
         raise OutputDirectoryError(f"output directory {out_dir} exists and does not hold a drake-lipm run")
 
@@ -143,16 +165,22 @@ def _simulate(sim, duration_s: float, config: RunConfig, quiet: bool, label: str
     def failed():
         return sim.controller.failed_reason or sim.planner.failed_reason
 
+    error = ""
     while t < duration_s - 1e-12 and not sim.logger.stop_reason and not failed():
         t = min(duration_s, t + chunk)
-        simulator.AdvanceTo(t)
+        try:
+            simulator.AdvanceTo(t)
+        except (RuntimeError, ValueError) as err:  # the plant's solver, or a system's output, gave up
+            first = (str(err).strip().splitlines() or [type(err).__name__])[0].split(". ")[0].rstrip(".")
+            error = f"the simulation stopped at t = {context.get_time():.3f} s: {first}"
+            break
         if not quiet and t + 1e-12 >= next_progress:
             wall = time.perf_counter() - wall_start
             print(
                 f"[{label}] t = {t:6.2f} / {duration_s:.2f} s  ({t / max(wall, 1e-9):.2f}x real time)", file=sys.stderr
             )
             next_progress += config.sim.progress_interval_s
-    return time.perf_counter() - wall_start, context.get_time()
+    return time.perf_counter() - wall_start, context.get_time(), error
 
 
 def _column(rows, columns, name):
@@ -243,7 +271,8 @@ def run_scenario(
     """
     scenario = load_scenario(scenario_name)
     robot = load_robot(robot_name)
-    config = resolve_config(scenario, robot_name, list(overrides))
+    requested = resolve_config(scenario, robot_name, list(overrides))
+    config = steps_within_duration(requested)
     out_dir = Path(out_dir) if out_dir is not None else Path("runs") / f"{scenario_name}_{robot_name}"
     _prepare_out_dir(out_dir)
     sim = build_simulation(robot, config, _make_controller(robot, config), _make_logger(robot, config))
@@ -261,7 +290,7 @@ def run_scenario(
     if record_controller_inputs and config.controller.kind == "wbc":
         sim.controller.record_inputs()
     try:
-        wall, sim_time = _simulate(sim, duration, config, quiet, f"{scenario_name} {robot_name}")
+        wall, sim_time, sim_error = _simulate(sim, duration, config, quiet, f"{scenario_name} {robot_name}")
     finally:
         sim.release()
     logger = sim.logger
@@ -273,7 +302,10 @@ def run_scenario(
     steps = make_step_rows(TIMESERIES_COLUMNS, logger.rows, footsteps)
     steps_planned = sim.planner.steps_planned
     steps_completed = sum(1 for r in steps if r["step"] >= 2)
-    if logger.fall_reason:
+    diverged = logger.stop_reason if logger.stop_reason.startswith("the simulation diverged") else ""
+    if sim_error or diverged:
+        status, reason = "failed", sim_error or diverged
+    elif logger.fall_reason:
         status, reason = "fell", logger.fall_reason
     elif failed:
         status, reason = "failed", failed
@@ -299,6 +331,7 @@ def run_scenario(
     if demand is not None:
         summary["planned_max_com_acc_mps2"] = sim.planner.planned_max_com_acc_mps2
         summary["plan_friction_demand"] = demand
+    summary["steps_requested"] = requested.gait.steps
     summary.update(sim.planner.report())
     summary.update(sim.controller.report())
     out_dir.parent.mkdir(parents=True, exist_ok=True)

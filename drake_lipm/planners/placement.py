@@ -28,6 +28,7 @@ import math
 import numpy as np
 
 from drake_lipm.config import RunConfig, momentum_model
+from drake_lipm.errors import ConfigError
 from drake_lipm.lipm.dynamics import lipm_transition
 from drake_lipm.lipm.footsteps import (
     Footstep,
@@ -120,6 +121,8 @@ class PlacementPlanner(Planner):
             lower = self.gait.com_height_m + margin - KNEE_HEIGHT_SAFETY_M
             self.gait = dataclasses.replace(self.gait, com_height_m=lower)
             self._plan_walk(com0)
+        if config.gait.com_height_m is not None:
+            self._check_reach(leg_geometry(robot, self._gains))
         self.com_height_m = float(com0[2])
         """The CoM's height at the start: its reference goes from here to the LIPM plane in the initial stand."""
         self._touch = {s: None for s in SIDES}  # time of the detected touchdown of the current swing
@@ -173,6 +176,24 @@ class PlacementPlanner(Planner):
         self.planned_max_com_acc_mps2 = max_horizontal_acc_mps2(self.pattern)
         """Largest horizontal CoM acceleration of the initial plan: the total horizontal contact force it
         needs is the mass times this (Newton), so beyond mu g the plan asks for more than friction gives."""
+
+    def _check_reach(self, geometry) -> None:
+        """ConfigError when the legs cannot hold the CoM at ``gait.com_height_m`` even standing.
+
+        Standing on the initial stances with the knees bent by ``controller.knee_min_rad`` the hips reach a
+        highest point (:func:`drake_lipm.robot.reach.hip_height_margin_m`); a plane above it is out of reach.
+        Robots without ``knee_joints`` are not checked.
+        """
+        if geometry is None:
+            return
+        margin = float(self.knee_height_margin_m(geometry)[0])
+        if margin < 0.0:
+            height, bend = self._config.gait.com_height_m, self._config.controller.knee_min_rad
+            raise ConfigError(
+                f"invalid value {height!r} for gait.com_height_m: beyond {self._robot.name}'s reach (standing, the "
+                f"hips would be {-margin:.3f} m above where knees bent by controller.knee_min_rad = {bend} rad reach)",
+                key="gait.com_height_m",
+            )
 
     def knee_height_margin_m(self, geometry=None) -> np.ndarray:
         """(n,) :func:`drake_lipm.robot.reach.hip_height_margin_m` of the plan at ``controller.knee_min_rad``."""
