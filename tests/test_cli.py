@@ -165,6 +165,8 @@ BAD_INPUTS = [
     (["run", "stepping", "--set", "gait.lateral_beta=0.3"], "gait.lateral_beta"),
     (["run", "stepping", "--set", "gait.turn_per_step_rad=0.1"], "gait.turn_per_step_rad"),
     (["run", "stand", "--set", "nokey"], "KEY=VALUE"),
+    (["run", "forward", "--set", "gait.com_height_m=5"], "beyond kajita_humanoid's reach"),
+    (["run", "forward", "--set", "gait.steps=100000", "--set", "sim.duration_s=0.01"], "gait.steps"),
 ]
 
 
@@ -177,6 +179,43 @@ def test_bad_input_gives_one_line_exit_2_and_no_output(tmp_path, args, message):
     assert len(lines) == 1 and message in lines[0], res.stderr
     assert not out_dir.exists()
     assert list(tmp_path.iterdir()) == []
+
+
+def test_an_output_path_through_a_file_is_one_line_and_exit_2(tmp_path):
+    afile = tmp_path / "afile"
+    afile.write_text("not a directory")
+    for out in (afile, afile / "run"):
+        res = cli("run", "stand", "--out", str(out), "--quiet")
+        assert res.returncode == 2
+        lines = res.stderr.strip().splitlines()
+        assert len(lines) == 1 and "is not a directory" in lines[0], res.stderr
+    assert afile.read_text() == "not a directory"
+
+
+def test_a_simulation_that_blows_up_ends_failed_with_its_reason_and_keeps_the_files(tmp_path):
+    out = tmp_path / "run"
+    push = ["--set", "push.force_N=1e9", "--set", "push.start_s=0.55", "--set", "sim.duration_s=1.0"]
+    res = cli("run", "push", *push, "--out", str(out), "--quiet")
+    assert res.returncode == 1, res.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed"
+    assert "the simulation" in summary["reason"] and "t = 0.5" in summary["reason"]
+    assert 0.55 <= summary["sim_time_s"] < 0.6  # stopped at the blow-up, not at the end
+    with open(out / "timeseries.csv") as f:
+        rows = list(csv.reader(f))
+    assert len(rows) > 500  # the ticks up to the failure are kept
+    assert "Traceback" not in res.stderr
+
+
+def test_a_long_walk_with_a_short_duration_plans_only_the_steps_it_can_start(tmp_path):
+    out = tmp_path / "run"
+    res = cli("run", "forward", "--set", "gait.steps=2000", "--set", "sim.duration_s=1.2", "--out", str(out), "--quiet")
+    assert res.returncode == 0, res.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["steps_requested"] == 2000
+    # 0.5 s stand + two 0.5 s periods reach 1.2 s: 3 steps and the closing step, not 2001
+    assert summary["steps_planned"] == 4
+    assert summary["config"]["gait"]["steps"] == 3
 
 
 def _broken_models(tmp_path, edit):
