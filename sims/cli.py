@@ -15,7 +15,11 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("list", help="List the scenarios and robots, one line each.")
     run = sub.add_parser("run", help="Run a scenario and write timeseries.csv, steps.csv, summary.json and plots/.")
     run.add_argument("scenario", help="Scenario name (see `drake-lipm list`).")
-    run.add_argument("--robot", default="kajita_humanoid", help="Robot name (default kajita_humanoid).")
+    run.add_argument(
+        "--robot",
+        default="kajita_humanoid",
+        help="Robot name (see `drake-lipm list`) or the path of a sidecar YAML file (default kajita_humanoid).",
+    )
     run.add_argument("--out", default=None, help="Output directory (default runs/SCENARIO_ROBOT).")
     run.add_argument(
         "--set",
@@ -24,7 +28,6 @@ def _parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="Override one configuration field by its dotted name, e.g. gait.step_length_m=0.15.",
     )
-    run.add_argument("--seed", type=int, default=0, help="Random seed (the simulation itself is deterministic).")
     run.add_argument("--quiet", action="store_true", help="No progress lines on stderr.")
     bench = sub.add_parser("bench", help="Measure the performance figures of docs/outputs.md.")
     bench.add_argument("--json", action="store_true", help="End the output with one JSON object.")
@@ -67,11 +70,8 @@ def main(argv=None) -> int:
                 print(f"robot {name}: {load_robot(name).raw.get('description', '')}")
             return 0
         if args.command == "run":
-            import numpy as np
-
             from sims.run import run_scenario
 
-            np.random.seed(args.seed)
             result = run_scenario(args.scenario, args.robot, args.out, args.set, args.quiet)
             s = result.summary
             line = f"{s['scenario']} {s['robot']}: {s['status']}"

@@ -270,10 +270,10 @@ def run_scenario(
     references, time) in ``result.controller.input_log`` (the benchmark replays them).
     """
     scenario = load_scenario(scenario_name)
-    robot = load_robot(robot_name)
-    requested = resolve_config(scenario, robot_name, list(overrides))
+    robot = load_robot(robot_name)  # a name, or a sidecar's path: from here on the sidecar's robot name
+    requested = resolve_config(scenario, robot.name, list(overrides))
     config = steps_within_duration(requested)
-    out_dir = Path(out_dir) if out_dir is not None else Path("runs") / f"{scenario_name}_{robot_name}"
+    out_dir = Path(out_dir) if out_dir is not None else Path("runs") / f"{scenario_name}_{robot.name}"
     _prepare_out_dir(out_dir)
     sim = build_simulation(robot, config, _make_controller(robot, config), _make_logger(robot, config))
     duration = config.sim.duration_s or sim.planner.duration_s
@@ -290,7 +290,7 @@ def run_scenario(
     if record_controller_inputs and config.controller.kind == "wbc":
         sim.controller.record_inputs()
     try:
-        wall, sim_time, sim_error = _simulate(sim, duration, config, quiet, f"{scenario_name} {robot_name}")
+        wall, sim_time, sim_error = _simulate(sim, duration, config, quiet, f"{scenario_name} {robot.name}")
     finally:
         sim.release()
     logger = sim.logger

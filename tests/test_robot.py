@@ -142,3 +142,70 @@ def test_unparseable_urdf_is_a_robot_model_error(tmp_path, monkeypatch):
     robot = load_robot("kajita_humanoid")
     with pytest.raises(RobotModelError, match="does not parse"):
         make_model_plant(robot)
+
+
+def _copy_without_transmissions(tmp_path, name="kajita_humanoid", folder="elsewhere"):
+    """The robot's URDF without <transmission> elements and its sidecar, in a folder of their own."""
+    import re
+
+    from test_cli import REPO
+
+    target = tmp_path / folder
+    target.mkdir()
+    urdf = (REPO / "urdf" / f"{name}.urdf").read_text()
+    stripped = re.sub(r"\s*<transmission.*?</transmission>", "", urdf, flags=re.S)
+    assert "<transmission" not in stripped and stripped.count("effort=") >= 12
+    (target / "model.urdf").write_text(stripped)
+    sidecar = (REPO / "urdf" / f"{name}.yaml").read_text().replace(f"urdf: {name}.urdf", "urdf: model.urdf")
+    (target / "robot.yaml").write_text(sidecar)
+    return target / "robot.yaml"
+
+
+def test_a_sidecar_path_loads_with_its_urdf_relative_to_the_sidecar(tmp_path):
+    sidecar = _copy_without_transmissions(tmp_path)
+    robot = load_robot(str(sidecar))
+    assert robot.name == "kajita_humanoid"
+    assert robot.urdf_path == sidecar.parent / "model.urdf"
+    with pytest.raises(UnknownRobotError, match="does not exist"):
+        load_robot(str(tmp_path / "nothing.yaml"))
+
+
+def test_without_transmissions_each_moving_joint_gets_an_actuator_limited_by_its_urdf_effort(tmp_path):
+    robot = load_robot(str(_copy_without_transmissions(tmp_path)))
+    plant, model = make_model_plant(robot)
+    original, original_model = make_model_plant(load_robot("kajita_humanoid"))
+    assert plant.num_actuators() == 12
+
+    def limits(p, m):
+        return {
+            p.get_joint_actuator(i).joint().name(): p.get_joint_actuator(i).effort_limit()
+            for i in p.GetJointActuatorIndices(m)
+        }
+
+    assert limits(plant, model) == limits(original, original_model)  # the transmissions' limits are the efforts
+
+
+def test_a_moving_joint_without_transmission_or_effort_limit_is_a_robot_model_error(tmp_path):
+    sidecar = _copy_without_transmissions(tmp_path)
+    urdf = sidecar.parent / "model.urdf"
+    text = urdf.read_text()
+    start = text.index('<joint name="l_knee"')
+    limit = text.index("effort=", start)
+    end = text.index('"', text.index('"', limit) + 1) + 1
+    urdf.write_text(text[:limit] + text[end:])
+    with pytest.raises(RobotModelError, match="l_knee.*effort"):
+        make_model_plant(load_robot(str(sidecar)))
+
+
+def test_a_robot_without_transmissions_stands_from_the_cli_given_as_a_sidecar_path(tmp_path):
+    import json
+
+    from test_cli import cli
+
+    sidecar = _copy_without_transmissions(tmp_path)
+    out = tmp_path / "run"
+    res = cli("run", "stand", "--robot", str(sidecar), "--set", "sim.duration_s=1.0", "--out", str(out), "--quiet")
+    assert res.returncode == 0, res.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "ok" and summary["robot"] == "kajita_humanoid"
+    assert summary["max_slip_m"] < 1e-3

@@ -35,9 +35,25 @@ REQUIRED_KEYS = (
 
 
 def urdf_dir() -> Path:
-    """The folder of robot models: ``$DRAKE_LIPM_URDF_DIR`` or the repository's ``urdf/``."""
+    """The folder of robot models: ``$DRAKE_LIPM_URDF_DIR``, else the robots installed with the package.
+
+    The repository's ``urdf/`` is installed as the package ``drake_lipm.robots`` (pyproject's
+    ``package-dir``), so a non-editable ``pip install .`` finds the same robots as a clone.
+    """
     env = os.environ.get("DRAKE_LIPM_URDF_DIR")
-    return Path(env) if env else Path(__file__).resolve().parents[2] / "urdf"
+    if env:
+        return Path(env)
+    try:
+        from importlib.resources import files
+
+        return Path(str(files("drake_lipm.robots")))
+    except ModuleNotFoundError:  # run from a source tree that is not installed
+        return Path(__file__).resolve().parents[2] / "urdf"
+
+
+def is_sidecar_path(name: str) -> bool:
+    """True when ``--robot`` names a sidecar file rather than a robot in :func:`urdf_dir`."""
+    return name.endswith((".yaml", ".yml")) or os.sep in name or "/" in name
 
 
 def list_robots() -> list[str]:
@@ -99,12 +115,21 @@ def _lookup(data: dict, dotted: str):
 
 
 def load_robot(name: str) -> RobotDescription:
-    """Read ``urdf/<name>.yaml``; raise :class:`UnknownRobotError` or :class:`RobotModelError`."""
-    folder = urdf_dir()
-    sidecar = folder / f"{name}.yaml"
-    if not sidecar.exists():
-        known = ", ".join(list_robots()) or "none"
-        raise UnknownRobotError(f"unknown robot {name!r} (known: {known})")
+    """Read a robot: a name from :func:`urdf_dir` or the path of a sidecar YAML file.
+
+    The sidecar's ``urdf:`` is relative to the sidecar's folder. Raises :class:`UnknownRobotError` or
+    :class:`RobotModelError`.
+    """
+    if is_sidecar_path(name):
+        sidecar = Path(name).expanduser()
+        if not sidecar.is_file():
+            raise UnknownRobotError(f"robot sidecar {name!r} does not exist")
+    else:
+        sidecar = urdf_dir() / f"{name}.yaml"
+        if not sidecar.exists():
+            known = ", ".join(list_robots()) or "none"
+            raise UnknownRobotError(f"unknown robot {name!r} (known: {known})")
+    folder = sidecar.resolve().parent
     try:
         data = yaml.safe_load(sidecar.read_text())
     except yaml.YAMLError as err:
@@ -183,7 +208,38 @@ def add_robot(plant, robot: RobotDescription):
     for joint_name in robot.nominal_posture:
         if not plant.HasJointNamed(joint_name, model):
             raise RobotModelError(f"sidecar of {robot.name} names joint {joint_name!r}, which the URDF lacks")
+    efforts, transmissions = _urdf_actuation(robot.urdf_path)
+    if transmissions == 0:
+        _add_actuators(plant, model, robot, efforts)
     return model
+
+
+def _urdf_actuation(urdf_path: Path) -> tuple:
+    """(joint name -> the ``effort`` of its URDF ``<limit>`` in N m or N, or None; number of ``<transmission>``)."""
+    import xml.etree.ElementTree as ElementTree
+
+    root = ElementTree.parse(urdf_path).getroot()
+    limits = {}
+    for joint in root.iter("joint"):
+        limit = joint.find("limit")
+        effort = None if limit is None else limit.get("effort")
+        limits[joint.get("name")] = float(effort) if effort is not None else None
+    return limits, len(root.findall("transmission"))
+
+
+def _add_actuators(plant, model, robot: RobotDescription, efforts: dict) -> None:
+    """One actuator per moving joint, limited by the joint's URDF effort (a URDF without ``<transmission>``)."""
+    for index in plant.GetJointIndices(model):
+        joint = plant.get_joint(index)
+        if joint.num_velocities() != 1:  # the floating base (added at Finalize) and fixed joints
+            continue
+        effort = efforts.get(joint.name())
+        if effort is None or effort <= 0.0:
+            raise RobotModelError(
+                f"model file {robot.urdf_path}: joint {joint.name()!r} has no <transmission> and no positive "
+                "effort limit (<limit effort=...>), so its actuator's torque limit is unknown"
+            )
+        plant.AddJointActuator(f"{joint.name()}_actuator", joint, effort)
 
 
 def make_model_plant(robot: RobotDescription):
