@@ -2,7 +2,7 @@
 
 The floating base is Drake's quaternion floating joint, whose velocities are v = [w_W, v_W, joints]
 (the base's angular and translational velocity in the world frame). That makes a few quantities
-free once M(q) and C(q, v) v are known (drake-notes; checked against Drake's own queries in
+free once M(q) and C(q, v) v are known (docs/drake-notes.md; checked against Drake's own queries in
 ``tests/test_wbc_qp.py``):
 
 * the CoM Jacobian is rows 3-5 of M divided by the total mass m, and the CoM bias acceleration

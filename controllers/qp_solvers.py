@@ -1,7 +1,7 @@
 """Backends for the dense whole-body QP (:class:`controllers.wbc_qp.WbcQp`), chosen by ``controller.solver``.
 
-* ``daqp`` (default, chosen by measurement: see the README's figures): ``daqp.solve`` called
-  directly on the stacked constraint arrays, without a wrapper's copies (drake-notes: ~5 us of
+* ``daqp`` (default, chosen by measurement: docs/performance.md): ``daqp.solve`` called
+  directly on the stacked constraint arrays, without a wrapper's copies (docs/drake-notes.md: ~5 us of
   qpsolvers' 40 us per call is wrapper);
 * ``osqp``: one persistent OSQP workspace per contact configuration, set up on the first call with
   a dense sparsity pattern and then only updated (P, A, bounds) and warm-started from the previous

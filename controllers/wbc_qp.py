@@ -5,7 +5,7 @@ are eliminated: only the 6 floating-base rows of the dynamics
 M(q) v_dot + C(q, v) v - tau_g(q) = B tau + sum_i J_i^T f_i are kept as equalities, and
 tau = S (M v_dot + h - J^T f) is recovered afterwards from the actuated rows (S selects them; the
 robots here have one actuator per joint, so B's joint block is the identity). Eliminating tau
-shrinks the QP by 12 variables and 12 equalities (drake-notes: 24-36 us instead of 38-56 us per
+shrinks the QP by 12 variables and 12 equalities (docs/drake-notes.md: 24-36 us instead of 38-56 us per
 solve) without changing its optimum, since the torque limits become inequalities on (v_dot, f).
 
 Constraints:

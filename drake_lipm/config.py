@@ -36,7 +36,7 @@ class GaitConfig:
 
     1.0 spreads the horizontal motion over the whole swing: the swing leg's peak acceleration, and so
     the friction the plan needs, is lowest (with ``controller.weight_base_tilt`` 0.5 it lets 20 steps of
-    0.25 m in 0.3 s walk; README, known limits).
+    0.25 m in 0.3 s walk; docs/limits.md).
     """
     com_height_m: typing.Optional[float] = None
     """Height z_c of the LIPM constraint plane. None (the default): the robot's ``nominal_com_height_m``, lowered
@@ -159,7 +159,7 @@ class ControllerConfig:
 
     Lowered (0.5) the torso may tilt a little to take up the swing leg's pitch and roll reaction, which
     otherwise the stance foot must supply by friction: it helps the fastest gaits and hurts a pushed MPC
-    walk and 0.25 m turning steps on mu 0.4, so the default keeps the pelvis as stiff as in yaw (README).
+    walk and 0.25 m turning steps on mu 0.4, so the default keeps the pelvis as stiff as in yaw (docs/design.md).
     """
     weight_swing: float = 100.0
     """WBC cost weight of the swing-sole task, per (m/s^2)^2."""
@@ -277,7 +277,7 @@ def momentum_model(config: RunConfig) -> str:
 
     Kinematic with the placement planner (its ZMP tracks the reference within 3 mm p95 on the default walks,
     46 mm with the nominal gains); nominal with the MPC, whose replans every 0.1 s it made slower and,
-    under a push, worse (README).
+    under a push, worse (docs/design.md).
     """
     p = config.planner
     if p.momentum_model is not None:
@@ -373,7 +373,8 @@ def validate_config(config: RunConfig) -> None:
 def normalize_config(config: RunConfig) -> RunConfig:
     """The configuration with deprecated keys turned into their replacements (a warning for each).
 
-    ``gait.exchange=energy`` becomes ``planner.kind=energy``; ``gait.exchange`` is then null.
+    ``gait.exchange=energy`` becomes ``planner.kind=energy``, and ``gait.exchange=timed`` turns an energy planner
+    back into ``placement`` (the old meaning of ``timed``); ``gait.exchange`` is then null.
     """
     exchange = config.gait.exchange
     if exchange is None:
@@ -381,10 +382,11 @@ def normalize_config(config: RunConfig) -> RunConfig:
     warnings.warn(
         DeprecatedKeyWarning(
             f"gait.exchange={exchange} is deprecated and will be removed in the next release: "
-            + ("use planner.kind=energy" if exchange == "energy" else "leave it out (the planner decides)")
+            + ("use planner.kind=energy" if exchange == "energy" else "use planner.kind=placement (or mpc)")
         ),
         stacklevel=2,
     )
     gait = dataclasses.replace(config.gait, exchange=None)
-    planner = dataclasses.replace(config.planner, kind="energy") if exchange == "energy" else config.planner
+    kind = "energy" if exchange == "energy" else ("placement" if config.planner.kind == "energy" else None)
+    planner = dataclasses.replace(config.planner, kind=kind) if kind else config.planner
     return dataclasses.replace(config, gait=gait, planner=planner)

@@ -8,7 +8,7 @@ replaying every tick of that walk (its recorded state, references and time) thro
 controller, one tick after the other: the controller's own cost. The same ticks measured inside
 the simulation loop are reported as ``wbc_tick_in_sim_us_median`` and
 ``wbc_qp_solve_in_sim_us_median``; they are about twice as large on this machine, because the
-plant's step between two ticks evicts the controller's code and data from the caches (README,
+plant's step between two ticks evicts the controller's code and data from the caches (docs/performance.md,
 performance). The QP size is read in double support. The MPC figures come from :func:`measure_mpc`.
 Memory: ``peak_rss_mb`` (the process's peak resident memory) and ``rss_growth_mb_per_run`` (resident
 memory after each timed walk, dropped and collected, minus that after the one before, from the

@@ -53,7 +53,7 @@ def parse_override(text: str) -> tuple[str, object]:
     key, raw = text.split("=", 1)
     key = key.strip()
     if key not in field_names():
-        raise ConfigError(f"unknown configuration key {key!r} (see `drake-lipm list` and the README)", key=key)
+        raise ConfigError(f"unknown configuration key {key!r} (the keys: docs/configuration.md)", key=key)
     try:
         value = yaml.safe_load(raw) if raw.strip() else None
     except yaml.YAMLError:

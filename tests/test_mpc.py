@@ -121,7 +121,7 @@ def test_fixed_footsteps_do_not_recover_from_the_same_forward_push():
 @pytest.mark.parametrize("solver", ["daqp", "quadprog"])
 def test_an_infeasible_problem_is_reported_not_hidden(solver):
     # the ZMP constraints hold only at the samples and nothing ends the horizon, so the MPC stays feasible
-    # even while the CoM diverges (drake-notes); make one row contradictory: lower bound above upper
+    # even while the CoM diverges (docs/drake-notes.md); make one row contradictory: lower bound above upper
     walk = _walk(adapt=True)
     feet, support, velocity, _ = walk.horizon(2.25)
     qp = walk.mpc.build(np.zeros((3, 2)), feet, support, velocity)

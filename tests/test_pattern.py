@@ -122,7 +122,7 @@ def test_compensated_plan_is_consistent_and_shifts_the_lipm_zmp_by_the_momentum_
     shift = pat.zmp_ref - pat.zmp_lipm
     expected = np.stack([-pat.momentum_rate[:, 1], pat.momentum_rate[:, 0]], axis=1) / (56.0 * 9.81)
     assert np.allclose(shift[100:-100], expected[100:-100], atol=1e-9)
-    assert 0.03 < np.max(np.abs(shift[:, 0])) < 0.2  # the swing leg matters (drake-notes: +-130 mm)
+    assert 0.03 < np.max(np.abs(shift[:, 0])) < 0.2  # the swing leg matters (docs/drake-notes.md: +-130 mm)
 
 
 def test_momentum_model_against_drake_for_a_leg_motion():

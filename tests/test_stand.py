@@ -49,4 +49,4 @@ def test_robot_stands_upright_for_2_s_touching_the_ground_only_with_its_feet(nam
     # the measured ZMP lies between the feet, under the CoM
     assert abs(col["zmp_x_m"][-1] - col["com_x_m"][-1]) < 0.01
     assert abs(col["zmp_y_m"][-1]) < 0.01
-    assert np.max(col["lf_slip_mps"][100:]) < 1e-3  # sticking, per drake-notes' threshold
+    assert np.max(col["lf_slip_mps"][100:]) < 1e-3  # sticking, per docs/drake-notes.md' threshold

@@ -64,6 +64,6 @@ choices:
   - what: link inertias of the leg links from solid rods and boxes of their mass
     why: Table 1 gives only the body's inertia.
   - what: contact through four 5 mm spheres per sole corner, friction 0.5 (static and dynamic)
-    why: a single box per foot does not stand under point contact (drake-notes); mu from section 5.
+    why: a single box per foot does not stand under point contact (docs/drake-notes.md); mu from section 5.
   - what: collision shells on the body, thighs and shanks; self-collision is filtered out
     why: the shells let the simulation detect a fall (a non-foot body touching the ground).

@@ -28,7 +28,7 @@ def quintic_blend(u):
 LIFT_POWERS = (3, 4)
 """z(u) proportional to u^3 (1 - u)^4: zero velocity and acceleration at lift-off and touchdown.
 
-A compromise measured on the circle and on 0.25 m steps (README): u^3 (1 - u)^5 approaches slowly but
+A compromise measured on the circle and on 0.25 m steps (docs/design.md): u^3 (1 - u)^5 approaches slowly but
 spends its last 50 ms within 0.2 mm of the ground, so 0.3 mm of tracking error lands the foot 50 ms
 early while it still moves sideways at 0.1 m/s (first contact ticks at 2-3 times the friction the
 ground gives); the symmetric u^3 (1 - u)^3 stays up longer but comes down at 12 cm/s 2 mm above the

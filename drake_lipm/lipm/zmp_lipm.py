@@ -11,7 +11,7 @@ On each sample interval [t_k, t_k + h] with slope s_k of p, exactly:
     xi(t) = p(t) + s_k / w + C_k exp(-w (t_k+1 - t)),       C_k = xi_k+1 - p_k+1 - s_k / w
     c(t)  = p(t) + C_k / 2 exp(-w (t_k+1 - t)) + D_k exp(-w (t - t_k))
 so the CoM's implied ZMP c - c''/w^2 equals p exactly at every instant: the plan is consistent by
-construction (drake-notes: check any CoM plan by the ZMP it implies).
+construction (docs/drake-notes.md: check any CoM plan by the ZMP it implies).
 """
 
 from __future__ import annotations

@@ -39,7 +39,7 @@ from drake_lipm.robot.momentum import legs_momentum, zmp_shift_m
 SIDES = ("left", "right")
 TRUNK_PITCH_SHARE_MAX = 0.6
 """Largest share an automatic pelvis pitch takes (:func:`plan_with_pitch_share`). Measured over the ss 0.3 s
-corners of the parameter box (README): with the knees kept bent and the CoM plane lowered for them, a cap
+corners of the parameter box (docs/design.md): with the knees kept bent and the CoM plane lowered for them, a cap
 of 0.5 let 20 steps of 0.25 m in 0.3 s on mu 0.4 fall, 0.6 walked every run, 0.7 failed one."""
 MAX_PASSES = 10
 MOMENTUM_TOLERANCE_KGM2PS = 0.02
@@ -448,7 +448,7 @@ class WalkingPattern:
         by M_z alone. Leaving M_z to the foot, as until this release, the fastest turns (0.25 m in 0.3 s,
         pi/8 per step) spun their stance foot 0.03 rad at the second turning step and slipped 4.2 mm on
         mu 0.5 and 6.0 mm on mu 0.4; with it, 1.6 and 2.7 mm, and every run of the parameter box is under
-        5 mm (README). The pelvis swings further: 0.68 rad instead of 0.47 on 0.25 m steps in 0.3 s, 0.62
+        5 mm (docs/design.md). The pelvis swings further: 0.68 rad instead of 0.47 on 0.25 m steps in 0.3 s, 0.62
         instead of 0.36 on the default walk. The counter-yaw has a critically damped return to the heading
         (time constant ``settings.counter_yaw_decay_s``, 0.6 s; in the final
         stand a quintic to rest within 80 % of it, :func:`to_rest`, so that the pelvis ends on the

@@ -3,7 +3,7 @@
 The LIPM treats the robot as a point mass. A real leg swinging 0.4 m in 0.4 s carries angular
 momentum about the CoM, and its rate moves the multibody ZMP away from the LIPM's by
 (L_dot_y, -L_dot_x) / (m g) (moment balance about the CoM, flat ground, constant CoM height).
-drake-notes measured +-130 mm of CoP swing from this on the Kajita humanoid.
+docs/drake-notes.md measured +-130 mm of CoP swing from this on the Kajita humanoid.
 
 Model: at the nominal posture, the angular momentum about the CoM and the CoM velocity are linear
 in the velocities of the soles relative to the base (base frame):
