@@ -24,13 +24,12 @@ Constraints:
 Because every corner's normal force is >= 0, each foot's CoP is a convex combination of its corners
 and so lies inside its sole.
 
-Cost: sum over tasks of w ||A x - b||^2, stacked (each row pre-scaled by sqrt w) so that the cost
-is one A^T A and one A^T b, plus force regularization.
+Cost: sum over tasks of w ||A x - b||^2, stacked in ``task_a``, ``task_b`` (each row pre-scaled by sqrt w) so
+that the cost is one A^T A and one A^T b, plus force regularization.
 
 :class:`WbcQpBuffers` holds every array of one contact configuration, allocated once: the
 constant parts (friction rows, f_min, torque-limit signs, regularization) are written at
 construction, and a control tick writes only M, the Jacobian blocks and right-hand sides.
-:func:`build_wbc_qp` is the one-shot form of the same assembly.
 """
 
 from __future__ import annotations
@@ -40,13 +39,13 @@ import math
 
 import numpy as np
 
-from drake_lipm.errors import DrakeLipmError
+from drake_lipm.errors import DrakeLipmFailure
 
 NO_BOUND = 1e30
 EQUALITY = 5  # daqp's sense flag of an equality row
 
 
-class QpFailure(DrakeLipmError):
+class QpFailure(DrakeLipmFailure):
     """The whole-body QP could not be solved; carries the problem and the solver's status."""
 
     def __init__(self, message: str, problem=None, status: str = ""):
@@ -61,16 +60,6 @@ def index_slice(index: np.ndarray):
     if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
         return slice(int(index[0]), int(index[0]) + len(index))
     return index
-
-
-@dataclasses.dataclass
-class Task:
-    """A least-squares task weight * ||A x - b||^2; A has nv columns (on v_dot) or nv + 3 n_c (on v_dot and f)."""
-
-    name: str
-    a: np.ndarray
-    b: np.ndarray
-    weight: float
 
 
 @dataclasses.dataclass
@@ -284,62 +273,6 @@ class WbcQpBuffers:
         np.matmul(a.T, self.task_b, out=self.q)
         self.q *= -2.0
         return self.problem
-
-
-def build_wbc_qp(
-    mass_matrix: np.ndarray,
-    bias: np.ndarray,
-    actuated_rows: np.ndarray,
-    contact_jacobian: np.ndarray,
-    stance_jacobian: np.ndarray,
-    stance_bias: np.ndarray,
-    stance_velocity: np.ndarray,
-    tasks: list,
-    mu: float,
-    f_min_N: float,
-    tau_limit: np.ndarray,
-    contact_gain: float = 20.0,
-    force_weight: float = 1e-5,
-) -> WbcQp:
-    """Assemble the QP once (the controller keeps :class:`WbcQpBuffers` and refills them).
-
-    Args:
-        mass_matrix: M(q), (nv, nv).
-        bias: C(q, v) v - tau_g(q), (nv,), so that M v_dot + bias = B tau + J^T f.
-        actuated_rows: indices of the velocity rows driven by the actuators, in actuator order.
-        contact_jacobian: stacked translational Jacobians of the stance corners, (3 n_c, nv), world frame.
-        stance_jacobian: stacked spatial-velocity Jacobians of the stance soles, (6 n_feet, nv).
-        stance_bias: their Jdot v, (6 n_feet,).
-        stance_velocity: their J v, (6 n_feet,).
-        tasks: list of :class:`Task`.
-        mu: friction coefficient the controller assumes, one value or one per corner.
-        f_min_N: least normal force per stance corner, N.
-        tau_limit: effort limits per actuator, N m or N.
-        contact_gain: K of the stabilized no-slip condition, 1/s.
-        force_weight: weight of ||f||^2, 1/N^2.
-    """
-    nv = mass_matrix.shape[0]
-    rows = sum(t.a.shape[0] for t in tasks)
-    buffers = WbcQpBuffers(
-        nv,
-        actuated_rows,
-        contact_jacobian.shape[0] // 3,
-        stance_jacobian.shape[0],
-        rows,
-        mu,
-        f_min_N,
-        tau_limit,
-        force_weight,
-    )
-    r = 0
-    for t in tasks:
-        w = math.sqrt(t.weight)
-        buffers.task_a[r : r + t.a.shape[0], : t.a.shape[1]] = w * t.a
-        buffers.task_b[r : r + t.a.shape[0]] = w * t.b
-        r += t.a.shape[0]
-    return buffers.assemble(
-        mass_matrix, bias, contact_jacobian, stance_jacobian, stance_bias, stance_velocity, contact_gain
-    )
 
 
 def solution_from_x(problem: WbcQp, x: np.ndarray) -> WbcSolution:

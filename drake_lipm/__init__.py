@@ -9,6 +9,7 @@ footstep sequences with direction control (:mod:`drake_lipm.lipm.footsteps`), ro
 from drake_lipm.errors import (
     ConfigError,
     DrakeLipmError,
+    DrakeLipmFailure,
     FootstepPlanError,
     RobotModelError,
     UnknownRobotError,
@@ -18,6 +19,7 @@ from drake_lipm.errors import (
 __all__ = [
     "ConfigError",
     "DrakeLipmError",
+    "DrakeLipmFailure",
     "FootstepPlanError",
     "RobotModelError",
     "UnknownRobotError",

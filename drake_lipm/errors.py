@@ -1,7 +1,9 @@
-"""The exception hierarchy of drake-lipm.
+"""The exception hierarchy of drake-lipm: two branches.
 
-Every error a user can cause with bad input derives from :class:`DrakeLipmError`; the CLI turns
-each into one line on stderr and exit status 2.
+* Bad input derives from :class:`DrakeLipmError` (a configuration value, a robot, a scenario, a model file,
+  a footstep plan): the CLI turns each into one line on stderr and exit status 2, and writes nothing.
+* A run that cannot go on derives from :class:`DrakeLipmFailure` (a whole-body QP or an MPC without a
+  solution): the run ends with status ``failed`` and that reason, exit status 1, and its files are written.
 """
 
 from __future__ import annotations
@@ -9,6 +11,10 @@ from __future__ import annotations
 
 class DrakeLipmError(Exception):
     """Base class of all errors raised by drake-lipm for bad input."""
+
+
+class DrakeLipmFailure(Exception):
+    """Base class of the runtime failures: the input was valid, but the run could not go on."""
 
 
 class ConfigError(DrakeLipmError, ValueError):

@@ -20,7 +20,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from drake_lipm.config import RunConfig
-from drake_lipm.errors import DrakeLipmError, FrictionDemandWarning
+from drake_lipm.errors import DrakeLipmError, DrakeLipmFailure, FrictionDemandWarning
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
 from drake_lipm.lipm.planar import wrap_angle
 from drake_lipm.planners.registry import make_planner
@@ -170,7 +170,7 @@ def _simulate(sim, duration_s: float, config: RunConfig, quiet: bool, label: str
         t = min(duration_s, t + chunk)
         try:
             simulator.AdvanceTo(t)
-        except (RuntimeError, ValueError) as err:  # the plant's solver, or a system's output, gave up
+        except (DrakeLipmFailure, RuntimeError, ValueError) as err:  # a solver (plant, MPC, QP) gave up
             first = (str(err).strip().splitlines() or [type(err).__name__])[0].split(". ")[0].rstrip(".")
             error = f"the simulation stopped at t = {context.get_time():.3f} s: {first}"
             break

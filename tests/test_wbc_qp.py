@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from controllers.model import RobotModel
-from controllers.wbc_qp import QpFailure, Task, build_wbc_qp, solve_wbc_qp
+from controllers.wbc_qp import QpFailure, WbcQpBuffers, solve_wbc_qp
 from drake_lipm.robot.description import load_robot
 
 MU = 0.5
@@ -36,12 +36,21 @@ def _standing_qp(model, seed=0, f_min=5.0, com_acc=(0.3, -0.2, 0.1), tau_scale=1
     j_com = m[3:6] / model.mass_kg
     posture = np.zeros((12, model.nv))
     posture[np.arange(12), model.actuated_rows] = 1.0
-    tasks = [
-        Task("com", j_com, np.asarray(com_acc) - com_bias, 100.0),
-        Task("base_orientation", np.eye(model.nv)[:3], np.zeros(3), 10.0),
-        Task("posture", posture, rng.normal(0, 1.0, 12), 0.1),
+    tasks = [  # (A, b, weight): CoM acceleration, pelvis angular acceleration 0, a random posture pull
+        (j_com, np.asarray(com_acc) - com_bias, 100.0),
+        (np.eye(model.nv)[:3], np.zeros(3), 10.0),
+        (posture, rng.normal(0, 1.0, 12), 0.1),
     ]
-    return build_wbc_qp(m, bias, model.actuated_rows, jc, js, jdv, jv, tasks, MU, f_min, tau_scale * model.tau_limit), (
+    rows = sum(a.shape[0] for a, _, _ in tasks)
+    buffers = WbcQpBuffers(
+        model.nv, model.actuated_rows, jc.shape[0] // 3, js.shape[0], rows, MU, f_min, tau_scale * model.tau_limit, 1e-5
+    )
+    r = 0
+    for a, b, weight in tasks:  # the controller's path: weighted rows written into the preallocated buffers
+        buffers.task_a[r : r + a.shape[0], : a.shape[1]] = np.sqrt(weight) * a
+        buffers.task_b[r : r + a.shape[0]] = np.sqrt(weight) * b
+        r += a.shape[0]
+    return buffers.assemble(m, bias, jc, js, jdv, jv, 20.0), (
         m,
         bias,
         jc,

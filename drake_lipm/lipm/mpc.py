@@ -35,7 +35,7 @@ import math
 
 import numpy as np
 
-from drake_lipm.errors import DrakeLipmError
+from drake_lipm.errors import DrakeLipmFailure
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
 from drake_lipm.lipm.planar import rotation
 from drake_lipm.qp.osqp_workspace import OsqpWorkspace
@@ -50,7 +50,7 @@ answers reach 1e-9; an unpolished one slightly outside is solved again from itse
 OSQP_RETRIES times: on a pushed turning walk that fixed the first 1e-4 violation, not every one)."""
 
 
-class MpcInfeasible(DrakeLipmError):
+class MpcInfeasible(DrakeLipmFailure):
     """The MPC's QP has no solution (for example a push no footstep in the box can catch)."""
 
     def __init__(self, message: str, status: str = "infeasible"):
