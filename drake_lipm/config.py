@@ -359,7 +359,7 @@ def validate_config(config: RunConfig) -> None:
     require("command.turn_duration_s", c.turn_duration_s >= 0.0, "must be >= 0 s")
     require("command.turn_rate_radps", abs(c.turn_rate_radps) <= 1.0, "must be within +-1 rad/s")
     require("command.stop_s", c.stop_s >= c.start_s + c.ramp_s, "must be >= command.start_s + command.ramp_s")
-    require("command.enabled", not c.enabled or config.planner.kind == "mpc", "needs planner.kind=mpc")
+    require("command.enabled", not c.enabled or p.kind in ("placement", "mpc"), "needs planner.kind placement or mpc")
     require(
         "planner.momentum_model",
         p.momentum_model != "kinematic" or p.kind == "placement",

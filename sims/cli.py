@@ -29,6 +29,13 @@ def _parser() -> argparse.ArgumentParser:
         help="Override one configuration field by its dotted name, e.g. gait.step_length_m=0.15.",
     )
     run.add_argument("--quiet", action="store_true", help="No progress lines on stderr.")
+    robot = sub.add_parser("robot", help="Draft or check a robot's sidecar (docs/robots.md).")
+    robot_sub = robot.add_subparsers(dest="robot_command", required=True)
+    init = robot_sub.add_parser("init", help="Draft a sidecar YAML for a URDF biped.")
+    init.add_argument("urdf", help="The robot's URDF file.")
+    init.add_argument("--out", required=True, help="The sidecar to write (a new file; its urdf: is relative to it).")
+    check = robot_sub.add_parser("check", help="Print a sidecar's robot and fail on an inconsistency.")
+    check.add_argument("sidecar", help="The sidecar YAML file (or a robot name from `drake-lipm list`).")
     bench = sub.add_parser("bench", help="Measure the performance figures of docs/outputs.md.")
     bench.add_argument("--json", action="store_true", help="End the output with one JSON object.")
     bench.add_argument("--steps", type=int, default=10, help="Steps of the forward walk to time (default 10).")
@@ -47,6 +54,24 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
         print(f"warning: {message}", file=sys.stderr)
     else:
         _SHOW_WARNING(message, category, filename, lineno, file, line)
+
+
+def _robot(args) -> int:
+    from drake_lipm.robot.description import load_robot
+    from drake_lipm.robot.draft import check_sidecar, write_sidecar
+
+    if args.robot_command == "init":
+        data = write_sidecar(args.urdf, args.out)
+        print(
+            f"wrote {args.out}: {data['robot']}, {data['total_mass_kg']} kg, CoM {data['nominal_com_height_m']} m, "
+            f"soles {data['sole']['length_m']} x {data['sole']['width_m']} m, knees {', '.join(data['knee_joints'])}"
+        )
+        print(f"review its choices, then: drake-lipm robot check {args.out}")
+        return 0
+    for line in check_sidecar(load_robot(args.sidecar)):
+        print(line)
+    print("ok")
+    return 0
 
 
 def main(argv=None) -> int:
@@ -80,6 +105,8 @@ def main(argv=None) -> int:
             print(line)
             print(f"wrote {result.out_dir}/ (timeseries.csv, steps.csv, summary.json, plots/)")
             return result.exit_status
+        if args.command == "robot":
+            return _robot(args)
         if args.command == "bench":
             from sims.bench import main as bench_main
 

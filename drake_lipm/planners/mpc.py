@@ -39,7 +39,6 @@ from drake_lipm.planners import references as refs
 from drake_lipm.planners.mpc_walk import MpcWalk, WalkTiming
 from drake_lipm.planners.pattern import SIDES, moved_footstep
 from drake_lipm.planners.placement import PlacementPlanner
-from drake_lipm.planners.velocity_command import VelocityCommand, command_footsteps
 from drake_lipm.robot.description import RobotDescription
 
 MOVE_TOLERANCE_M = 0.002
@@ -53,13 +52,8 @@ class MpcPlanner(PlacementPlanner):
 
     kind = "mpc"
 
-    command = None
-    """The :class:`~drake_lipm.planners.velocity_command.VelocityCommand` of the run (``command.enabled``), or None."""
-
     def __init__(self, robot: RobotDescription, config: RunConfig, initial_positions: np.ndarray | None = None):
-        planner = dataclasses.replace(config.planner, replan_footsteps=False)
-        if config.command.enabled:  # a velocity command: its footsteps, its start
-            planner = dataclasses.replace(planner, initial_stand_s=config.command.start_s)
+        planner = dataclasses.replace(config.planner, replan_footsteps=False)  # the MPC places the feet
         config = dataclasses.replace(config, planner=planner)
         super().__init__(robot, config, initial_positions)
         gait, p = self.gait, config.planner
@@ -88,17 +82,6 @@ class MpcPlanner(PlacementPlanner):
         self._consecutive_failures = 0
         self.dcm_error_m = 0.0
         """The measured divergent component of motion's distance from the plan at the last solve."""
-
-    def _initial_footsteps(self, mid: np.ndarray, heading: float):
-        if not self._config.command.enabled:
-            return super()._initial_footsteps(mid, heading)
-        gait = self.gait
-        self.command = VelocityCommand(self._config.command, heading)
-        footsteps = command_footsteps(
-            self.command, (mid[0], mid[1], heading), gait.step_width_m, gait.single_support_s, gait.double_support_s
-        )
-        self.gait = dataclasses.replace(gait, steps=len(footsteps) - 3)
-        return footsteps, footsteps[-1].yaw_rad
 
     # ---------------------------------------------------------------- the MPC
     def _measured_state(self, t: float) -> np.ndarray:

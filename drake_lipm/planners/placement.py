@@ -50,6 +50,7 @@ from drake_lipm.planners.pattern import (
     moved_footstep,
     plan_with_pitch_share,
 )
+from drake_lipm.planners.velocity_command import VelocityCommand, command_footsteps
 from drake_lipm.robot.centroidal import MomentumMap
 from drake_lipm.robot.description import RobotDescription, make_model_plant, nominal_positions
 from drake_lipm.robot.momentum import foot_momentum_gains, pitch_inertia_kgm2, yaw_inertia_kgm2
@@ -87,7 +88,14 @@ class PlacementPlanner(Planner):
 
     kind = "placement"
 
+    command = None
+    """The :class:`~drake_lipm.planners.velocity_command.VelocityCommand` of the run (``command.enabled``), or None."""
+
     def __init__(self, robot: RobotDescription, config: RunConfig, initial_positions: np.ndarray | None = None):
+        if config.command.enabled:  # a velocity command: its footsteps, and its start ends the initial stand
+            config = dataclasses.replace(
+                config, planner=dataclasses.replace(config.planner, initial_stand_s=config.command.start_s)
+            )
         super().__init__(robot, config)
         self._robot = robot
         self._config = config
@@ -203,6 +211,14 @@ class PlacementPlanner(Planner):
 
     def _initial_footsteps(self, mid: np.ndarray, heading: float):
         """(footsteps with the closing step, planned final yaw) of the walk from the feet's midpoint and heading."""
+        gait = self.gait
+        if self._config.command.enabled:  # the footsteps of the velocity profile (drake_lipm.planners.velocity_command)
+            self.command = VelocityCommand(self._config.command, heading)
+            footsteps = command_footsteps(
+                self.command, (mid[0], mid[1], heading), gait.step_width_m, gait.single_support_s, gait.double_support_s
+            )
+            self.gait = dataclasses.replace(gait, steps=len(footsteps) - 3)
+            return footsteps, footsteps[-1].yaw_rad
         if self.gait.steps <= 0:
             stand = [Footstep(0, "left", 0, 0, 0, None, None), Footstep(1, "right", 0, 0, 0, None, None)]
             return stand, heading
