@@ -130,3 +130,39 @@ def test_the_cli_prints_the_deprecation_as_one_line_and_runs_the_energy_planner(
     assert warning_lines == [warning_lines[0]] and warning_lines[0].startswith("warning: gait.exchange=energy")
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["config"]["planner"]["kind"] == "energy"
+
+
+@pytest.mark.parametrize(
+    "robot_name,overrides,duration_s",
+    [
+        ("kajita_humanoid", ["gait.steps=3"], 1.3),  # placement: two lift-offs with eq. 42 replans
+        ("kajita_humanoid", ["gait.steps=3", "planner.kind=mpc"], 1.3),  # MPC solves and moved footholds
+        ("meltran_v", ["gait.steps=2", "planner.kind=energy"], 1.6),  # state-triggered exchanges
+    ],
+    ids=["placement", "mpc", "energy"],
+)
+def test_the_same_diagram_simulated_twice_from_fresh_contexts_gives_identical_results(
+    robot_name, overrides, duration_s
+):
+    from pydrake.systems.analysis import Simulator
+
+    from drake_lipm.robot.description import load_robot
+    from sims.diagram import build_simulation
+    from sims.run import _make_controller, _make_logger
+    from sims.scenarios import load_scenario, resolve_config
+
+    robot = load_robot(robot_name)
+    config = resolve_config(load_scenario("forward"), robot_name, overrides)
+    sim = build_simulation(robot, config, _make_controller(robot, config), _make_logger(robot, config))
+    runs = []
+    for _ in range(2):
+        simulator = Simulator(sim.diagram)  # a fresh context each time: the planner's state is the context's
+        plant_context = sim.plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+        sim.plant.SetPositions(plant_context, sim.model, sim.q0)
+        simulator.AdvanceTo(duration_s)
+        runs.append((sim.plant.GetPositionsAndVelocities(plant_context).copy(), list(sim.planner.events)))
+    (x1, events1), (x2, events2) = runs
+    assert len(events1) >= 2  # the planner did change its state: lift-offs (and touchdowns) happened
+    assert events1 == events2
+    np.testing.assert_array_equal(x1, x2)
+    sim.release()

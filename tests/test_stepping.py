@@ -15,13 +15,13 @@ from drake_lipm.config import RunConfig
 from drake_lipm.errors import ConfigError
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2, time_constant_s
 from drake_lipm.lipm.lateral import energy_reference, exchange_speed_mps, half_period_s
-from drake_lipm.planners.energy import (
+from drake_lipm.lipm.stepping import (
     MIN_DOUBLE_SUPPORT_S,
     SteppingTiming,
     free_time_to_reach_s,
     predicted_double_support_s,
-    stepping_timing,
 )
+from drake_lipm.planners.energy import stepping_timing
 from drake_lipm.robot.description import load_robot
 from sims.run import run_scenario
 

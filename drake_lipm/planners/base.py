@@ -50,6 +50,8 @@ class Planner(LeafSystem):
         """Largest horizontal CoM acceleration of the plan, m/s^2 (None: no CoM plan ahead)."""
         self.planned_final_yaw_rad = 0.0
         """Heading the walk should end on, rad (the summary's heading error is measured against it)."""
+        self._run_state_index = None
+        self._last_run_state = None
 
     @classmethod
     def check_config(cls, config: RunConfig) -> None:
@@ -71,7 +73,33 @@ class Planner(LeafSystem):
         self.DeclareStateOutputPort("references", self._references_state)
         self.DeclareAbstractOutputPort("footsteps", lambda: AbstractValue.Make([]), weak_callback(self._calc_footsteps))
 
+    def declare_run_state(self, initial) -> None:
+        """Keep the planner's changing state (``initial``, any deep-copyable object) in the Context.
+
+        Each new context starts from a deep copy of ``initial``, so the same diagram simulated twice from
+        fresh contexts gives the same results; :meth:`run_state` returns the context's copy, which the
+        periodic update changes in place.
+        """
+        self._run_state_index = self.DeclareAbstractState(AbstractValue.Make(initial))
+        self._last_run_state = initial
+
+    def run_state(self, context):
+        """The run state held by ``context`` (and, from now on, the one the read-outs report)."""
+        state = context.get_abstract_state(self._run_state_index).get_value()
+        self._last_run_state = state
+        return state
+
+    @property
+    def last_run_state(self):
+        """The run state of the context this planner last updated (before any simulation: the initial one).
+
+        The read-outs (``footsteps``, ``events``, ``pattern``, ...) report it: after a run, that run's.
+        """
+        return self._last_run_state
+
     def _calc_footsteps(self, context, output):
+        if self._run_state_index is not None:
+            self.run_state(context)  # the footsteps of this context's run
         output.set_value(list(self.footsteps))
 
     def get_state_input_port(self):

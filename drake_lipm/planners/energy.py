@@ -47,9 +47,7 @@ from drake_lipm.lipm.footsteps import Footstep
 from drake_lipm.lipm.lateral import (
     cop_offset_m,
     energy_feedback_input,
-    energy_reference,
     exchange_due,
-    exchange_speed_mps,
 )
 from drake_lipm.lipm.placement import (
     meltran_double_support_travel_m,
@@ -57,59 +55,30 @@ from drake_lipm.lipm.placement import (
     placement_initial_position_m,
 )
 from drake_lipm.lipm.planar import rotation
+from drake_lipm.lipm.stepping import (
+    MIN_DOUBLE_SUPPORT_S,
+    SPEED_GAIN_PER_S,
+    SteppingTiming,
+    free_time_to_reach_s,
+    predicted_double_support_s,
+)
 from drake_lipm.lipm.swing import swing_trajectory
 from drake_lipm.planners import references as refs
-from drake_lipm.planners.placement import EARLY_FRACTION, LATE_DESCENT_MPS, LATE_LIMIT_S, PlacementPlanner
+from drake_lipm.planners.base import Planner
+from drake_lipm.planners.model_queries import ModelQueries
+from drake_lipm.planners.reference_table import ReferenceTable
+from drake_lipm.planners.touchdown import EARLY_FRACTION, LATE_DESCENT_MPS, LATE_LIMIT_S
+from drake_lipm.planners.walk_plan import plan_walk
 from drake_lipm.robot.description import RobotDescription
 
 COP_MARGIN_M = 0.01
 """The commanded CoP stays this far inside the sole's edges."""
-SPEED_GAIN_PER_S = 10.0
-"""Double support: lateral acceleration = gain x (v_ex - y_dot), through the ZMP."""
 STOP_GAIN_PER_S = 2.0
 """The final stop: the divergent component of motion decays at this rate toward the feet's midpoint."""
-MIN_DOUBLE_SUPPORT_S = 0.02
-"""The exchange is not considered before the landed foot has carried load this long."""
 MAX_DOUBLE_SUPPORT_FACTOR = 6.0
 """The run fails if a double support lasts this many times the nominal one without the exchange."""
 MAX_STEP_M = 0.3
 """A foothold is at most this far ahead of or behind the support foot."""
-
-
-@dataclasses.dataclass(frozen=True)
-class SteppingTiming:
-    """The ideal stepping of section 4 for alpha, beta, s and T_c (all in s, m, m/s, J/kg)."""
-
-    alpha: float
-    beta: float
-    s_m: float
-    tc_s: float
-    zc_m: float
-
-    @property
-    def energy_ref(self) -> float:
-        """E_ref (eq. 27)."""
-        return energy_reference(self.alpha, self.s_m, self.zc_m)
-
-    @property
-    def v_ex_mps(self) -> float:
-        """The speed at the exchange of the ideal stepping (eq. 30)."""
-        return exchange_speed_mps(self.alpha, self.s_m, self.tc_s)
-
-    @property
-    def touchdown_y_m(self) -> float:
-        """|y| about the support foot at which the swing lands: (1 - 2 beta) s."""
-        return (1.0 - 2.0 * self.beta) * self.s_m
-
-    @property
-    def single_support_s(self) -> float:
-        """From the exchange at y = s (speed v_ex) in to alpha s and out to (1 - 2 beta) s, on the E_ref orbit."""
-        return self.tc_s * (math.acosh(1.0 / self.alpha) + math.acosh(self.touchdown_y_m / (self.alpha * self.s_m)))
-
-    @property
-    def double_support_s(self) -> float:
-        """2 beta s at v_ex (Fig. 7)."""
-        return 2.0 * self.beta * self.s_m / self.v_ex_mps
 
 
 def stepping_timing(robot: RobotDescription, config: RunConfig) -> SteppingTiming:
@@ -127,50 +96,36 @@ def stepping_timing(robot: RobotDescription, config: RunConfig) -> SteppingTimin
     return timing
 
 
-def free_time_to_reach_s(y0_m: float, v0_mps: float, y_target_m: float, tc_s: float) -> float | None:
-    """Time for the free LIPM (eq. 21) from (y0, v0) to reach |y| = y_target moving away from the foot.
+@dataclasses.dataclass
+class EnergyRunState:
+    """What changes while Meltran V steps (kept in the planner's Context)."""
 
-    None if it never does (the body crosses over the foot or falls back toward it).
-    """
-    # y(t) = A e^{t/Tc} + B e^{-t/Tc}; moving away from the foot on the side of y0
-    sign = 1.0 if y0_m > 0 else -1.0
-    a = 0.5 * (y0_m + tc_s * v0_mps) * sign
-    b = 0.5 * (y0_m - tc_s * v0_mps) * sign
-    if a <= 0.0:
-        return None
-    # a w + b / w = y_target, w = e^{t/Tc} >= 1: the larger root
-    disc = y_target_m * y_target_m - 4.0 * a * b
-    if disc < 0.0:
-        return None
-    w = (y_target_m + math.sqrt(disc)) / (2.0 * a)
-    return tc_s * math.log(w) if w > 1.0 else None
-
-
-def predicted_double_support_s(timing: SteppingTiming, y_m: float, ydot_mps: float, dt_s: float = 1e-3) -> float:
-    """Duration of the double support that starts with the CoM at (y, y_dot) about the old support foot.
-
-    The double support's model, integrated at ``dt_s``: the lateral speed toward the new foot (2 s
-    away) is driven to v_ex at SPEED_GAIN_PER_S, the ZMP between the feet bounding the acceleration,
-    until the orbital energy about the new foot reaches E_ref (the exchange) and at least
-    MIN_DOUBLE_SUPPORT_S has passed. At the ideal stepping's touchdown speed v_ex this is the time
-    to cross 2 beta s at v_ex of eq. 34.
-    """
-    omega2 = GRAVITY_MPS2 / timing.zc_m
-    r = 2.0 * timing.s_m - abs(y_m)  # distance to the new foot
-    u = ydot_mps if y_m >= 0.0 else -ydot_mps  # speed toward it
-    t = 0.0
-    while t < 2.0:
-        if t >= MIN_DOUBLE_SUPPORT_S and u > 0.0 and 0.5 * u * u - 0.5 * omega2 * r * r >= timing.energy_ref:
-            return t
-        a = SPEED_GAIN_PER_S * (timing.v_ex_mps - u)
-        a = min(max(a, -omega2 * r), omega2 * (2.0 * timing.s_m - r))
-        u += a * dt_s
-        r -= u * dt_s
-        t += dt_s
-    return t
+    feet: dict
+    """side -> (2,) where each foot is (the real foot at lift-off and touchdown)."""
+    foot_yaw: dict
+    footsteps: list
+    """The two initial stances, then one per step at its lift-off."""
+    mode: str = "stand"
+    """``stand``, ``ds`` (double support), ``ss`` (single support) or ``final``."""
+    support: str | None = None
+    """The support foot in single support; the next support in double support."""
+    mode_start_s: float = 0.0
+    ss: dict = dataclasses.field(default_factory=dict)
+    """The current single support: start time, duration, sagittal start state, swing foot and its path."""
+    sagittal_speed: float = 0.0
+    steps_taken: int = 0
+    failed_reason: str = ""
+    events: list = dataclasses.field(default_factory=list)
+    """(t_s, kind, side, footstep index) for every lift-off and touchdown."""
+    exchanges: list = dataclasses.field(default_factory=list)
+    """(t_s, new support side, energy about it in J/kg) at every state-triggered exchange."""
+    placements: list = dataclasses.field(default_factory=list)
+    """(t_s, x0, v0, predicted x_f, v_f, step) in the heading frame at every lift-off (eqs. 32-34)."""
+    lateral_state_at_launch: tuple | None = None
+    """(y about the first support foot, y_dot) at the first exchange."""
 
 
-class EnergyStepPlanner(PlacementPlanner):
+class EnergyStepPlanner(Planner):
     """Meltran V's stepping: energy feedback, state-triggered exchange, placement law (see the module text)."""
 
     kind = "energy"
@@ -193,37 +148,42 @@ class EnergyStepPlanner(PlacementPlanner):
             )
 
     def __init__(self, robot: RobotDescription, config: RunConfig, initial_positions: np.ndarray | None = None):
+        super().__init__(robot, config)
         self.timing = stepping_timing(robot, config)
         self._steps_wanted = config.gait.steps
-        super().__init__(robot, config, initial_positions)
-        self.planned_max_com_acc_mps2 = None  # the steps are made online: no CoM plan ahead
+        self.queries = ModelQueries(robot, initial_positions)
+        # the initial stand's references: the walk's plan with no steps (the steps are made online)
+        # (Meltran V's light legs: their momentum is not compensated, section 4.2)
+        no_steps = dataclasses.replace(config.gait, steps=0)
+        still = dataclasses.replace(config.planner, compensate_momentum=False)
+        stand = plan_walk(robot, dataclasses.replace(config, gait=no_steps, planner=still), self.queries)
+        self.gait, self.com_height_m = stand.gait, stand.com_start_z_m
+        self.trunk_pitch_share, self.momentum_model = stand.trunk_pitch_share, stand.momentum.name
+        self.planned_final_yaw_rad = stand.planned_final_yaw_rad
+        table = ReferenceTable(stand.com_start_z_m, stand.gait.com_height_m, config.planner.initial_stand_s)
+        table.build(stand.pattern)
+        self._stand_row = table.row(stand.pattern, 0, {}).copy()
         timing = self.timing
-        self._mass = self._plant.CalcTotalMass(self._ctx)
+        self._mass = self.queries.mass_kg
         self._zc = timing.zc_m
         self._omega2 = GRAVITY_MPS2 / self._zc
-        poses = {s: self._sole_pose(s) for s in ("left", "right")}
+        poses = {s: self.queries.sole_pose(s) for s in ("left", "right")}
         self._heading = float(poses["right"][2])
         self._rot = rotation(self._heading)
-        self._feet = {s: np.array([p[0], p[1]]) for s, p in poses.items()}
-        self._foot_yaw = {s: float(p[2]) for s, p in poses.items()}
         g = config.gait
         self._sagittal_end = periodic_sagittal_state(
             g.step_length_m, timing.single_support_s, self._ideal_double_support_s(), timing.tc_s
         )
-        self._mode = "stand"
-        self._support = None  # the support foot in single support; the next support in double support
-        self._mode_start_s = 0.0
-        self._ss = {}  # the current single support: start time, duration, sagittal start state, swing
-        self._sagittal_speed = 0.0
-        self._steps_taken = 0
-        self._footsteps = list(self.pattern.footsteps[:2])
-        self.failed_reason = ""
-        self.exchanges = []
-        """(t_s, new support side, energy about it in J/kg) at every state-triggered exchange."""
-        self.placements = []
-        """(t_s, x0, v0, predicted x_f, v_f, step) in the heading frame at every lift-off (eqs. 32-34)."""
-        self.lateral_state_at_launch = None
-        """(y about the first support foot, y_dot) at the first exchange."""
+        self.declare_run_state(
+            EnergyRunState(
+                feet={s: np.array([p[0], p[1]]) for s, p in poses.items()},
+                foot_yaw={s: float(p[2]) for s, p in poses.items()},
+                footsteps=list(stand.pattern.footsteps[:2]),
+            )
+        )
+        self._st = self.last_run_state
+        q = self.queries
+        self.declare_ports(q.nq + q.nv, self._stand_row, config.controller.period_s, self._update)
 
     def _ideal_double_support_s(self) -> float:
         """The double support's predicted duration after a touchdown on the E_ref orbit at (1 - 2 beta) s."""
@@ -232,17 +192,50 @@ class EnergyStepPlanner(PlacementPlanner):
         speed = math.sqrt(max(0.0, 2.0 * t.energy_ref + GRAVITY_MPS2 / t.zc_m * y * y))
         return predicted_double_support_s(t, y, speed)
 
-    # ---------------------------------------------------------------- the planner's public face
-    def _initial_footsteps(self, mid, heading):
-        # the inherited pattern is only the initial stand; the steps are made online
-        self.gait = dataclasses.replace(self.gait, steps=0)
-        stand = [Footstep(0, "left", 0, 0, 0, None, None), Footstep(1, "right", 0, 0, 0, None, None)]
-        return stand, heading
+    # ---------------------------------------------------------------- the run pipeline's read-outs
+    @property
+    def events(self) -> list:
+        """(t_s, kind, side, footstep index) for every lift-off and touchdown of the last run."""
+        return self.last_run_state.events
+
+    @property
+    def exchanges(self) -> list:
+        """(t_s, new support side, energy about it in J/kg) at every state-triggered exchange."""
+        return self.last_run_state.exchanges
+
+    @property
+    def placements(self) -> list:
+        """(t_s, x0, v0, predicted x_f, v_f, step) in the heading frame at every lift-off (eqs. 32-34)."""
+        return self.last_run_state.placements
+
+    @property
+    def lateral_state_at_launch(self):
+        """(y about the first support foot, y_dot) at the first exchange."""
+        return self.last_run_state.lateral_state_at_launch
+
+    @property
+    def failed_reason(self) -> str:
+        """Set when the exchange does not come."""
+        state = self.last_run_state
+        return state.failed_reason if state is not None else ""
+
+    @failed_reason.setter
+    def failed_reason(self, value: str) -> None:
+        if value:
+            self.last_run_state.failed_reason = value
+
+    def report(self) -> dict:
+        """The stand plan's figures (the steps are made online)."""
+        return {
+            "trunk_pitch_share": self.trunk_pitch_share,
+            "planned_com_height_m": self.gait.com_height_m,
+            "momentum_model": self.momentum_model,
+        }
 
     @property
     def footsteps(self) -> list:
         """The footsteps so far: the two initial stances, then one per step at its lift-off."""
-        return self._footsteps
+        return self.last_run_state.footsteps
 
     @property
     def steps_planned(self) -> int:
@@ -252,7 +245,7 @@ class EnergyStepPlanner(PlacementPlanner):
     @property
     def duration_s(self) -> float:
         """The nominal length of the run: stand, the steps at the ideal half period, a margin, the final stand."""
-        p, t = self._config.planner, self.timing
+        p, t = self.config.planner, self.timing
         half = t.single_support_s + t.double_support_s
         return p.initial_stand_s + 1.2 * self._steps_wanted * half + 0.5 + p.final_stand_s
 
@@ -263,63 +256,61 @@ class EnergyStepPlanner(PlacementPlanner):
 
     def _lateral_about(self, side: str, com, vel):
         """(y, y_dot) of the CoM about a foot, sideways to the heading."""
-        return float(self._local(com - self._feet[side])[1]), float(self._local(vel)[1])
+        return float(self._local(com - self._st.feet[side])[1]), float(self._local(vel)[1])
 
     # ---------------------------------------------------------------- the tick
     def _update(self, context, discrete_state):
+        self._st = self.run_state(context)
         t = context.get_time()
-        x = self._state.Eval(context)
-        plant, ctx = self._plant, self._ctx
-        plant.SetPositionsAndVelocities(ctx, x)
-        com = plant.CalcCenterOfMassPositionInWorld(ctx)[:2]
-        vel = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)[:2]
-        if self._mode == "stand" and t + 1e-9 >= self._config.planner.initial_stand_s:
+        self.queries.set_state(self.state_input.Eval(context))
+        com, vel = self.queries.com_m()[:2], self.queries.com_velocity_mps()[:2]
+        if self._st.mode == "stand" and t + 1e-9 >= self.config.planner.initial_stand_s:
             moving = self._lateral_about("left", com, vel)[1]
             self._start_double_support(t, "right" if moving < -0.02 else "left", vel)
-        elif self._mode == "ds":
+        elif self._st.mode == "ds":
             self._check_exchange(t, com, vel)
-        elif self._mode == "ss":
+        elif self._st.mode == "ss":
             self._check_touchdown(t)
-        if self.failed_reason:
-            self._mode = "final"
+        if self._st.failed_reason:
+            self._st.mode = "final"
         out = self._references(t, com, vel)
         discrete_state.get_mutable_vector(0).SetFromVector(out)
 
     def _start_double_support(self, t: float, toward: str, vel) -> None:
-        self._mode, self._support, self._mode_start_s = "ds", toward, t
-        self._sagittal_speed = float(self._local(vel)[0])
+        self._st.mode, self._st.support, self._st.mode_start_s = "ds", toward, t
+        self._st.sagittal_speed = float(self._local(vel)[0])
 
     def _check_exchange(self, t: float, com, vel) -> None:
-        if t - self._mode_start_s < MIN_DOUBLE_SUPPORT_S:
+        if t - self._st.mode_start_s < MIN_DOUBLE_SUPPORT_S:
             return
-        y, ydot = self._lateral_about(self._support, com, vel)
+        y, ydot = self._lateral_about(self._st.support, com, vel)
         if exchange_due(y, ydot, self.timing.energy_ref, self._zc):
             energy = 0.5 * ydot * ydot - 0.5 * self._omega2 * y * y
-            self.exchanges.append((t, self._support, energy))
-            if self.lateral_state_at_launch is None:
-                self.lateral_state_at_launch = (y, ydot)
+            self._st.exchanges.append((t, self._st.support, energy))
+            if self._st.lateral_state_at_launch is None:
+                self._st.lateral_state_at_launch = (y, ydot)
             self._lift_off_energy(t, com, vel, y, ydot)
-        elif t - self._mode_start_s > MAX_DOUBLE_SUPPORT_FACTOR * self.timing.double_support_s + 0.5:
-            self.failed_reason = (
-                f"no support exchange at t = {t:.3f} s: the orbital energy about the {self._support} foot "
+        elif t - self._st.mode_start_s > MAX_DOUBLE_SUPPORT_FACTOR * self.timing.double_support_s + 0.5:
+            self._st.failed_reason = (
+                f"no support exchange at t = {t:.3f} s: the orbital energy about the {self._st.support} foot "
                 f"({0.5 * ydot * ydot - 0.5 * self._omega2 * y * y:.4f} J/kg) did not reach E_ref "
                 f"({self.timing.energy_ref:.4f} J/kg)"
             )
 
     def _lift_off_energy(self, t: float, com, vel, y: float, ydot: float) -> None:
         """The exchange: single support on the next foot starts, the other foot swings to its foothold."""
-        timing, support = self.timing, self._support
+        timing, support = self.timing, self._st.support
         swing = "right" if support == "left" else "left"
         duration = free_time_to_reach_s(y, ydot, timing.touchdown_y_m, timing.tc_s)
         nominal = timing.single_support_s
         duration = nominal if duration is None else min(max(duration, 0.5 * nominal), 1.5 * nominal)
-        rel = self._local(com - self._feet[support])
+        rel = self._local(com - self._st.feet[support])
         v = self._local(vel)
         x0, v0 = float(rel[0]), float(v[0])
         # sagittal placement (eqs. 32-34): the body's state at the end of this support, the double
         # support's travel, and the start state the next support needs for the steady walk's end state
         x_f, v_f = lipm_transition(x0, v0, duration, timing.tc_s)
-        last = self._steps_taken + 1 >= self._steps_wanted
+        last = self._st.steps_taken + 1 >= self._steps_wanted
         # eq. 34's travel d = v_f 2 beta s / v_ex, with the double support's predicted duration in place
         # of 2 beta s / v_ex (the two agree when the body crosses at v_ex; here it lands slower)
         y_td, v_td = lipm_transition(y, ydot, duration, timing.tc_s)
@@ -330,22 +321,22 @@ class EnergyStepPlanner(PlacementPlanner):
         # the next support should end in the steady walk's state; the last one at rest (it is
         # never run: the body stops in the final double support over the capture point)
         x_bar, v_bar = (0.0, 0.0) if last else self._sagittal_end
-        p = self._config.planner
+        p = self.config.planner
         x_i = placement_initial_position_m(
             x_bar, v_bar, v_f, nominal, timing.tc_s, p.placement_weight_position, p.placement_weight_velocity
         )
         step_x = x_f + d - x_i
         step_x = min(max(step_x, -MAX_STEP_M), MAX_STEP_M)
-        self.placements.append((t, x0, v0, x_f, v_f, step_x))
+        self._st.placements.append((t, x0, v0, x_f, v_f, step_x))
         sign = 1.0 if swing == "left" else -1.0
-        target = self._feet[support] + self._rot @ np.array([step_x, sign * 2.0 * timing.s_m])
-        start_pose = self._sole_pose(swing)
-        self._feet[swing] = np.array(start_pose[:2])  # the real foot, until it lands
-        index = len(self._footsteps)
-        self._footsteps.append(
+        target = self._st.feet[support] + self._rot @ np.array([step_x, sign * 2.0 * timing.s_m])
+        start_pose = self.queries.sole_pose(swing)
+        self._st.feet[swing] = np.array(start_pose[:2])  # the real foot, until it lands
+        index = len(self._st.footsteps)
+        self._st.footsteps.append(
             Footstep(index, swing, float(target[0]), float(target[1]), self._heading, t + duration, None)
         )
-        self._ss = {
+        self._st.ss = {
             "t0": t,
             "duration": duration,
             "x0": x0,
@@ -355,43 +346,43 @@ class EnergyStepPlanner(PlacementPlanner):
             "start_yaw": float(start_pose[2]),
             "target": np.array([target[0], target[1], 0.0]),
         }
-        self._mode, self._mode_start_s = "ss", t
-        self.events.append((t, "liftoff", swing, index - 2))
+        self._st.mode, self._st.mode_start_s = "ss", t
+        self._st.events.append((t, "liftoff", swing, index - 2))
 
     def _check_touchdown(self, t: float) -> None:
-        ss = self._ss
+        ss = self._st.ss
         u = (t - ss["t0"]) / ss["duration"]
-        low = self._lowest_corner_m(ss["swing"])
-        threshold = self._config.planner.touchdown_height_m
+        low = self.queries.lowest_corner_m(ss["swing"])
+        threshold = self.config.planner.touchdown_height_m
         late = u >= 1.0 + LATE_LIMIT_S / ss["duration"]
         if (u >= EARLY_FRACTION and low <= threshold) or late:
             swing = ss["swing"]
-            self.events.append((t, "touchdown", swing, len(self._footsteps) - 1))
-            pose = self._sole_pose(swing)
-            self._feet[swing] = np.array(pose[:2])
-            self._steps_taken += 1
-            if self._steps_taken >= self._steps_wanted:
-                self._mode, self._support, self._mode_start_s = "final", None, t
+            self._st.events.append((t, "touchdown", swing, len(self._st.footsteps) - 1))
+            pose = self.queries.sole_pose(swing)
+            self._st.feet[swing] = np.array(pose[:2])
+            self._st.steps_taken += 1
+            if self._st.steps_taken >= self._steps_wanted:
+                self._st.mode, self._st.support, self._st.mode_start_s = "final", None, t
             else:
-                vel = self._plant.CalcCenterOfMassTranslationalVelocityInWorld(self._ctx)[:2]
+                vel = self.queries.com_velocity_mps()[:2]
                 self._start_double_support(t, swing, vel)
 
     # ---------------------------------------------------------------- references
     def _references(self, t: float, com, vel) -> np.ndarray:
         s, timing = refs.SLICES, self.timing
-        out = self._table[0].copy()  # the stand: CoM and ZMP at the start, both feet down
+        out = self._stand_row.copy()  # the stand: CoM and ZMP at the start, both feet down
         zc = self._zc
         rel_com = self._local(com)
         v = self._local(vel)
         stance = {"left": True, "right": True}
-        if self._mode == "stand":
+        if self._st.mode == "stand":
             return out
-        if self._mode == "ss":
-            ss, support = self._ss, self._support
-            foot = self._local(self._feet[support])
+        if self._st.mode == "ss":
+            ss, support = self._st.ss, self._st.support
+            foot = self._local(self._st.feet[support])
             y, ydot = float(rel_com[1] - foot[1]), float(v[1])
-            u_r = float(energy_feedback_input(y, ydot, timing.energy_ref, self._config.gait.energy_gain, zc))
-            half = 0.5 * self._robot.sole_width_m - COP_MARGIN_M
+            u_r = float(energy_feedback_input(y, ydot, timing.energy_ref, self.config.gait.energy_gain, zc))
+            half = 0.5 * self.robot.sole_width_m - COP_MARGIN_M
             p_y = foot[1] + min(max(float(cop_offset_m(u_r, self._mass)), -half), half)
             tau = t - ss["t0"]
             c = math.cosh(tau / timing.tc_s)
@@ -404,25 +395,25 @@ class EnergyStepPlanner(PlacementPlanner):
             local_zmp = (float(foot[0]), p_y)
             stance[ss["swing"]] = False
             swing_refs = self._swing_refs(tau)
-        elif self._mode == "ds":
-            toward = self._local(self._feet[self._support])
-            other = self._local(self._feet["right" if self._support == "left" else "left"])
+        elif self._st.mode == "ds":
+            toward = self._local(self._st.feet[self._st.support])
+            other = self._local(self._st.feet["right" if self._st.support == "left" else "left"])
             direction = 1.0 if toward[1] > other[1] else -1.0
             a_y = SPEED_GAIN_PER_S * (direction * timing.v_ex_mps - float(v[1]))
             p_y = float(rel_com[1]) - a_y / self._omega2
             lo, hi = sorted((float(toward[1]), float(other[1])))
             p_y = min(max(p_y, lo), hi)
-            local_com = (float(rel_com[0]), float(rel_com[1])), (self._sagittal_speed, float(v[1]))
+            local_com = (float(rel_com[0]), float(rel_com[1])), (self._st.sagittal_speed, float(v[1]))
             local_acc = (0.0, self._omega2 * (float(rel_com[1]) - p_y))
             local_zmp = (float(rel_com[0]), p_y)
             swing_refs = None
         else:  # final: bring the divergent component of motion to the feet's midpoint
-            mid = 0.5 * (self._local(self._feet["left"]) + self._local(self._feet["right"]))
+            mid = 0.5 * (self._local(self._st.feet["left"]) + self._local(self._st.feet["right"]))
             omega = math.sqrt(self._omega2)
             xi = rel_com + v / omega
             p = xi + STOP_GAIN_PER_S / omega * (xi - mid)
-            feet = np.array([self._local(self._feet["left"]), self._local(self._feet["right"])])
-            reach = np.array([0.5 * self._robot.sole_length_m - COP_MARGIN_M, 0.0])
+            feet = np.array([self._local(self._st.feet["left"]), self._local(self._st.feet["right"])])
+            reach = np.array([0.5 * self.robot.sole_length_m - COP_MARGIN_M, 0.0])
             p = np.clip(p, feet.min(axis=0) - reach, feet.max(axis=0) + reach)
             local_com = (float(rel_com[0]), float(rel_com[1])), (float(v[0]), float(v[1]))
             acc = self._omega2 * (rel_com - p)
@@ -442,18 +433,18 @@ class EnergyStepPlanner(PlacementPlanner):
         out[s["command_vel"]] = rot @ np.array([self._sagittal_end[1], 0.0])
         for side in ("left", "right"):
             out[s[f"{side}_stance"]] = 1.0 if stance[side] else 0.0
-            out[s[f"{side}_pos"]] = (*self._feet[side], 0.0)
+            out[s[f"{side}_pos"]] = (*self._st.feet[side], 0.0)
             out[s[f"{side}_vel"]] = 0.0
             out[s[f"{side}_acc"]] = 0.0
-            out[s[f"{side}_yaw"]] = (self._foot_yaw[side], 0.0, 0.0)
+            out[s[f"{side}_yaw"]] = (self._st.foot_yaw[side], 0.0, 0.0)
         if swing_refs is not None:
-            side = self._ss["swing"]
+            side = self._st.ss["swing"]
             pos, vel_, acc, yaw, yaw_rate, yaw_acc = swing_refs
             out[s[f"{side}_pos"]], out[s[f"{side}_vel"]], out[s[f"{side}_acc"]] = pos, vel_, acc
             out[s[f"{side}_yaw"]] = (yaw, yaw_rate, yaw_acc)
         left, right = stance["left"], stance["right"]
         out[s["phase"]] = 0 if (left and right) else (1 if left else 2)
-        pl, pr = self._feet["left"], self._feet["right"]
+        pl, pr = self._st.feet["left"], self._st.feet["right"]
         d = pl - pr
         share = float(np.dot(zmp - pr, d) / max(float(np.dot(d, d)), 1e-12)) if left and right else float(left)
         out[s["left_load_share"]] = min(1.0, max(0.0, share))
@@ -461,16 +452,16 @@ class EnergyStepPlanner(PlacementPlanner):
 
     def _swing_refs(self, tau: float):
         """The swing sole's references ``tau`` after lift-off; past the planned touchdown it keeps descending."""
-        ss = self._ss
+        ss = self._st.ss
         pos, vel, acc, yaw, yaw_rate, yaw_acc = swing_trajectory(
             ss["start"],
             ss["target"],
             ss["start_yaw"],
             self._heading,
             ss["duration"],
-            self._config.gait.swing_height_m,
+            self.config.gait.swing_height_m,
             min(tau, ss["duration"]),
-            self._config.gait.swing_horizontal_fraction,
+            self.config.gait.swing_horizontal_fraction,
         )
         pos, vel, acc = pos[0], vel[0], acc[0]
         late = tau - ss["duration"]

@@ -1,9 +1,9 @@
-"""The LIPM MPC as the walking-pattern generator: a LeafSystem with the placement planner's ports.
+"""The LIPM MPC as the walking-pattern generator (``planner.kind=mpc``), a peer of the placement planner.
 
-:class:`MpcPlanner` keeps everything of :class:`~drake_lipm.planners.placement.PlacementPlanner` that
-is not the CoM plan: the footstep sequence and timing, the swing trajectories, the legs' momentum
-model, touchdown detection from the sole corners, the lift-off from the measured foot pose and the
-closing step. What it replaces:
+:class:`MpcPlanner` shares with the placement planner everything that is not the CoM plan: the walk's
+initial plan (:mod:`drake_lipm.planners.walk_plan`: footstep sequence and timing, swing trajectories, the
+legs' momentum model) and the timed-walk logic (:mod:`drake_lipm.planners.timed_walk`: touchdown detection
+from the sole corners, the lift-off from the measured foot pose, the closing step). Its own parts:
 
 * **CoM and ZMP references** come from the receding-horizon LIPM MPC (:mod:`drake_lipm.lipm.mpc`,
   :mod:`drake_lipm.planners.mpc_walk`), re-solved every sample (0.1 s, aligned with the phase boundaries) and
@@ -36,131 +36,252 @@ from drake_lipm.lipm.dynamics import GRAVITY_MPS2
 from drake_lipm.lipm.mpc import LipmMpc, MpcInfeasible, MpcSettings, step_state
 from drake_lipm.lipm.swing import quintic_blend
 from drake_lipm.planners import references as refs
+from drake_lipm.planners.base import Planner
+from drake_lipm.planners.model_queries import ModelQueries
 from drake_lipm.planners.mpc_walk import MpcWalk, WalkTiming
 from drake_lipm.planners.pattern import SIDES, moved_footstep
-from drake_lipm.planners.placement import PlacementPlanner
+from drake_lipm.planners.placement import command_config
+from drake_lipm.planners.timed_walk import TimedWalk
+from drake_lipm.planners.walk_plan import plan_walk
 from drake_lipm.robot.description import RobotDescription
 
 MOVE_TOLERANCE_M = 0.002
+"""A foothold the MPC moves by more than this replaces the pattern's, m."""
 FREEZE_FRACTION = 0.6
+"""A swing past this share of its duration keeps its target."""
 DCM_DEADBAND_M = 0.02
+"""Measured divergent-component error the MPC's start ignores, m."""
 MAX_FAILED_SOLVES = 2
+"""Consecutive failed MPC solves after which the run fails."""
 
 
-class MpcPlanner(PlacementPlanner):
-    """The receding-horizon LIPM MPC with footstep adaptation (see the module text)."""
+@dataclasses.dataclass
+class MpcRunState:
+    """What changes while the MPC walks (kept in the planner's Context)."""
+
+    timed: TimedWalk
+    walk: MpcWalk
+    plan: tuple | None = None
+    """(t_solve, state (3, 2), jerk (2,)) of the last successful solve."""
+    next_solve_s: float = 0.0
+    events_seen: int = 0
+    solve_us: list = dataclasses.field(default_factory=list)
+    """Wall time of every MPC update (assembly + solve), us."""
+    failures: int = 0
+    consecutive_failures: int = 0
+    failed_reason: str = ""
+    dcm_error_m: float = 0.0
+    """The measured divergent component of motion's distance from the plan at the last solve."""
+
+
+class MpcPlanner(Planner):
+    """The receding-horizon LIPM MPC with footstep adaptation (see the module text).
+
+    Args:
+        robot: The robot description.
+        config: The run's configuration (``planner.replan_footsteps`` is off: the MPC places the feet).
+        initial_positions: The robot's generalized positions at the start (default: the nominal posture).
+    """
 
     kind = "mpc"
 
     def __init__(self, robot: RobotDescription, config: RunConfig, initial_positions: np.ndarray | None = None):
         planner = dataclasses.replace(config.planner, replan_footsteps=False)  # the MPC places the feet
-        config = dataclasses.replace(config, planner=planner)
-        super().__init__(robot, config, initial_positions)
-        gait, p = self.gait, config.planner
+        super().__init__(robot, command_config(dataclasses.replace(config, planner=planner)))
+        self.queries = ModelQueries(robot, initial_positions)
+        plan = plan_walk(robot, self.config, self.queries)
+        self.gait, self.command = plan.gait, plan.command
+        self.trunk_pitch_share, self.momentum_model = plan.trunk_pitch_share, plan.momentum.name
+        self.planned_final_yaw_rad = plan.planned_final_yaw_rad
+        self.planned_max_com_acc_mps2 = plan.planned_max_com_acc_mps2
+        gait, p = self.gait, self.config.planner
+        timed = TimedWalk.start(plan.pattern, plan.com_start_z_m, gait.com_height_m, p.initial_stand_s)
         settings = MpcSettings(
             com_height_m=gait.com_height_m, sole_length_m=robot.sole_length_m, sole_width_m=robot.sole_width_m
         )
         timing = WalkTiming(gait.single_support_s, gait.double_support_s, p.initial_stand_s, p.final_stand_s)
-        self.walk = MpcWalk(LipmMpc(settings), self.pattern.footsteps, timing, adapt=True, solver=p.solver)
-        self.walk.adapt_closing_step = False
+        walk = MpcWalk(LipmMpc(settings), plan.pattern.footsteps, timing, adapt=True, solver=p.solver)
+        walk.adapt_closing_step = False
+        if self.command is not None:
+            walk.velocity_command = self.command.velocity
         # the schedule's share of the load on the left foot at every sample (NaN in single support)
-        fa, fb, frac = self.walk.scheduled_supports(self.pattern.t)
-        left_is_b = np.array([f.side == "left" for f in self.walk.nominal])[fb]
+        fa, fb, frac = walk.scheduled_supports(plan.pattern.t)
+        left_is_b = np.array([f.side == "left" for f in walk.nominal])[fb]
         share = np.where(left_is_b, frac, 1.0 - frac)
         self._left_share = np.where(fa != fb, share, np.nan).tolist()
-        if self.command is not None:
-            self.walk.velocity_command = self.command.velocity
         self._omega2 = GRAVITY_MPS2 / gait.com_height_m
-        self._plan = None  # (t_solve, state (3, 2), jerk (2,))
-        self._next_solve_s = 0.0
-        self._events_seen = 0
-        self.solve_us = []
-        """Wall time of every MPC update (assembly + solve), us."""
-        self.mpc_failures = 0
+        self.declare_run_state(MpcRunState(timed, walk))
+        q = self.queries
+        self.declare_ports(
+            q.nq + q.nv, timed.table.row(timed.pattern, 0, {}), self.config.controller.period_s, self._update
+        )
+
+    # ---------------------------------------------------------------- the run pipeline's read-outs
+    @property
+    def walk(self) -> MpcWalk:
+        """The MPC's receding-horizon walk of the context last simulated."""
+        return self.last_run_state.walk
+
+    @property
+    def pattern(self):
+        """The walking pattern as currently planned (its CoM is the MPC's start, its feet the MPC's footholds)."""
+        return self.last_run_state.timed.pattern
+
+    @property
+    def events(self) -> list:
+        """(t_s, kind, side, footstep index) for every lift-off and touchdown the planner saw."""
+        return self.last_run_state.timed.events
+
+    @property
+    def footsteps(self) -> list:
+        """Footsteps as currently planned (the two initial stances first)."""
+        return self.pattern.footsteps
+
+    @property
+    def steps_planned(self) -> int:
+        """Steps the robot will take: the gait's steps plus the closing step."""
+        return self.pattern.n_steps
+
+    @property
+    def duration_s(self) -> float:
+        """Length of the whole pattern, standing phases included."""
+        return self.pattern.duration_s
+
+    @property
+    def solve_us(self) -> list:
+        """Wall time of every MPC update of the last run, us."""
+        return self.last_run_state.solve_us
+
+    @property
+    def mpc_failures(self) -> int:
         """MPC solves that failed (the previous plan was kept)."""
-        self.failed_reason = ""
-        self._consecutive_failures = 0
-        self.dcm_error_m = 0.0
-        """The measured divergent component of motion's distance from the plan at the last solve."""
+        return self.last_run_state.failures
+
+    @property
+    def failed_reason(self) -> str:
+        """Set when the MPC kept failing."""
+        state = self.last_run_state
+        return state.failed_reason if state is not None else ""
+
+    @failed_reason.setter
+    def failed_reason(self, value: str) -> None:
+        if value:  # the base class initializes it empty; the reason itself lives in the run state
+            self.last_run_state.failed_reason = value
+
+    @property
+    def mpc_solve_us_median(self) -> float | None:
+        """Median wall time of an MPC update in this run."""
+        return float(np.median(self.solve_us)) if self.solve_us else None
+
+    def report(self) -> dict:
+        """The plan's figures and the MPC's own: failed solves and the update's median time."""
+        return {
+            "trunk_pitch_share": self.trunk_pitch_share,
+            "planned_com_height_m": self.gait.com_height_m,
+            "momentum_model": self.momentum_model,
+            "mpc_failures": self.mpc_failures,
+            "mpc_update_us_median": self.mpc_solve_us_median,
+        }
+
+    # ---------------------------------------------------------------- the tick
+    def _update(self, context, discrete_state):
+        st = self.run_state(context)
+        t = context.get_time()
+        self.queries.set_state(self.state_input.Eval(context))
+        k, row = st.timed.tick(t, self.queries, self.gait, self.config.planner.touchdown_height_m)
+        discrete_state.get_mutable_vector(0).SetFromVector(self._references(st, t, k, row))
+
+    def _references(self, st: MpcRunState, t: float, k: int, row: np.ndarray) -> np.ndarray:
+        out = row.copy()  # it may be the pattern table's row
+        events = st.timed.events
+        if len(events) != st.events_seen or t + 1e-9 >= st.next_solve_s or st.plan is None:
+            st.events_seen = len(events)
+            self._solve(st, t)
+            if t + 1e-9 >= st.next_solve_s:
+                dt = st.walk.mpc.settings.sample_s
+                st.next_solve_s = (math.floor(t / dt + 1e-6) + 1) * dt
+        c, v, a = step_state(st.plan[1], st.plan[2], t - st.plan[0])
+        s, pat = refs.SLICES, st.timed.pattern
+        out[s["com"].start : s["com"].start + 2] = c
+        out[s["com_vel"].start : s["com_vel"].start + 2] = v
+        out[s["com_acc"].start : s["com_acc"].start + 2] = a
+        out[s["zmp"]] = c - a / self._omega2 + (pat.zmp_ref[k] - pat.zmp_lipm[k])
+        out[s["command_vel"]] = st.walk.commanded_velocity(t)
+        # the load moves with the schedule, wherever in the soles the MPC puts the ZMP
+        share = self._left_share[min(k, len(self._left_share) - 1)]
+        if not math.isnan(share):
+            out[s["left_load_share"]] = share
+        return out
 
     # ---------------------------------------------------------------- the MPC
-    def _measured_state(self, t: float) -> np.ndarray:
-        self._set_velocities()
-        plant, ctx = self._plant, self._ctx
-        com = plant.CalcCenterOfMassPositionInWorld(ctx)[:2]
-        vel = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)[:2]
-        if self._plan is None:
+    def _measured_state(self, st: MpcRunState, t: float) -> np.ndarray:
+        com, vel = self.queries.com_m()[:2], self.queries.com_velocity_mps()[:2]
+        if st.plan is None:
             return np.array([com, vel, np.zeros(2)])
-        planned = self._planned(t)
+        planned = step_state(st.plan[1], st.plan[2], t - st.plan[0])
         # the divergent component of motion xi = c + c_dot / omega: how far the robot is from the plan
         omega = math.sqrt(self._omega2)
         error = (com - planned[0]) + (vel - planned[1]) / omega
         size = float(np.hypot(*error))
         gain = max(0.0, 1.0 - DCM_DEADBAND_M / size) if size > 0.0 else 0.0
-        self.dcm_error_m = size
+        st.dcm_error_m = size
         return np.array([planned[0] + gain * (com - planned[0]), planned[1] + gain * (vel - planned[1]), planned[2]])
 
-    def _planned(self, t: float) -> np.ndarray:
-        t0, state, jerk = self._plan
-        return step_state(state, jerk, t - t0)
-
-    def _sync_landed(self, t: float) -> None:
-        """Footholds on the ground (and the closing step) are where the pattern has them."""
-        landed = self.walk.landed(t)
-        fs = self.pattern.footsteps
-        for i in list(range(landed + 1)) + [len(fs) - 1]:
-            self.walk.footholds[i] = (fs[i].x_m, fs[i].y_m)
-
-    def _solve(self, t: float) -> None:
-        start = time.perf_counter()
-        pat = self.pattern
-        self._sync_landed(t)
-        # a foot that has touched down keeps its foothold, even before its planned touchdown time
-        self.walk.frozen = {e[3] for e in self.events if e[1] == "touchdown" and e[3] >= 0}
-        for i in self.walk.frozen:
-            self.walk.footholds[i] = (pat.footsteps[i].x_m, pat.footsteps[i].y_m)
+    def _freeze(self, st: MpcRunState, t: float) -> None:
+        """Footholds on the ground, landed early, late in their swing, and the closing step keep their place."""
+        walk, pat, swings = st.walk, st.timed.pattern, st.timed.swings
+        fs = pat.footsteps
+        for i in list(range(walk.landed(t) + 1)) + [len(fs) - 1]:
+            walk.footholds[i] = (fs[i].x_m, fs[i].y_m)
+        walk.frozen = {e[3] for e in swings.events if e[1] == "touchdown" and e[3] >= 0}
+        for i in walk.frozen:
+            walk.footholds[i] = (fs[i].x_m, fs[i].y_m)
         for side in SIDES:
-            target = self._swing_target.get(side)
-            if self._swinging[side] and target is not None:
-                u = (t - self._swing_start_s.get(side, t)) / self.gait.single_support_s
-                if u >= FREEZE_FRACTION or self._touch[side] is not None:  # late in the swing, or landed early
-                    self.walk.frozen.add(target)
-        n, dt = self.walk.mpc.settings.horizon, self.walk.mpc.settings.sample_s
+            target = swings.target.get(side)
+            if swings.swinging[side] and target is not None:
+                u = swings.swing_fraction(side, t, self.gait.single_support_s)
+                if u >= FREEZE_FRACTION or swings.touch_s[side] is not None:
+                    walk.frozen.add(target)
+
+    def _solve(self, st: MpcRunState, t: float) -> None:
+        start = time.perf_counter()
+        pat = st.timed.pattern
+        self._freeze(st, t)
+        n, dt = st.walk.mpc.settings.horizon, st.walk.mpc.settings.sample_s
         idx = [pat.index(t + dt * (k + 1)) for k in range(n)]
         offset = pat.zmp_ref[idx] - pat.zmp_lipm[idx]  # the momentum shift of the multibody ZMP
-        state = self._measured_state(t)
+        state = self._measured_state(st, t)
         try:
-            solution, _, _ = self.walk.plan(t, state, offset)
+            solution, _, _ = st.walk.plan(t, state, offset)
         except MpcInfeasible as err:
             # keep following the previous plan (constant jerk) and count; past the limit the run fails
-            self.mpc_failures += 1
-            self._consecutive_failures += 1
-            if self._consecutive_failures > MAX_FAILED_SOLVES and not self.failed_reason:
-                self.failed_reason = f"{self._consecutive_failures} consecutive MPC failures at t = {t:.3f} s: {err}"
-            if self._plan is None:
+            st.failures += 1
+            st.consecutive_failures += 1
+            if st.consecutive_failures > MAX_FAILED_SOLVES and not st.failed_reason:
+                st.failed_reason = f"{st.consecutive_failures} consecutive MPC failures at t = {t:.3f} s: {err}"
+            if st.plan is None:
                 raise
             return
-        self._consecutive_failures = 0
-        self._plan = (t, state, solution.jerk[0])
-        self._move_footholds(t)
-        self.solve_us.append((time.perf_counter() - start) * 1e6)
+        st.consecutive_failures = 0
+        st.plan = (t, state, solution.jerk[0])
+        self._move_footholds(st, t)
+        st.solve_us.append((time.perf_counter() - start) * 1e6)
 
-    def _move_footholds(self, t: float) -> None:
-        pat = self.pattern
+    def _move_footholds(self, st: MpcRunState, t: float) -> None:
+        walk, pat, swings = st.walk, st.timed.pattern, st.timed.swings
         fs = list(pat.footsteps)
         moved = [
             i
             for i in range(len(fs))
-            if math.hypot(self.walk.footholds[i][0] - fs[i].x_m, self.walk.footholds[i][1] - fs[i].y_m)
-            > MOVE_TOLERANCE_M
+            if math.hypot(walk.footholds[i][0] - fs[i].x_m, walk.footholds[i][1] - fs[i].y_m) > MOVE_TOLERANCE_M
         ]
         if not moved:
             return
         # the swing under way (if its target moved): keep its path so far, retarget it smoothly
         current = None
         for side in SIDES:
-            target = self._swing_target.get(side)
-            if self._swinging[side] and target in moved and self._touch[side] is None:
+            target = swings.target.get(side)
+            if swings.swinging[side] and target in moved and swings.touch_s[side] is None:
                 current = (side, target)
         saved = None
         if current is not None:
@@ -168,54 +289,25 @@ class MpcPlanner(PlacementPlanner):
             d = pat.feet[side]
             saved = (d["pos"].copy(), d["vel"].copy(), d["acc"].copy(), (fs[target].x_m, fs[target].y_m))
         for i in moved:
-            fs[i] = moved_footstep(fs[i], *self.walk.footholds[i])
+            fs[i] = moved_footstep(fs[i], *walk.footholds[i])
         pat.move_feet(t, fs)
         if saved is not None:
-            side, target = current
-            pos, vel, acc, old_xy = saved
-            delta = self.walk.footholds[target] - np.array(old_xy)
-            start = self._swing_start_s[side]
-            t_h = start + self.gait.single_support_s * self._config.gait.swing_horizontal_fraction
-            t_land = start + self.gait.single_support_s
-            k0, k1 = pat.index(t), pat.index(t_land)
-            tt = pat.t[k0 : k1 + 1]
-            span = max(t_h - t, pat.settings.dt_s)
-            s, ds, dds = quintic_blend((tt - t) / span)
-            d = pat.feet[side]
-            d["pos"][k0 : k1 + 1, :2] = pos[k0 : k1 + 1, :2] + s[:, None] * delta
-            d["vel"][k0 : k1 + 1, :2] = vel[k0 : k1 + 1, :2] + (ds / span)[:, None] * delta
-            d["acc"][k0 : k1 + 1, :2] = acc[k0 : k1 + 1, :2] + (dds / span**2)[:, None] * delta
-            pat.refresh_momentum(t)
-        self._build_table(pat.index(t))
+            self._retarget_swing(st, t, current, saved)
+        st.timed.table.build(pat, pat.index(t))
 
-    # ---------------------------------------------------------------- references
-    def _finish_references(self, t: float, k: int, out: np.ndarray) -> np.ndarray:
-        out = out.copy()  # it may be the pattern table's row
-        if len(self.events) != self._events_seen or t + 1e-9 >= self._next_solve_s or self._plan is None:
-            self._events_seen = len(self.events)
-            self._solve(t)
-            if t + 1e-9 >= self._next_solve_s:
-                dt = self.walk.mpc.settings.sample_s
-                self._next_solve_s = (math.floor(t / dt + 1e-6) + 1) * dt
-        c, v, a = self._planned(t)
-        s = refs.SLICES
-        out[s["com"].start : s["com"].start + 2] = c
-        out[s["com_vel"].start : s["com_vel"].start + 2] = v
-        out[s["com_acc"].start : s["com_acc"].start + 2] = a
-        shift = self.pattern.zmp_ref[k] - self.pattern.zmp_lipm[k]
-        out[s["zmp"]] = c - a / self._omega2 + shift
-        out[s["command_vel"]] = self.walk.commanded_velocity(t)
-        # the load moves with the schedule, wherever in the soles the MPC puts the ZMP
-        share = self._left_share[min(k, len(self._left_share) - 1)]
-        if not math.isnan(share):
-            out[s["left_load_share"]] = share
-        return out
-
-    def report(self) -> dict:
-        """The placement planner's figures and the MPC's own: failed solves and the update's median time."""
-        return {**super().report(), "mpc_failures": self.mpc_failures, "mpc_update_us_median": self.mpc_solve_us_median}
-
-    @property
-    def mpc_solve_us_median(self) -> float | None:
-        """Median wall time of an MPC update in this run."""
-        return float(np.median(self.solve_us)) if self.solve_us else None
+    def _retarget_swing(self, st: MpcRunState, t: float, current: tuple, saved: tuple) -> None:
+        """The swing under way keeps its path so far and reaches its moved target along a quintic."""
+        pat, (side, target), (pos, vel, acc, old_xy) = st.timed.pattern, current, saved
+        delta = st.walk.footholds[target] - np.array(old_xy)
+        start = st.timed.swings.start_s[side]
+        t_h = start + self.gait.single_support_s * self.config.gait.swing_horizontal_fraction
+        t_land = start + self.gait.single_support_s
+        k0, k1 = pat.index(t), pat.index(t_land)
+        tt = pat.t[k0 : k1 + 1]
+        span = max(t_h - t, pat.settings.dt_s)
+        s, ds, dds = quintic_blend((tt - t) / span)
+        d = pat.feet[side]
+        d["pos"][k0 : k1 + 1, :2] = pos[k0 : k1 + 1, :2] + s[:, None] * delta
+        d["vel"][k0 : k1 + 1, :2] = vel[k0 : k1 + 1, :2] + (ds / span)[:, None] * delta
+        d["acc"][k0 : k1 + 1, :2] = acc[k0 : k1 + 1, :2] + (dds / span**2)[:, None] * delta
+        pat.refresh_momentum(t)

@@ -25,6 +25,13 @@ class OsqpWorkspace:
         self.last_status = ""
         """OSQP's status text of the last solve."""
 
+    def __deepcopy__(self, memo):
+        """A workspace of the same pattern and settings, not yet set up (a new context starts cold)."""
+        fresh = OsqpWorkspace.__new__(OsqpWorkspace)
+        fresh.__dict__.update(self.__dict__)
+        fresh._solver, fresh.setups, fresh.last_status = None, 0, ""
+        return fresh
+
     def solve(self, p, q, a, lower, upper):
         """(x, solved); raises ValueError if ``a`` has a nonzero off the pattern."""
         px, ax = p[self._p_index], a[self._a_index]

@@ -65,6 +65,10 @@ class MomentumMap:
     project's 12-DOF bipeds); anything else is a :class:`~drake_lipm.errors.RobotModelError`.
     """
 
+    def __deepcopy__(self, memo):
+        """The same model: it holds no state of a run (a planner's context copies its plan, not its robot)."""
+        return self
+
     def __init__(self, robot: RobotDescription):
         from pydrake.multibody.tree import JacobianWrtVariable
 

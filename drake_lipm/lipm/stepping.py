@@ -1,0 +1,98 @@
+"""Meltran V's ideal stepping (Kajita, Matsumoto and Saigo, section 4): its timing and the free pendulum's times.
+
+Pure mathematics for :mod:`drake_lipm.planners.energy`: the ideal stepping's single and double supports from
+alpha, beta, s and T_c (eqs. 24, 27, 30, Fig. 7), the time the free LIPM takes to reach a lateral position
+(eq. 21), and the double support's predicted duration under the planner's speed feedback.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from drake_lipm.lipm.dynamics import GRAVITY_MPS2
+from drake_lipm.lipm.lateral import energy_reference, exchange_speed_mps
+
+SPEED_GAIN_PER_S = 10.0
+"""Double support: lateral acceleration = gain x (v_ex - y_dot), through the ZMP."""
+MIN_DOUBLE_SUPPORT_S = 0.02
+"""The exchange is not considered before the landed foot has carried load this long."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SteppingTiming:
+    """The ideal stepping of section 4 for alpha, beta, s and T_c (all in s, m, m/s, J/kg)."""
+
+    alpha: float
+    beta: float
+    s_m: float
+    tc_s: float
+    zc_m: float
+
+    @property
+    def energy_ref(self) -> float:
+        """E_ref (eq. 27)."""
+        return energy_reference(self.alpha, self.s_m, self.zc_m)
+
+    @property
+    def v_ex_mps(self) -> float:
+        """The speed at the exchange of the ideal stepping (eq. 30)."""
+        return exchange_speed_mps(self.alpha, self.s_m, self.tc_s)
+
+    @property
+    def touchdown_y_m(self) -> float:
+        """|y| about the support foot at which the swing lands: (1 - 2 beta) s."""
+        return (1.0 - 2.0 * self.beta) * self.s_m
+
+    @property
+    def single_support_s(self) -> float:
+        """From the exchange at y = s (speed v_ex) in to alpha s and out to (1 - 2 beta) s, on the E_ref orbit."""
+        return self.tc_s * (math.acosh(1.0 / self.alpha) + math.acosh(self.touchdown_y_m / (self.alpha * self.s_m)))
+
+    @property
+    def double_support_s(self) -> float:
+        """2 beta s at v_ex (Fig. 7)."""
+        return 2.0 * self.beta * self.s_m / self.v_ex_mps
+
+
+def free_time_to_reach_s(y0_m: float, v0_mps: float, y_target_m: float, tc_s: float) -> float | None:
+    """Time for the free LIPM (eq. 21) from (y0, v0) to reach |y| = y_target moving away from the foot.
+
+    None if it never does (the body crosses over the foot or falls back toward it).
+    """
+    # y(t) = A e^{t/Tc} + B e^{-t/Tc}; moving away from the foot on the side of y0
+    sign = 1.0 if y0_m > 0 else -1.0
+    a = 0.5 * (y0_m + tc_s * v0_mps) * sign
+    b = 0.5 * (y0_m - tc_s * v0_mps) * sign
+    if a <= 0.0:
+        return None
+    # a w + b / w = y_target, w = e^{t/Tc} >= 1: the larger root
+    disc = y_target_m * y_target_m - 4.0 * a * b
+    if disc < 0.0:
+        return None
+    w = (y_target_m + math.sqrt(disc)) / (2.0 * a)
+    return tc_s * math.log(w) if w > 1.0 else None
+
+
+def predicted_double_support_s(timing: SteppingTiming, y_m: float, ydot_mps: float, dt_s: float = 1e-3) -> float:
+    """Duration of the double support that starts with the CoM at (y, y_dot) about the old support foot.
+
+    The double support's model, integrated at ``dt_s``: the lateral speed toward the new foot (2 s
+    away) is driven to v_ex at SPEED_GAIN_PER_S, the ZMP between the feet bounding the acceleration,
+    until the orbital energy about the new foot reaches E_ref (the exchange) and at least
+    MIN_DOUBLE_SUPPORT_S has passed. At the ideal stepping's touchdown speed v_ex this is the time
+    to cross 2 beta s at v_ex of eq. 34.
+    """
+    omega2 = GRAVITY_MPS2 / timing.zc_m
+    r = 2.0 * timing.s_m - abs(y_m)  # distance to the new foot
+    u = ydot_mps if y_m >= 0.0 else -ydot_mps  # speed toward it
+    t = 0.0
+    while t < 2.0:
+        if t >= MIN_DOUBLE_SUPPORT_S and u > 0.0 and 0.5 * u * u - 0.5 * omega2 * r * r >= timing.energy_ref:
+            return t
+        a = SPEED_GAIN_PER_S * (timing.v_ex_mps - u)
+        a = min(max(a, -omega2 * r), omega2 * (2.0 * timing.s_m - r))
+        u += a * dt_s
+        r -= u * dt_s
+        t += dt_s
+    return t

@@ -1,0 +1,77 @@
+"""The run state of a planner that follows a timed walking pattern, and its per-tick contact logic.
+
+The placement planner and the MPC share it: the pattern, its reference table, the feet's swing state and
+the next single support. Per tick (:meth:`TimedWalk.tick`) the pattern is read at the current time and
+its contact schedule overridden from the measured state (:mod:`drake_lipm.planners.touchdown`); at each
+planned lift-off (:meth:`TimedWalk.lift_off`) the swing starts from where the foot really is, the stance
+footstep moves to where the stance foot really is, the closing step goes beside the real last foot, and a
+planner may correct the next foothold (the placement law) before the pattern is replanned from that instant.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from drake_lipm.lipm.footsteps import GaitParameters, beside
+from drake_lipm.planners.model_queries import ModelQueries
+from drake_lipm.planners.pattern import SIDES, WalkingPattern, moved_footstep
+from drake_lipm.planners.reference_table import ReferenceTable
+from drake_lipm.planners.touchdown import SwingTracker
+
+
+@dataclasses.dataclass
+class TimedWalk:
+    """What changes while a pattern is walked (kept in the planner's Context)."""
+
+    pattern: WalkingPattern
+    table: ReferenceTable
+    swings: SwingTracker = dataclasses.field(default_factory=SwingTracker)
+    next_support: int = 1
+    """Index of the footstep whose single support starts next."""
+
+    @classmethod
+    def start(cls, pattern: WalkingPattern, com_start_z_m: float, plane_z_m: float, initial_stand_s: float):
+        """The state before the first tick: the pattern and its table."""
+        table = ReferenceTable(com_start_z_m, plane_z_m, initial_stand_s)
+        table.build(pattern)
+        return cls(pattern, table)
+
+    @property
+    def events(self) -> list:
+        """(t_s, kind, side, footstep index) for every lift-off and touchdown seen."""
+        return self.swings.events
+
+    def tick(self, t: float, queries: ModelQueries, gait: GaitParameters, threshold_m: float, correct=None):
+        """(sample index, references row) at ``t``; a planned lift-off first calls :meth:`lift_off`."""
+        pat = self.pattern
+        k = pat.index(t)
+        if self.next_support <= pat.n_steps and t + 1e-9 >= pat.support_start_s(self.next_support):
+            self.lift_off(t, k, queries, gait, correct)
+            k = pat.index(t)
+        planned = {side: bool(pat.feet[side]["stance"][k]) for side in SIDES}
+        override = self.swings.overrides(t, planned, queries.lowest_corner_m, threshold_m, gait.single_support_s)
+        return k, self.table.row(pat, k, override)
+
+    def lift_off(self, t: float, k: int, queries: ModelQueries, gait: GaitParameters, correct=None) -> None:
+        """Start of single support j (see the module text).
+
+        ``correct(footsteps, j, stance_pose, k)``, when given, returns the next footstep (index j + 1) corrected
+        from the measured state; it is not called for the closing step.
+        """
+        queries.set_velocities()
+        j = self.next_support
+        self.next_support += 1
+        pat = self.pattern
+        fs = list(pat.footsteps)
+        stance, swing = fs[j], fs[j - 1]
+        ps, pw = queries.sole_pose(stance.side), queries.sole_pose(swing.side)
+        fs[j] = moved_footstep(stance, *ps)
+        fs[j - 1] = moved_footstep(swing, *pw)
+        self.swings.lift_off(t, swing.side, j - 1, j + 1)
+        if j + 1 == len(fs) - 1 and gait.steps > 0:  # the closing step: beside the real last foot
+            x, y = beside(ps[0], ps[1], ps[2], fs[j + 1].side, gait.step_width_m)
+            fs[j + 1] = moved_footstep(fs[j + 1], x, y, ps[2])
+        elif correct is not None:
+            fs[j + 1] = correct(fs, j, ps, k)
+        pat.replan(t, fs, pat.com[k])
+        self.table.build(pat, k)
