@@ -76,7 +76,7 @@ def test_a_planned_swing_has_the_momentum_of_its_finite_differenced_postures():
     pat, z = planner.pattern, planner.gait.com_height_m
     mm = MomentumMap(robot)
     plant, ctx = mm.plant, mm.context
-    t_mid = planner._config.planner.initial_stand_s + pat.period_s + 0.5 * pat.gait.single_support_s
+    t_mid = planner.config.planner.initial_stand_s + pat.period_s + 0.5 * pat.gait.single_support_s
     peak = np.abs(pat.momentum[:, :2]).max()
     q = mm.first_guess([*pat.com[0], z], pat.base_yaw[0])
     for t in (t_mid - 0.1, t_mid, t_mid + 0.08):
