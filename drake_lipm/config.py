@@ -221,6 +221,9 @@ class PushConfig:
 
     force_N: float = 0.0
     """Magnitude of the horizontal force (0: no push)."""
+    force_per_weight: typing.Optional[float] = None
+    """The magnitude as a fraction of the robot's weight m g instead (null: use ``force_N``): the same push for
+    robots of any mass (0.182 is 100 N on Kajita's 56 kg humanoid)."""
     direction_rad: float = 0.0
     """Direction of the force in the world xy plane (0: +x, pi/2: +y)."""
     start_s: float = 1.0
@@ -350,6 +353,16 @@ def validate_config(config: RunConfig) -> None:
     require("sim.penetration_allowance_m", s.penetration_allowance_m > 0.0, "must be > 0 m")
     require("sim.progress_interval_s", s.progress_interval_s > 0.0, "must be > 0 s")
     require("push.force_N", u.force_N >= 0.0, "must be >= 0 N (set the direction with push.direction_rad)")
+    require(
+        "push.force_per_weight",
+        u.force_per_weight is None or 0.0 <= u.force_per_weight <= 10.0,
+        "must be in [0, 10] (a fraction of the robot's weight), or null",
+    )
+    require(
+        "push.force_N",
+        u.force_per_weight is None or u.force_N == 0.0,
+        "give the push as force_N or as force_per_weight, not both (set the other to 0 / null)",
+    )
     require("push.start_s", u.start_s >= 0.0, "must be >= 0 s")
     require("push.duration_s", u.duration_s >= 0.0, "must be >= 0 s")
     c = config.command

@@ -72,9 +72,11 @@ def measure_mpc(steps: int = 10) -> dict:
     from drake_lipm.lipm.footsteps import GaitParameters, closing_footstep, plan_footsteps
     from drake_lipm.lipm.mpc import LipmMpc, MpcSettings
     from drake_lipm.planners.mpc_walk import MpcWalk, WalkTiming, simulate_ideal_lipm
-    from drake_lipm.robot.description import load_robot
+    from drake_lipm.robot.description import load_robot, make_model_plant
 
     robot = load_robot("kajita_humanoid")
+    plant, _ = make_model_plant(robot)
+    mass_kg = plant.CalcTotalMass(plant.CreateDefaultContext())
     zc = robot.nominal_com_height_m
     gait = GaitParameters(steps, 0.2, robot.nominal_step_width_m, 0.0, 0.4, 0.1, zc)
     footsteps = closing_footstep(plan_footsteps(gait, (0.0, 0.0, 0.0), 1.0).footsteps, gait.step_width_m, 0.5, 0.4)
@@ -83,7 +85,7 @@ def measure_mpc(steps: int = 10) -> dict:
     for _ in range(2):  # the first pass warms the caches
         walk.timings_us.clear()
         walk.footholds[:] = [[f.x_m, f.y_m] for f in footsteps]
-        simulate_ideal_lipm(walk, (0.0, 0.0), push=(np.array([100.0, 0.0]), 2.2, 0.2))
+        simulate_ideal_lipm(walk, (0.0, 0.0), push=(np.array([100.0, 0.0]), 2.2, 0.2), mass_kg=mass_kg)
     ticks = np.array([t for t, _ in walk.timings_us])
     solves = np.array([s for _, s in walk.timings_us])
     return {

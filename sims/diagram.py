@@ -20,6 +20,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from drake_lipm.config import PushConfig, RunConfig
 from drake_lipm.lifetime import release_diagram, weak_callback
+from drake_lipm.lipm.dynamics import GRAVITY_MPS2
 from drake_lipm.robot.description import RobotDescription, add_robot
 
 
@@ -79,14 +80,22 @@ def add_sim_plant(builder, robot: RobotDescription, config: RunConfig):
     return plant, scene_graph, model
 
 
+def push_force_N(push: PushConfig, mass_kg: float) -> float:
+    """The push's magnitude: ``push.force_N``, or ``push.force_per_weight`` times the robot's weight when set."""
+    if push.force_per_weight is not None:
+        return push.force_per_weight * mass_kg * GRAVITY_MPS2
+    return push.force_N
+
+
 class PelvisPush(LeafSystem):
     """A constant horizontal force on the base body during [start, start + duration). Output port ``push``."""
 
-    def __init__(self, plant, body_index, push: PushConfig):
+    def __init__(self, plant, body_index, push: PushConfig, force_N: float):
         super().__init__()
         self._body_index = body_index
         self._push = push
-        force = push.force_N * np.array([np.cos(push.direction_rad), np.sin(push.direction_rad), 0.0])
+        self._force_N = force_N
+        force = force_N * np.array([np.cos(push.direction_rad), np.sin(push.direction_rad), 0.0])
         self._active = ExternallyAppliedSpatialForce()
         self._active.body_index = body_index
         self._active.p_BoBq_B = np.zeros(3)
@@ -97,7 +106,7 @@ class PelvisPush(LeafSystem):
 
     def _calc(self, context, output):
         t = context.get_time()
-        on = self._push.force_N > 0.0 and self._push.start_s <= t < self._push.start_s + self._push.duration_s
+        on = self._force_N > 0.0 and self._push.start_s <= t < self._push.start_s + self._push.duration_s
         output.set_value([self._active] if on else [])
 
 
@@ -113,9 +122,10 @@ def build_simulation(robot: RobotDescription, config: RunConfig, make_controller
     builder = DiagramBuilder()
     plant, _, model = add_sim_plant(builder, robot, config)
     controller, planner = make_controller(builder, plant, model)
-    if config.push.force_N > 0.0:  # a Python output port the plant evaluates every step: only when needed
+    force_N = push_force_N(config.push, plant.CalcTotalMass(plant.CreateDefaultContext()))
+    if force_N > 0.0:  # a Python output port the plant evaluates every step: only when needed
         base = plant.GetBodyByName(robot.base_body, model)
-        push = builder.AddSystem(PelvisPush(plant, base.index(), config.push))
+        push = builder.AddSystem(PelvisPush(plant, base.index(), config.push, force_N))
         push.set_name("push")
         builder.Connect(push.get_output_port(), plant.get_applied_spatial_force_input_port())
     logger = make_logger(builder, plant, model, controller, planner)

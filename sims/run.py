@@ -25,7 +25,7 @@ from drake_lipm.lipm.dynamics import GRAVITY_MPS2
 from drake_lipm.lipm.planar import wrap_angle
 from drake_lipm.planners.registry import make_planner
 from drake_lipm.robot.description import RobotDescription, load_robot
-from sims.diagram import build_simulation
+from sims.diagram import build_simulation, push_force_N
 from sims.metrics import TIMESERIES_COLUMNS, MetricsLogger
 from sims.outputs import STEPS_COLUMNS, write_csv, write_json, write_plots, write_stepping_plots
 from sims.scenarios import load_scenario, resolve_config
@@ -332,6 +332,7 @@ def run_scenario(
         summary["planned_max_com_acc_mps2"] = sim.planner.planned_max_com_acc_mps2
         summary["plan_friction_demand"] = demand
     summary["steps_requested"] = requested.gait.steps
+    summary["push_force_N"] = push_force_N(config.push, sim.plant.CalcTotalMass(sim.plant.CreateDefaultContext()))
     summary.update(sim.planner.report())
     summary.update(sim.controller.report())
     out_dir.parent.mkdir(parents=True, exist_ok=True)

@@ -194,7 +194,16 @@ def test_an_output_path_through_a_file_is_one_line_and_exit_2(tmp_path):
 
 def test_a_simulation_that_blows_up_ends_failed_with_its_reason_and_keeps_the_files(tmp_path):
     out = tmp_path / "run"
-    push = ["--set", "push.force_N=1e9", "--set", "push.start_s=0.55", "--set", "sim.duration_s=1.0"]
+    push = [
+        "--set",
+        "push.force_per_weight=null",
+        "--set",
+        "push.force_N=1e9",
+        "--set",
+        "push.start_s=0.55",
+        "--set",
+        "sim.duration_s=1.0",
+    ]
     res = cli("run", "push", *push, "--out", str(out), "--quiet")
     assert res.returncode == 1, res.stderr
     summary = json.loads((out / "summary.json").read_text())

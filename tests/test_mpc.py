@@ -99,7 +99,7 @@ def _recovers(adapt, impulse_Ns, direction):
     walk = _walk(adapt=adapt)
     force = impulse_Ns / 0.2 * np.array([math.cos(direction), math.sin(direction)])
     try:
-        out = simulate_ideal_lipm(walk, (0.0, 0.0), push=(force, 2.2, 0.2), t_end_s=walk.duration_s + 1.0)
+        out = simulate_ideal_lipm(walk, (0.0, 0.0), push=(force, 2.2, 0.2), t_end_s=walk.duration_s + 1.0, mass_kg=56.0)
     except MpcInfeasible:
         return False
     final = 0.5 * (walk.footholds[-1] + walk.footholds[-2])
@@ -162,7 +162,9 @@ def test_the_persistent_osqp_workspace_walks_like_daqp():
     out = {}
     for solver in ("daqp", "osqp"):
         walk = _walk(adapt=True, solver=solver)
-        out[solver] = simulate_ideal_lipm(walk, (0.0, 0.0), push=(np.array([100.0, 0.0]), 2.2, 0.2))["com"]
+        out[solver] = simulate_ideal_lipm(walk, (0.0, 0.0), push=(np.array([100.0, 0.0]), 2.2, 0.2), mass_kg=56.0)[
+            "com"
+        ]
         if solver == "osqp":
             assert walk.mpc._osqp.setups == 1  # one setup, then updates only
     assert np.max(np.abs(out["daqp"] - out["osqp"])) < 1e-5

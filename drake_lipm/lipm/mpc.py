@@ -86,6 +86,37 @@ class MpcSettings:
     lateral_max_m: float = 0.25
 
 
+STEP_BOX_PER_COM_HEIGHT = 0.1 / 0.542
+"""A free foothold's forward freedom around its nominal place, per metre of nominal CoM height (the legs' scale;
+0.1 m on Kajita's humanoid, where the MPC's push figures were measured)."""
+LATERAL_MIN_PER_STEP_WIDTH = 2.0 / 3.0
+"""The least lateral distance of a foothold from the foot before it, per nominal step width (no crossing)."""
+LATERAL_REACH_PER_COM_HEIGHT = 0.13 / 0.542
+"""How much wider than the nominal step width a foothold may go, per metre of nominal CoM height."""
+ZMP_MARGIN_PER_SOLE_WIDTH = 0.1
+"""The ZMP's margin inside the soles, per sole width."""
+
+
+def robot_mpc_settings(
+    com_height_m: float, sole_length_m: float, sole_width_m: float, nominal_com_height_m: float, step_width_m: float
+) -> MpcSettings:
+    """:class:`MpcSettings` whose footstep box and ZMP margin scale with the robot.
+
+    The box scales with the nominal CoM height (a stand-in for the legs' reach) and the nominal step width,
+    the margin with the sole; the weights are per unit of what they weigh and stay. On Kajita's humanoid (CoM
+    0.542 m, step width 0.12 m, 0.1 m sole) these are MpcSettings' defaults.
+    """
+    return MpcSettings(
+        com_height_m=com_height_m,
+        sole_length_m=sole_length_m,
+        sole_width_m=sole_width_m,
+        zmp_margin_m=ZMP_MARGIN_PER_SOLE_WIDTH * sole_width_m,
+        step_box_m=STEP_BOX_PER_COM_HEIGHT * nominal_com_height_m,
+        lateral_min_m=LATERAL_MIN_PER_STEP_WIDTH * step_width_m,
+        lateral_max_m=step_width_m + LATERAL_REACH_PER_COM_HEIGHT * nominal_com_height_m,
+    )
+
+
 @dataclasses.dataclass(frozen=True)
 class MpcFoot:
     """A foothold the horizon uses: fixed (a foot on the ground) or free (a decision variable).

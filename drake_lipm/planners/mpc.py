@@ -8,8 +8,8 @@ from the sole corners, the lift-off from the measured foot pose, the closing ste
 * **CoM and ZMP references** come from the receding-horizon LIPM MPC (:mod:`drake_lipm.lipm.mpc`,
   :mod:`drake_lipm.planners.mpc_walk`), re-solved every sample (0.1 s, aligned with the phase boundaries) and
   at every lift-off and touchdown. It starts from its own plan while the measured divergent component
-  of motion (xi = c + c_dot / omega) stays within ``DCM_DEADBAND_M`` of the planned one, and moves its
-  start toward the measured CoM state by the part of the error beyond that band (a push). Restarting
+  of motion (xi = c + c_dot / omega) stays within ``DCM_DEADBAND_PER_SOLE_WIDTH`` sole widths of the planned
+  one, and moves its start toward the measured CoM state by the part of the error beyond that band (a push). Restarting
   from the measured state at every solve resets the references by the WBC's few-mm tracking error
   each 0.1 s; measured on the humanoid, that jolted the swing foot into heel strikes after lift-off
   (friction ratio 1.6-2.0 against 0.6 with the deadband). Between solves the references follow the
@@ -33,7 +33,7 @@ import numpy as np
 
 from drake_lipm.config import RunConfig
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
-from drake_lipm.lipm.mpc import LipmMpc, MpcInfeasible, MpcSettings, step_state
+from drake_lipm.lipm.mpc import LipmMpc, MpcInfeasible, robot_mpc_settings, step_state
 from drake_lipm.lipm.swing import quintic_blend
 from drake_lipm.planners import references as refs
 from drake_lipm.planners.base import Planner
@@ -49,8 +49,8 @@ MOVE_TOLERANCE_M = 0.002
 """A foothold the MPC moves by more than this replaces the pattern's, m."""
 FREEZE_FRACTION = 0.6
 """A swing past this share of its duration keeps its target."""
-DCM_DEADBAND_M = 0.02
-"""Measured divergent-component error the MPC's start ignores, m."""
+DCM_DEADBAND_PER_SOLE_WIDTH = 0.2
+"""Measured divergent-component error the MPC's start ignores, per sole width (0.02 m on a 0.1 m sole)."""
 MAX_FAILED_SOLVES = 2
 """Consecutive failed MPC solves after which the run fails."""
 
@@ -96,9 +96,10 @@ class MpcPlanner(Planner):
         self.planned_max_com_acc_mps2 = plan.planned_max_com_acc_mps2
         gait, p = self.gait, self.config.planner
         timed = TimedWalk.start(plan.pattern, plan.com_start_z_m, gait.com_height_m, p.initial_stand_s)
-        settings = MpcSettings(
-            com_height_m=gait.com_height_m, sole_length_m=robot.sole_length_m, sole_width_m=robot.sole_width_m
+        settings = robot_mpc_settings(
+            gait.com_height_m, robot.sole_length_m, robot.sole_width_m, robot.nominal_com_height_m, gait.step_width_m
         )
+        self._dcm_deadband_m = DCM_DEADBAND_PER_SOLE_WIDTH * robot.sole_width_m
         timing = WalkTiming(gait.single_support_s, gait.double_support_s, p.initial_stand_s, p.final_stand_s)
         walk = MpcWalk(LipmMpc(settings), plan.pattern.footsteps, timing, adapt=True, solver=p.solver)
         walk.adapt_closing_step = False
@@ -223,7 +224,7 @@ class MpcPlanner(Planner):
         omega = math.sqrt(self._omega2)
         error = (com - planned[0]) + (vel - planned[1]) / omega
         size = float(np.hypot(*error))
-        gain = max(0.0, 1.0 - DCM_DEADBAND_M / size) if size > 0.0 else 0.0
+        gain = max(0.0, 1.0 - self._dcm_deadband_m / size) if size > 0.0 else 0.0
         st.dcm_error_m = size
         return np.array([planned[0] + gain * (com - planned[0]), planned[1] + gain * (vel - planned[1]), planned[2]])
 

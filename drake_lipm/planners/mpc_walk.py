@@ -213,11 +213,14 @@ def _lipm_rk4(c, v, zmp_fn, t0: float, dt: float, steps: int, omega2: float, for
     return c, v
 
 
-def simulate_ideal_lipm(walk: MpcWalk, com_start_xy, mass_kg: float = 56.0, push=None, t_end_s: float | None = None):
+def simulate_ideal_lipm(walk: MpcWalk, com_start_xy, push=None, t_end_s: float | None = None, mass_kg=None):
     """Closed loop of ``walk`` on the ideal LIPM; returns dict of arrays t, com (n, 2), com_vel, zmp.
 
-    ``push`` = (force_xy (2,), start_s, duration_s) applies a constant horizontal force on the CoM.
+    ``push`` = (force_xy (2,) in N, start_s, duration_s) applies a constant horizontal force on the CoM of a
+    robot of ``mass_kg`` (required with a push).
     """
+    if push is not None and mass_kg is None:
+        raise ValueError("simulate_ideal_lipm: a push needs the robot's mass_kg")
     mpc = walk.mpc
     dt = mpc.settings.sample_s
     omega2 = GRAVITY_MPS2 / mpc.settings.com_height_m

@@ -29,8 +29,9 @@ from drake_lipm.planners.walk_plan import knee_height_margin_m, plan_walk
 from drake_lipm.robot.description import RobotDescription
 from drake_lipm.robot.reach import leg_geometry
 
-MAX_CORRECTION_M = 0.1
-"""The eq. 42 correction of a foothold is at most this long, m."""
+MAX_CORRECTION_PER_COM_HEIGHT = 0.1 / 0.542
+"""The eq. 42 correction of a foothold is at most this long per metre of nominal CoM height (the legs' scale;
+0.1 m on Kajita's humanoid)."""
 
 
 def command_config(config: RunConfig) -> RunConfig:
@@ -146,6 +147,7 @@ class PlacementPlanner(Planner):
 
         delta = foothold(com, vel) - foothold(pat.com[k], pat.com_vel[k])
         norm = float(np.hypot(*delta))
-        if norm > MAX_CORRECTION_M:
-            delta *= MAX_CORRECTION_M / norm
+        limit = MAX_CORRECTION_PER_COM_HEIGHT * self.robot.nominal_com_height_m
+        if norm > limit:
+            delta *= limit / norm
         return moved_footstep(target, target.x_m + delta[0], target.y_m + delta[1])
