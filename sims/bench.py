@@ -70,7 +70,8 @@ def measure_mpc(steps: int = 10) -> dict:
     that the footholds move.
     """
     from drake_lipm.lipm.footsteps import GaitParameters, closing_footstep, plan_footsteps
-    from drake_lipm.lipm.mpc import LipmMpc, MpcSettings
+    from drake_lipm.lipm.mpc import LipmMpc
+    from drake_lipm.lipm.mpc_problem import MpcSettings
     from drake_lipm.planners.mpc_walk import MpcWalk, WalkTiming, simulate_ideal_lipm
     from drake_lipm.robot.description import load_robot, make_model_plant
 

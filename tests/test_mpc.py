@@ -7,7 +7,8 @@ import pytest
 from scipy.spatial import ConvexHull
 
 from drake_lipm.lipm.footsteps import GaitParameters, closing_footstep, plan_footsteps
-from drake_lipm.lipm.mpc import LipmMpc, MpcInfeasible, MpcSettings
+from drake_lipm.lipm.mpc import LipmMpc, MpcInfeasible
+from drake_lipm.lipm.mpc_problem import MpcSettings
 from drake_lipm.planners.mpc_walk import MpcWalk, WalkTiming, simulate_ideal_lipm
 
 ZC = 0.542

@@ -9,7 +9,8 @@ from scipy.integrate import solve_ivp
 from drake_lipm.lipm.footsteps import GaitParameters, closing_footstep, plan_footsteps
 from drake_lipm.lipm.swing import lift_profile, swing_trajectory
 from drake_lipm.lipm.zmp_lipm import lipm_from_zmp
-from drake_lipm.planners.pattern import PHASE_DS, PatternSettings, WalkingPattern, ground_force_yaw_moment
+from drake_lipm.planners.heading import ground_force_yaw_moment
+from drake_lipm.planners.pattern import PHASE_DS, PatternSettings, WalkingPattern
 from drake_lipm.robot.description import load_robot
 from drake_lipm.robot.momentum import foot_momentum_gains, legs_momentum
 
@@ -179,7 +180,7 @@ def test_pattern_agrees_with_drakes_zmp_planner():
 
 
 def test_counter_rotation_filter_matches_the_integration_it_stands_for():
-    from drake_lipm.planners.pattern import counter_rotation
+    from drake_lipm.planners.heading import counter_rotation
 
     u = np.random.default_rng(3).normal(size=3000)
     dt, decay = 0.001, 0.3
@@ -313,7 +314,7 @@ def test_a_pitching_pelvis_takes_up_its_share_of_the_legs_moment_and_the_com_pla
 
 
 def test_the_automatic_pitch_share_is_the_least_that_brings_the_friction_demand_to_its_target():
-    from drake_lipm.planners.pattern import TRUNK_PITCH_SHARE_MAX, plan_with_pitch_share
+    from drake_lipm.planners.trunk_pitch import TRUNK_PITCH_SHARE_MAX, plan_with_pitch_share
     from drake_lipm.robot.momentum import pitch_inertia_kgm2
 
     robot = load_robot("kajita_humanoid")
@@ -355,7 +356,7 @@ def test_the_automatic_pitch_share_is_the_least_that_brings_the_friction_demand_
 
 
 def test_to_rest_meets_its_start_and_rests_at_zero_and_its_derivatives_agree_with_finite_differences():
-    from drake_lipm.planners.pattern import to_rest
+    from drake_lipm.planners.heading import to_rest
 
     t = np.arange(0.0, 0.6, 0.001)
     out = to_rest((0.1, -0.07, -3.7), t, 0.4)

@@ -30,13 +30,17 @@ its nominal absolute place (so that a long walk does not drift).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
 
 from drake_lipm.errors import DrakeLipmFailure
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
+from drake_lipm.lipm.mpc_problem import (
+    MpcQp,
+    MpcSettings,
+    MpcSolution,
+)
 from drake_lipm.lipm.planar import rotation
 from drake_lipm.qp.osqp_workspace import OsqpWorkspace
 
@@ -56,150 +60,6 @@ class MpcInfeasible(DrakeLipmFailure):
     def __init__(self, message: str, status: str = "infeasible"):
         super().__init__(message)
         self.status = status
-
-
-@dataclasses.dataclass(frozen=True)
-class MpcSettings:
-    """Horizon, weights and footstep box of the MPC (``planner.mpc_*`` keys)."""
-
-    com_height_m: float
-    sole_length_m: float
-    sole_width_m: float
-    sample_s: float = 0.1
-    horizon: int = 16
-    weight_jerk: float = 1e-5
-    weight_velocity: float = 1.0
-    velocity_window: int = 5
-    """Samples over which the CoM velocity is averaged before it is compared with the command (one step
-    period: the lateral sway of walking averages out, so tracking does not narrow the steps)."""
-    weight_zmp: float = 10.0
-    """ZMP (the multibody one: pendulum ZMP + momentum shift) minus the support centre. At 1 the MPC
-    let it run to the toe at lift-off (4 m/s) and the humanoid's stance foot rocked on the circle."""
-    weight_step: float = 1.0
-    """Each free foothold's forward displacement from the foot before it minus the nominal one."""
-    weight_step_lateral: float = 10.0
-    """The same sideways: without it the walk narrows its steps to save the jerk of the lateral sway."""
-    weight_anchor: float = 1.0
-    zmp_margin_m: float = 0.01
-    step_box_m: float = 0.1
-    lateral_min_m: float = 0.08
-    lateral_max_m: float = 0.25
-
-
-STEP_BOX_PER_COM_HEIGHT = 0.1 / 0.542
-"""A free foothold's forward freedom around its nominal place, per metre of nominal CoM height (the legs' scale;
-0.1 m on Kajita's humanoid, where the MPC's push figures were measured)."""
-LATERAL_MIN_PER_STEP_WIDTH = 2.0 / 3.0
-"""The least lateral distance of a foothold from the foot before it, per nominal step width (no crossing)."""
-LATERAL_REACH_PER_COM_HEIGHT = 0.13 / 0.542
-"""How much wider than the nominal step width a foothold may go, per metre of nominal CoM height."""
-ZMP_MARGIN_PER_SOLE_WIDTH = 0.1
-"""The ZMP's margin inside the soles, per sole width."""
-
-
-def robot_mpc_settings(
-    com_height_m: float, sole_length_m: float, sole_width_m: float, nominal_com_height_m: float, step_width_m: float
-) -> MpcSettings:
-    """:class:`MpcSettings` whose footstep box and ZMP margin scale with the robot.
-
-    The box scales with the nominal CoM height (a stand-in for the legs' reach) and the nominal step width,
-    the margin with the sole; the weights are per unit of what they weigh and stay. On Kajita's humanoid (CoM
-    0.542 m, step width 0.12 m, 0.1 m sole) these are MpcSettings' defaults.
-    """
-    return MpcSettings(
-        com_height_m=com_height_m,
-        sole_length_m=sole_length_m,
-        sole_width_m=sole_width_m,
-        zmp_margin_m=ZMP_MARGIN_PER_SOLE_WIDTH * sole_width_m,
-        step_box_m=STEP_BOX_PER_COM_HEIGHT * nominal_com_height_m,
-        lateral_min_m=LATERAL_MIN_PER_STEP_WIDTH * step_width_m,
-        lateral_max_m=step_width_m + LATERAL_REACH_PER_COM_HEIGHT * nominal_com_height_m,
-    )
-
-
-@dataclasses.dataclass(frozen=True)
-class MpcFoot:
-    """A foothold the horizon uses: fixed (a foot on the ground) or free (a decision variable).
-
-    ``nominal_xy`` is the foothold's nominal absolute place; ``step_xy`` the nominal displacement
-    from the foot before it, in that foot's frame (x forward, y to the left).
-    """
-
-    side: str
-    x_m: float
-    y_m: float
-    yaw_rad: float
-    free: bool
-    nominal_xy: tuple = (0.0, 0.0)
-    step_xy: tuple = (0.0, 0.0)
-
-
-@dataclasses.dataclass(frozen=True)
-class SupportSample:
-    """The support at one horizon sample: feet a and b (equal in single support), fraction s toward b."""
-
-    a: int
-    b: int
-    s: float = 0.0
-
-
-@dataclasses.dataclass
-class MpcQp:
-    """min 1/2 u^T P u + q^T u  s.t.  lower <= G u <= h, u = [jerk_x (N), jerk_y (N), free x (m), free y (m)]."""
-
-    p: np.ndarray
-    q: np.ndarray
-    g: np.ndarray
-    h: np.ndarray
-    lower: np.ndarray
-    n_free: int
-    n_states: int = 0
-    """Leading variables that are states (the lifted, sparse form; 0 when condensed)."""
-    foot_slots: int | None = None
-    """Foothold variables per axis (>= n_free in the lifted form, whose unused slots are pinned at 0)."""
-
-    input_scale: float = 1.0
-    """The lifted form's inputs are jerk x sample time (acceleration steps, better scaled for OSQP)."""
-
-    def condensed_u(self, z: np.ndarray) -> np.ndarray:
-        """The [jerks, footholds] part of a solution (jerks in m/s^3 in both forms)."""
-        u = np.array(z[self.n_states :], dtype=float)
-        if self.n_states:
-            n_jerk = self.n_states // 3
-            u[:n_jerk] /= self.input_scale
-        return u
-
-    def violation(self, u: np.ndarray) -> float:
-        """Largest constraint violation at u (0 when feasible)."""
-        gu = self.g @ u
-        return float(max(0.0, np.max(gu - self.h, initial=0.0), np.max(self.lower - gu, initial=0.0)))
-
-    @property
-    def n_var(self) -> int:
-        """Number of decision variables."""
-        return self.p.shape[0]
-
-
-@dataclasses.dataclass
-class MpcSolution:
-    """The plan: jerks (N, 2), predicted CoM position/velocity/acceleration and ZMP (N, 2), free footholds (m, 2)."""
-
-    jerk: np.ndarray
-    com: np.ndarray
-    com_vel: np.ndarray
-    com_acc: np.ndarray
-    zmp: np.ndarray
-    footholds: np.ndarray
-    u: np.ndarray
-
-
-def step_state(state: np.ndarray, jerk, dt: float) -> np.ndarray:
-    """Exact integration of (c, c_dot, c_ddot) per axis (columns) under constant jerk for ``dt``."""
-    c, v, a = state
-    j = np.asarray(jerk, dtype=float)
-    return np.array(
-        [c + v * dt + a * dt**2 / 2 + j * dt**3 / 6, v + a * dt + j * dt**2 / 2, a + j * dt],
-    )
 
 
 class LipmMpc:
@@ -283,7 +143,6 @@ class LipmMpc:
         col = np.full(len(feet), -1)
         col[free] = n_x + 2 * n + np.arange(m)
         fixed_xy = np.array([[0.0, 0.0] if f.free else [f.x_m, f.y_m] for f in feet])
-        half = self._half
         sa = 1.0 - sb
         ratio = cfg.com_height_m / GRAVITY_MPS2
         zu = self._u["zmp"]
@@ -293,52 +152,15 @@ class LipmMpc:
         centre0 = sa[:, None] * fixed_xy[ia] + sb[:, None] * fixed_xy[ib]
 
         def state_col(axis: int, k, part: int):
-            return axis * 3 * n + 3 * np.asarray(k) + part
+            return _state_col(n, axis, k, part)
 
-        # one row per (sample, normal): normal, bound (float arithmetic: 16 samples x 2-4 rows per tick)
-        k_rows, normal_rows, bound_rows = [], [], []
-        trig = [(math.cos(f.yaw_rad), math.sin(f.yaw_rad)) for f in feet]
-        hx, hy = float(half[0]), float(half[1])
-        for k, (fa, fb, wa, wb) in enumerate(zip(ia.tolist(), ib.tolist(), sa.tolist(), sb.tolist())):
-            before = len(k_rows)
-            ca, sa_ = trig[fa]
-            if fa != fb and abs(feet[fa].yaw_rad - feet[fb].yaw_rad) > 1e-9:
-                cb, sb_ = trig[fb]
-                for nx_, ny_ in ((ca, sa_), (-sa_, ca), (cb, sb_), (-sb_, cb)):
-                    h_a = abs(nx_ * ca + ny_ * sa_) * hx + abs(-nx_ * sa_ + ny_ * ca) * hy
-                    h_b = abs(nx_ * cb + ny_ * sb_) * hx + abs(-nx_ * sb_ + ny_ * cb) * hy
-                    k_rows.append(k)
-                    normal_rows.append((nx_, ny_))
-                    bound_rows.append(wa * h_a + wb * h_b)
-            else:  # one rectangle (or two with the same yaw): its own half sizes
-                k_rows += [k, k]
-                normal_rows += [(ca, sa_), (-sa_, ca)]
-                bound_rows += [hx, hy]
-            if lifted:
-                pad = 4 - (len(k_rows) - before)
-                k_rows += [k] * pad
-                normal_rows += [(0.0, 0.0)] * pad
-                bound_rows += [NO_BOUND] * pad
-        krow = np.array(k_rows)
-        nrm = np.array(normal_rows)
-        bound = np.array(bound_rows)
+        krow, nrm, bound = _zmp_rows(feet, ia, ib, sa, sb, self._half, lifted)
         n_zmp = len(krow)
         g = np.zeros((n_eq + n_zmp + 2 * slots, n_var))
         upper = np.zeros(len(g))
         lower = np.zeros(len(g))
-        if lifted:  # dynamics: X_k - A X_{k-1} - B j_k = 0, X_{-1} = the measured state
-            t = cfg.sample_s
-            a_dyn = np.array([[1.0, t, t * t / 2], [0.0, 1.0, t], [0.0, 0.0, 1.0]])
-            b_dyn = np.array([t**3 / 6, t * t / 2, t])
-            for axis, j0 in ((0, jx), (1, jy)):
-                for k in range(n):
-                    rows3 = state_col(axis, k, np.arange(3))  # the rows share the state's index
-                    g[rows3, rows3] = 1.0
-                    if k > 0:
-                        g[np.ix_(rows3, state_col(axis, k - 1, np.arange(3)))] = -a_dyn
-                    else:
-                        upper[rows3] = lower[rows3] = a_dyn @ state[:, axis]
-                    g[rows3, j0 + k] = -b_dyn / t  # the lifted form's input is the acceleration step j T
+        if lifted:
+            self._dynamics_rows(state, (jx, jy), g, lower, upper)
         zr = n_eq + np.arange(n_zmp)
         if lifted:
             for axis in range(2):
@@ -388,9 +210,39 @@ class LipmMpc:
                 a_mat[rows_v, j0 : j0 + n] = w_v * (avg @ self._u["vel"])
             b_vec[rows_v] = w_v * (v_cmd[:, axis] - vel0[:, axis])
         a_mat[4 * n + np.arange(2 * n), jx + np.arange(2 * n)] = w_j / cfg.sample_s if lifted else w_j
-        # free footholds: box in the previous foot's frame, nominal displacement, nominal place
+        self._foothold_rows(feet, free, col, slots, fixed_xy, n_eq + n_zmp, 6 * n, g, lower, upper, a_mat, b_vec)
+        for k in range(m, slots):  # unused slots of the lifted form: pinned at 0
+            row = n_eq + n_zmp + 2 * k
+            g[row, n_x + 2 * n + k], g[row + 1, n_x + 2 * n + slots + k] = 1.0, 1.0
+        p = 2.0 * a_mat.T @ a_mat
+        p[np.diag_indices(n_var)] += 1e-9
+        q = -2.0 * a_mat.T @ b_vec
+        return MpcQp(p, q, g, upper, lower, m, n_eq, slots, cfg.sample_s if lifted else 1.0)
+
+    def _dynamics_rows(self, state: np.ndarray, jerk_columns: tuple, g, lower, upper) -> None:
+        """The lifted form's dynamics rows, X_k - A X_{k-1} - B j_k = 0 with X_{-1} the measured ``state``."""
+        n, t = self.settings.horizon, self.settings.sample_s
+        a_dyn = np.array([[1.0, t, t * t / 2], [0.0, 1.0, t], [0.0, 0.0, 1.0]])
+        b_dyn = np.array([t**3 / 6, t * t / 2, t])
+        for axis, j0 in enumerate(jerk_columns):
+            for k in range(n):
+                rows3 = _state_col(n, axis, k, np.arange(3))  # the rows share the state's index
+                g[rows3, rows3] = 1.0
+                if k > 0:
+                    g[np.ix_(rows3, _state_col(n, axis, k - 1, np.arange(3)))] = -a_dyn
+                else:
+                    upper[rows3] = lower[rows3] = a_dyn @ state[:, axis]
+                g[rows3, j0 + k] = -b_dyn / t  # the lifted form's input is the acceleration step j T
+
+    def _foothold_rows(self, feet, free, col, slots, fixed_xy, g_row, r0, g, lower, upper, a_mat, b_vec) -> None:
+        """Write each free foothold's rows: its box and its costs.
+
+        The box lies in the previous foot's frame (constraint rows from ``g_row``); the cost rows from ``r0``
+        pull the foothold to its nominal displacement and to its nominal place.
+        """
+        cfg = self.settings
+        n_var = g.shape[1]
         w_s, w_l, w_a = math.sqrt(cfg.weight_step), math.sqrt(cfg.weight_step_lateral), math.sqrt(cfg.weight_anchor)
-        r0 = 6 * n
         for k, i in enumerate(free):
             fwd, lat = rotation(feet[i - 1].yaw_rad).T  # the previous foot's x and y axes in the world
             d_coef = np.zeros((2, n_var))  # p_i - p_prev
@@ -402,7 +254,7 @@ class LipmMpc:
             f0, l0 = float(fwd @ d0), float(lat @ d0)
             sigma = 1.0 if feet[i].side == "left" else -1.0
             step_x, step_y = feet[i].step_xy
-            row = n_eq + n_zmp + 2 * k
+            row = g_row + 2 * k
             g[row], g[row + 1] = f_coef, sigma * l_coef
             lower[row], upper[row] = step_x - cfg.step_box_m - f0, step_x + cfg.step_box_m - f0
             lower[row + 1], upper[row + 1] = cfg.lateral_min_m - sigma * l0, cfg.lateral_max_m - sigma * l0
@@ -414,13 +266,6 @@ class LipmMpc:
             a_mat[r0 + 4 * k + 3, col[i] + slots] = w_a
             b_vec[r0 + 4 * k + 2] = w_a * feet[i].nominal_xy[0]
             b_vec[r0 + 4 * k + 3] = w_a * feet[i].nominal_xy[1]
-        for k in range(m, slots):  # unused slots of the lifted form: pinned at 0
-            row = n_eq + n_zmp + 2 * k
-            g[row, n_x + 2 * n + k], g[row + 1, n_x + 2 * n + slots + k] = 1.0, 1.0
-        p = 2.0 * a_mat.T @ a_mat
-        p[np.diag_indices(n_var)] += 1e-9
-        q = -2.0 * a_mat.T @ b_vec
-        return MpcQp(p, q, g, upper, lower, m, n_eq, slots, cfg.sample_s if lifted else 1.0)
 
     def solution(self, qp: MpcQp, u: np.ndarray, state: np.ndarray) -> MpcSolution:
         """Predicted trajectories of a solver's ``u`` (either form)."""
@@ -522,3 +367,41 @@ class LipmMpc:
         sense = np.zeros(len(qp.h), dtype=np.intc)
         sense[: qp.n_states] = 5  # equality rows (daqp)
         return sense
+
+
+def _zmp_rows(feet: list, ia, ib, sa, sb, half, lifted: bool):
+    """(sample index, normal (2,), bound) of each two-sided ZMP row: -h(n) <= n . (z - centre) <= h(n).
+
+    A single-support sample (or two soles of the same yaw) has its rectangle's 2 rows; a double support of
+    two yaws 4, with the support function (1 - s) h_A(n) + s h_B(n). The lifted form pads every sample to 4
+    rows (unbounded) so that its shapes stay fixed. Float arithmetic: 16 samples x 2-4 rows per tick.
+    """
+    k_rows, normal_rows, bound_rows = [], [], []
+    trig = [(math.cos(f.yaw_rad), math.sin(f.yaw_rad)) for f in feet]
+    hx, hy = float(half[0]), float(half[1])
+    for k, (fa, fb, wa, wb) in enumerate(zip(ia.tolist(), ib.tolist(), sa.tolist(), sb.tolist())):
+        before = len(k_rows)
+        ca, sa_ = trig[fa]
+        if fa != fb and abs(feet[fa].yaw_rad - feet[fb].yaw_rad) > 1e-9:
+            cb, sb_ = trig[fb]
+            for nx_, ny_ in ((ca, sa_), (-sa_, ca), (cb, sb_), (-sb_, cb)):
+                h_a = abs(nx_ * ca + ny_ * sa_) * hx + abs(-nx_ * sa_ + ny_ * ca) * hy
+                h_b = abs(nx_ * cb + ny_ * sb_) * hx + abs(-nx_ * sb_ + ny_ * cb) * hy
+                k_rows.append(k)
+                normal_rows.append((nx_, ny_))
+                bound_rows.append(wa * h_a + wb * h_b)
+        else:  # one rectangle (or two with the same yaw): its own half sizes
+            k_rows += [k, k]
+            normal_rows += [(ca, sa_), (-sa_, ca)]
+            bound_rows += [hx, hy]
+        if lifted:
+            pad = 4 - (len(k_rows) - before)
+            k_rows += [k] * pad
+            normal_rows += [(0.0, 0.0)] * pad
+            bound_rows += [NO_BOUND] * pad
+    return np.array(k_rows), np.array(normal_rows), np.array(bound_rows)
+
+
+def _state_col(n: int, axis: int, k, part: int):
+    """Column of state ``part`` (0 c, 1 c_dot, 2 c_ddot) of sample ``k`` on ``axis`` in the lifted form."""
+    return axis * 3 * n + 3 * np.asarray(k) + part

@@ -33,7 +33,8 @@ import numpy as np
 
 from drake_lipm.config import RunConfig
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
-from drake_lipm.lipm.mpc import LipmMpc, MpcInfeasible, robot_mpc_settings, step_state
+from drake_lipm.lipm.mpc import LipmMpc, MpcInfeasible
+from drake_lipm.lipm.mpc_problem import robot_mpc_settings, step_state
 from drake_lipm.lipm.swing import quintic_blend
 from drake_lipm.planners import references as refs
 from drake_lipm.planners.base import Planner

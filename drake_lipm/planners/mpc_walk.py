@@ -24,7 +24,8 @@ import time
 import numpy as np
 
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
-from drake_lipm.lipm.mpc import LipmMpc, MpcFoot, SupportSample, step_state
+from drake_lipm.lipm.mpc import LipmMpc
+from drake_lipm.lipm.mpc_problem import MpcFoot, SupportSample, step_state
 from drake_lipm.lipm.zmp_lipm import lipm_from_zmp
 
 NOMINAL_DT_S = 0.01

@@ -29,29 +29,22 @@ import dataclasses
 import numpy as np
 
 from drake_lipm.errors import FootstepPlanError
-from drake_lipm.lipm.dynamics import GRAVITY_MPS2
 from drake_lipm.lipm.footsteps import Footstep, GaitParameters
-from drake_lipm.lipm.planar import rotation, wrap_angle
+from drake_lipm.lipm.planar import rotation
 from drake_lipm.lipm.swing import swing_trajectory
 from drake_lipm.lipm.zmp_lipm import dcm_start_offset, lipm_from_zmp
+from drake_lipm.planners.heading import base_heading, ground_force_yaw_moment, plan_counter_yaw
+from drake_lipm.planners.legs_momentum import mapped_momentum
+from drake_lipm.planners.trunk_pitch import trunk_pitch
 from drake_lipm.robot.momentum import legs_momentum, zmp_shift_m
 
 SIDES = ("left", "right")
-TRUNK_PITCH_SHARE_MAX = 0.6
-"""Largest share an automatic pelvis pitch takes (:func:`plan_with_pitch_share`). Measured over the ss 0.3 s
-corners of the parameter box (docs/design.md): with the knees kept bent and the CoM plane lowered for them, a cap
-of 0.5 let 20 steps of 0.25 m in 0.3 s on mu 0.4 fall, 0.6 walked every run, 0.7 failed one."""
 MAX_PASSES = 10
 MOMENTUM_TOLERANCE_KGM2PS = 0.02
 """The CoM plan and the legs' momentum depend on each other (the momentum's ZMP shift moves the CoM, whose
 velocity drags the legs): _build iterates until the momentum changes by less than this between passes.
 Each pass shrinks the change to about 0.37 of the last; the three fixed passes of before left the plan's
 pitch momentum 0.45 kg m^2/s (7 %) off the momentum of its own CoM motion."""
-MOMENTUM_GRID_S = 0.02
-"""Spacing of the solved postures of the momentum map (a cubic spline between them)."""
-MAP_COLUMNS = [2, 5, 6, 7, 8, 11, 12, 13, 14, 15, 16]
-"""Task velocities a plan makes nonzero (drake_lipm.robot.centroidal.TASK_SIZE): the pelvis's and the soles' yaw
-rates, the soles' velocities, the CoM's horizontal velocity."""
 REPLAN_POSTURE_PERIODS = 1.25
 """A replan solves the postures again over this many step periods ahead; beyond, the map is kept (the
 footholds move by centimetres, and the next replans solve those postures again before they come)."""
@@ -226,35 +219,6 @@ class WalkingPattern:
             d["yaw"][i1 + 1 :] = yaw[-1]
         return feet
 
-    def _heading(self):
-        """The base's heading (angle, rate, acceleration), (n,) each: a C2 spline through the double supports.
-
-        In each double support both feet stand and their mean yaw is the heading of that step; the
-        spline passes through it at the middle of every double support (and holds it over the
-        initial and final stands), so a steady turn is a steady yaw rate. Taking the feet's mean at
-        every instant instead turns the base only while a foot swings, with the swing's quintic:
-        0.2 rad in 0.3 s (pi/8 per step) is a peak yaw acceleration near 25 rad/s^2, which the stance
-        foot must give the whole robot by torsional friction (measured: it spun 0.2 rad).
-        """
-        from scipy.interpolate import CubicSpline
-
-        yl, yr = self.feet["left"]["yaw"], self.feet["right"]["yaw"]
-        mean = yl + 0.5 * wrap_angle(yr - yl)
-        both = self.feet["left"]["stance"] & self.feet["right"]["stance"]
-        edges = np.flatnonzero(np.diff(both.astype(int)))  # last index before each change
-        starts = np.concatenate([[0], edges[both[edges + 1]] + 1])
-        ends = np.concatenate([edges[~both[edges + 1]], [len(both) - 1]])
-        if not both[0] or len(starts) != len(ends) or len(starts) < 2:
-            return (
-                mean,
-                0.5 * (self.feet["left"]["yaw_rate"] + self.feet["right"]["yaw_rate"]),
-                0.5 * (self.feet["left"]["yaw_acc"] + self.feet["right"]["yaw_acc"]),
-            )
-        knots = [starts[0], ends[0]] + [(a + b) // 2 for a, b in zip(starts[1:-1], ends[1:-1])] + [starts[-1], ends[-1]]
-        knots = np.unique(knots)
-        spline = CubicSpline(self.t[knots], np.unwrap(mean[knots]), bc_type="clamped")
-        return spline(self.t), spline(self.t, 1), spline(self.t, 2)
-
     def _momentum(self, com: np.ndarray, com_vel: np.ndarray, k_from: int, postures_until: int | None = None):
         """Planned angular momentum of the legs about the CoM and its rate from sample ``k_from`` on, (n, 3) each.
 
@@ -269,101 +233,12 @@ class WalkingPattern:
         feet = {side: self.feet[side]["vel"][k_from:] for side in SIDES}
         h = legs_momentum(self.gains, self.base_yaw[k_from:], vel3, feet)
         if self.momentum_map is not None:  # roll and pitch from the solved postures; yaw as the nominal model
-            h[:, :2] = self._mapped_momentum(com, vel3, k_from, postures_until)
+            h[:, :2] = mapped_momentum(self, com, vel3, k_from, postures_until)
         return h, np.gradient(h, self.settings.dt_s, axis=0)
 
     def _posture_window(self, k: int) -> int:
         """Last sample whose posture a replan from sample k solves again (REPLAN_POSTURE_PERIODS ahead)."""
         return k + int(round(REPLAN_POSTURE_PERIODS * self.period_s / self.settings.dt_s))
-
-    def _mapped_momentum(self, com_xy, vel3, k_from: int, postures_until: int | None) -> np.ndarray:
-        """(n, 2) the legs' roll and pitch momentum from sample k_from on by :mod:`drake_lipm.robot.centroidal`.
-
-        The postures put the pelvis on the heading turned by the planned counter-yaw (from the previous
-        pass) and upright; the counter-yaw's rate enters through the solved postures too. Only the
-        matrix entries that meet a nonzero planned velocity are kept and interpolated (MAP_COLUMNS).
-        """
-        from scipy.interpolate import CubicSpline
-
-        from drake_lipm.robot.centroidal import task_velocities
-
-        n_all, dt = len(self.t), self.settings.dt_s
-        psi = (
-            self.counter_yaw
-            if self.counter_yaw is not None and len(self.counter_yaw) == n_all
-            else np.zeros((n_all, 3))
-        )
-        com = np.column_stack([com_xy, np.full(len(com_xy), self.gait.com_height_m)])
-        if self._matrix_grid is None:
-            step = max(1, int(round(MOMENTUM_GRID_S / dt)))
-            grid = np.unique(np.append(np.arange(0, n_all, step), n_all - 1))
-            self._matrix_grid = (grid, np.zeros((len(grid), 2, len(MAP_COLUMNS))))
-            solve = np.ones(len(grid), dtype=bool)
-        else:
-            grid = self._matrix_grid[0]
-            solve = grid >= k_from
-            if postures_until is not None:
-                solve &= grid <= postures_until
-        grid, mats = self._matrix_grid
-        sel = np.flatnonzero(solve)
-        if len(sel):
-            j = grid[sel]
-            full = self.momentum_map.matrices(
-                com[j - k_from],
-                self.heading[0][j] + psi[j, 0],
-                [self.feet[side]["yaw"][j] for side in SIDES],
-                [self.feet[side]["pos"][j] for side in SIDES],
-            )
-            mats[sel] = full[:, :2, MAP_COLUMNS]
-        cached = self._matrix_cache
-        if len(sel) or cached is None or cached[0] != k_from:
-            first = max(0, int(np.searchsorted(grid, k_from, side="right")) - 2)
-            spline = CubicSpline(self.t[grid[first:]], mats[first:].reshape(len(grid) - first, -1), axis=0)
-            cached = self._matrix_cache = (k_from, spline(self.t[k_from:]).reshape(-1, 2, len(MAP_COLUMNS)))
-        if self._feet_velocity_cache is None or self._feet_velocity_cache[0] != k_from:
-            feet = [self.feet[side] for side in SIDES]
-            vel = task_velocities(
-                np.zeros(len(vel3)),
-                [f["yaw_rate"][k_from:] for f in feet],
-                [f["vel"][k_from:] for f in feet],
-                np.zeros_like(vel3),
-            )[:, MAP_COLUMNS]
-            self._feet_velocity_cache = (k_from, vel)  # the soles' part: the same in every pass
-        vel = self._feet_velocity_cache[1].copy()
-        vel[:, 0] = self.heading[1][k_from:] + psi[k_from:, 1]  # the pelvis: the heading and its counter-yaw
-        vel[:, 9:11] = vel3[:, :2]
-        return np.einsum("nij,nj->ni", cached[1], vel)
-
-    def _trunk_pitch(self, k: int, h: np.ndarray, hdot: np.ndarray):
-        """Plan the pelvis pitch from sample k on and add its momentum to the legs' (h, hdot), returned.
-
-        The CoM plan pays for the legs' pitch-momentum rate dh_p/dt (h_p = h . a, a the heading's lateral
-        axis) with a ZMP shift of dh_p/dt / (m g) (:func:`drake_lipm.robot.momentum.zmp_shift_m`): the CoM then
-        accelerates by omega^2 times that shift, and the feet supply the force by friction. On a fast
-        gait that is most of the plan's horizontal acceleration (0.25 m steps in 0.3 s: 6 of 4.9 m/s^2
-        at its peak, the LIPM's own part -1.1). A pelvis pitching the other way takes up a share ``s``
-        of it: theta_dd = -s (dh_p/dt) / I_p - 2 w theta_d - w^2 theta, the same filter as the base's
-        counter-yaw (:func:`counter_rotation`), with I_p the robot's pitch inertia for a pitching
-        pelvis (:func:`drake_lipm.robot.momentum.pitch_inertia_kgm2`) and a critically damped return to upright
-        (time constant ``settings.trunk_pitch_decay_s``). The planned momentum is then
-        h + I_p theta_d a, and its rate, which moves the ZMP plan, h_dot + I_p theta_dd a: the share
-        leaves the CoM plan (and the friction) and goes into the pelvis, at the price of a tilt.
-        """
-        n = len(self.t)
-        if self.base_pitch is None or len(self.base_pitch) != n:
-            self.base_pitch = np.zeros((n, 3))
-        share, inertia = self.settings.trunk_pitch_share, self.pitch_inertia_kgm2
-        if share <= 0.0 or not inertia:
-            self.base_pitch[k:] = 0.0
-            return h, hdot
-        left, right = self.feet["left"]["yaw"][k:], self.feet["right"]["yaw"][k:]
-        heading = left + 0.5 * wrap_angle(right - left)
-        axis = np.column_stack([-np.sin(heading), np.cos(heading), np.zeros_like(heading)])
-        rate = np.einsum("ij,ij->i", hdot, axis)
-        start = self.base_pitch[k, :2].copy()
-        pitch = counter_rotation(-share * rate / inertia, start, self.settings.dt_s, self.settings.trunk_pitch_decay_s)
-        self.base_pitch[k:] = pitch
-        return h + inertia * pitch[:, 1:2] * axis, hdot + inertia * pitch[:, 2:3] * axis
 
     def _launch_offset(self, zmp: np.ndarray) -> np.ndarray:
         """A hat-shaped ZMP offset over the initial stand that makes xi_0 = c_0 (the plan starts at rest)."""
@@ -383,7 +258,7 @@ class WalkingPattern:
         zmp_ref = np.stack([np.interp(self.t, times, points[:, i]) for i in range(2)], axis=1)
         self.feet = self._feet()
         self._matrix_cache = self._feet_velocity_cache = None
-        self.heading = self._heading()
+        self.heading = base_heading(self)
         self.base_yaw, self.base_yaw_rate, self.base_yaw_acc = (a.copy() for a in self.heading)
         phase = np.full(len(self.t), PHASE_DS)
         phase[~self.feet["right"]["stance"]] = PHASE_SS_LEFT
@@ -409,11 +284,11 @@ class WalkingPattern:
             posture_passes = 1 if replanned else 3
             until = window if it < posture_passes else -1
             h_prev = h
-            h, hdot = self._trunk_pitch(k_from, *self._momentum(c, cd, k_from, until))
+            h, hdot = trunk_pitch(self, k_from, *self._momentum(c, cd, k_from, until))
             if self.compensates:
                 if self.momentum_map is not None and not replanned and it < posture_passes - 1:
                     moment = ground_force_yaw_moment(ref, c, cdd, self.mass_kg)
-                    self._plan_counter_yaw(k_from, hdot, moment)  # for the second pass's postures
+                    plan_counter_yaw(self, k_from, hdot, moment)  # for the second pass's postures
                 lipm_zmp = ref - zmp_shift_m(hdot, self.mass_kg)
                 if it >= posture_passes and np.max(np.abs(h[:, :2] - h_prev[:, :2])) < MOMENTUM_TOLERANCE_KGM2PS:
                     break
@@ -464,7 +339,7 @@ class WalkingPattern:
         """
         self.momentum[k:], self.momentum_rate[k:] = h, hdot
         moment = ground_force_yaw_moment(self.zmp_ref[k:], self.com[k:], self.com_acc[k:], self.mass_kg)
-        if not self._plan_counter_yaw(k, hdot, moment):
+        if not plan_counter_yaw(self, k, hdot, moment):
             return
         psi, inertia = self.counter_yaw, self.yaw_inertia_kgm2
         heading, rate, acc = self.heading
@@ -473,27 +348,6 @@ class WalkingPattern:
         self.base_yaw_acc[k:] = acc[k:] + psi[k:, 2]
         self.momentum[k:, 2] = h[:, 2] + inertia * psi[k:, 1]
         self.momentum_rate[k:, 2] = hdot[:, 2] + inertia * psi[k:, 2]
-
-    def _plan_counter_yaw(self, k: int, hdot: np.ndarray, moment_z: np.ndarray) -> bool:
-        """Plan the base counter-yaw from sample k on (_set_momentum); False if there is none.
-
-        ``hdot`` (m, 3) is the legs' momentum rate, ``moment_z`` (m,) the planned ground force's yaw moment
-        about the CoM (:func:`ground_force_yaw_moment`).
-        """
-        n = len(self.t)
-        if self.counter_yaw is None or len(self.counter_yaw) != n:
-            self.counter_yaw = np.zeros((n, 3))  # angle, rate, acceleration
-        if not self.compensates or not self.yaw_inertia_kgm2:
-            return False
-        dt, inertia, cfg = self.settings.dt_s, self.yaw_inertia_kgm2, self.settings
-        psi = self.counter_yaw
-        u = (moment_z - hdot[:, 2]) / inertia
-        k_end = self.index(self.duration_s - cfg.final_stand_s)  # the final stand: return to the heading
-        if k < k_end:
-            psi[k : k_end + 1] = counter_rotation(u[: k_end - k + 1], psi[k, :2], dt, cfg.counter_yaw_decay_s)
-        k_end = max(k, k_end)
-        psi[k_end:] = to_rest(psi[k_end], self.t[k_end:] - self.t[k_end], 0.8 * cfg.final_stand_s)
-        return True
 
     # ----------------------------------------------------------------- replanning
     def move_feet(self, t_s: float, footsteps: list) -> None:
@@ -511,7 +365,7 @@ class WalkingPattern:
             for name, value in feet[side].items():
                 self.feet[side][name][k:] = value[k:]
         self._matrix_cache = self._feet_velocity_cache = None
-        self.heading = self._heading()
+        self.heading = base_heading(self)
         for mine, new in zip((self.base_yaw, self.base_yaw_rate, self.base_yaw_acc), self.heading):
             mine[k:] = new[k:]
         self.refresh_momentum(t_s)
@@ -522,7 +376,7 @@ class WalkingPattern:
             return
         k = self.index(t_s)
         until = self._posture_window(k)
-        h, hdot = self._trunk_pitch(k, *self._momentum(self.com[k:], self.com_vel[k:], k, until))
+        h, hdot = trunk_pitch(self, k, *self._momentum(self.com[k:], self.com_vel[k:], k, until))
         self.zmp_lipm[k:] = self.zmp_ref[k:] - zmp_shift_m(hdot, self.mass_kg)
         self._set_momentum(k, h, hdot)
 
@@ -535,105 +389,6 @@ class WalkingPattern:
             raise FootstepPlanError("a replanned footstep list must keep the number of footsteps")
         self.footsteps = list(footsteps)
         self._build(self.index(t_s), np.asarray(com_now_xy, dtype=float))
-
-
-def ground_force_yaw_moment(zmp: np.ndarray, com: np.ndarray, com_acc: np.ndarray, mass_kg: float) -> np.ndarray:
-    """(n,) moment about the vertical through the CoM of the planned ground force acting at the planned ZMP, N m.
-
-    The feet push the robot with m c_dd horizontally (Newton) at the multibody ZMP p, so about the CoM's
-    vertical that force has the moment ((p - c) x m c_dd)_z. On the point-mass LIPM it is zero: the force
-    points along c - p. With the legs' momentum compensated it is not: the CoM accelerates away from the
-    LIPM's ZMP, p - shift, while the force acts at p, and the moment is m (shift x c_dd)_z, up to about
-    10 N m on 0.25 m steps in 0.3 s (a 0.2 m shift across a force of 55 N). Either the stance foot gives
-    it by torsional friction, or the robot's yaw momentum takes it: the counter-yaw plans for it
-    (WalkingPattern._set_momentum).
-    """
-    arm = zmp - com
-    return mass_kg * (arm[:, 0] * com_acc[:, 1] - arm[:, 1] * com_acc[:, 0])
-
-
-def max_horizontal_acc_mps2(pattern: WalkingPattern) -> float:
-    """Largest horizontal CoM acceleration of a pattern: the plan's total horizontal contact force over m."""
-    return float(np.max(np.hypot(pattern.com_acc[:, 0], pattern.com_acc[:, 1])))
-
-
-def plan_with_pitch_share(build, mu: float, target_demand: float, share_max: float = TRUNK_PITCH_SHARE_MAX):
-    """(pattern, share): the upright plan, or the least pelvis pitch that brings its friction demand to the target.
-
-    ``build(share)`` makes the pattern with that ``trunk_pitch_share``. The friction demand of a plan is
-    its largest horizontal CoM acceleration over mu g (the feet must supply m times it by friction,
-    and with the weight on them they give at most mu m g). The upright plan (share 0) is kept when
-    its demand is at most ``target_demand``; otherwise the demand falls with the share (the pelvis
-    takes up that share of the legs' pitch moment, :meth:`WalkingPattern._trunk_pitch`) nearly
-    linearly, about 0.8 of itself per unit share on this project's humanoid, so the share is
-    interpolated between 0 and ``share_max`` to meet the target, capped at ``share_max``.
-    """
-    g = GRAVITY_MPS2
-    upright = build(0.0)
-    demand_0 = max_horizontal_acc_mps2(upright) / (mu * g)
-    if demand_0 <= target_demand or share_max <= 0.0:
-        return upright, 0.0
-    pitched = build(share_max)
-    demand_max = max_horizontal_acc_mps2(pitched) / (mu * g)
-    if demand_max >= target_demand or demand_max >= demand_0:
-        return pitched, share_max
-    share = share_max * (demand_0 - target_demand) / (demand_0 - demand_max)
-    return build(share), share
-
-
-def to_rest(state, t: np.ndarray, duration_s: float) -> np.ndarray:
-    """(m, 3) angle, rate, acceleration of the quintic from ``state`` (angle, rate, acc) to rest at 0 in ``duration_s``.
-
-    Held at 0 after ``duration_s``; all zeros when ``duration_s`` is 0.
-    """
-    p0, v0, a0 = (float(x) for x in state)
-    out = np.zeros((len(t), 3))
-    if duration_s <= 0.0:
-        return out
-    big_t = duration_s
-    powers = np.array(
-        [
-            [big_t**3, big_t**4, big_t**5],
-            [3 * big_t**2, 4 * big_t**3, 5 * big_t**4],
-            [6 * big_t, 12 * big_t**2, 20 * big_t**3],
-        ]
-    )
-    rest = -np.array([p0 + v0 * big_t + 0.5 * a0 * big_t**2, v0 + a0 * big_t, a0])
-    c3, c4, c5 = np.linalg.solve(powers, rest)
-    s_ = np.minimum(t, big_t)
-    inside = t < big_t
-    out[:, 0] = np.where(inside, p0 + v0 * s_ + 0.5 * a0 * s_**2 + c3 * s_**3 + c4 * s_**4 + c5 * s_**5, 0.0)
-    out[:, 1] = np.where(inside, v0 + a0 * s_ + 3 * c3 * s_**2 + 4 * c4 * s_**3 + 5 * c5 * s_**4, 0.0)
-    out[:, 2] = np.where(inside, a0 + 6 * c3 * s_ + 12 * c4 * s_**2 + 20 * c5 * s_**3, 0.0)
-    return out
-
-
-def counter_rotation(u: np.ndarray, start, dt_s: float, decay_s: float) -> np.ndarray:
-    """(m, 3) angle, rate, acceleration of psi_dd = u - 2 w psi_d - w^2 psi, w = 1 / decay_s, from start.
-
-    Semi-implicit Euler at ``dt_s`` (rate first, then angle), evaluated as a linear filter (forced part)
-    plus the powers of the step matrix (free part) instead of a Python loop over the samples.
-    """
-    from scipy.signal import lfilter, ss2tf
-
-    w = 1.0 / decay_s
-    a_mat = np.array(
-        [[1.0 - w * w * dt_s * dt_s, dt_s * (1.0 - 2.0 * w * dt_s)], [-w * w * dt_s, 1.0 - 2.0 * w * dt_s]]
-    )
-    b_vec = np.array([[dt_s * dt_s], [dt_s]])
-    m = len(u)
-    states = np.empty((m, 2))
-    values, vectors = np.linalg.eig(a_mat)
-    powers = values[None, :] ** np.arange(m)[:, None]  # (m, 2)
-    coeffs = np.linalg.solve(vectors, np.asarray(start, dtype=float))
-    free = (powers * coeffs[None, :]) @ vectors.T
-    for row in range(2):
-        c_vec = np.zeros((1, 2))
-        c_vec[0, row] = 1.0
-        num, den = ss2tf(a_mat, b_vec, c_vec, np.zeros((1, 1)))
-        states[:, row] = np.real(free[:, row]) + lfilter(num[0], den, u)
-    acc = u - 2.0 * w * states[:, 1] - w * w * states[:, 0]
-    return np.column_stack([states, acc])
 
 
 def moved_footstep(step: Footstep, x_m: float, y_m: float, yaw_rad: float | None = None) -> Footstep:

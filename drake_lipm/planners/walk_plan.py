@@ -22,14 +22,8 @@ from drake_lipm.config import RunConfig, momentum_model
 from drake_lipm.errors import ConfigError
 from drake_lipm.lipm.footsteps import Footstep, GaitParameters, closing_footstep, plan_footsteps
 from drake_lipm.planners.model_queries import ModelQueries
-from drake_lipm.planners.pattern import (
-    SIDES,
-    PatternSettings,
-    WalkingPattern,
-    max_horizontal_acc_mps2,
-    moved_footstep,
-    plan_with_pitch_share,
-)
+from drake_lipm.planners.pattern import SIDES, PatternSettings, WalkingPattern, moved_footstep
+from drake_lipm.planners.trunk_pitch import max_horizontal_acc_mps2, plan_with_pitch_share
 from drake_lipm.planners.velocity_command import VelocityCommand, command_footsteps
 from drake_lipm.robot.centroidal import MomentumMap
 from drake_lipm.robot.description import RobotDescription
