@@ -265,8 +265,8 @@ def test_an_output_directory_that_is_not_a_run_is_not_overwritten(tmp_path):
     assert (tmp_path / "precious.txt").read_text() == "keep me"
 
 
-def test_velocity_command_needs_the_mpc(tmp_path):
-    res = cli("run", "velocity", "--set", "planner.kind=placement", "--out", str(tmp_path / "out"))
+def test_a_velocity_command_needs_a_planner_that_plans_footsteps_ahead(tmp_path):
+    res = cli("run", "velocity", "--set", "planner.kind=energy", "--out", str(tmp_path / "out"))
     assert res.returncode == 2 and "command.enabled" in res.stderr
     assert not (tmp_path / "out").exists()
 

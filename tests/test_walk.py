@@ -333,3 +333,15 @@ def test_the_kinematic_momentum_model_puts_the_measured_zmp_on_its_reference(tmp
         errors[model] = np.percentile(err, 95)
     assert errors["kinematic"] < 0.008, errors
     assert errors["nominal"] > 3 * errors["kinematic"], errors
+
+
+def test_the_placement_planner_tracks_a_velocity_command_too(tmp_path):
+    result, ts, steps = _walk(
+        tmp_path, "velocity", ["planner.kind=placement", "command.stop_s=3.0", "command.turn_start_s=2.0"]
+    )
+    s = result.summary
+    assert s["status"] == "ok" and s["steps_completed"] == s["steps_planned"]
+    assert s["max_slip_m"] < 1e-3 and s["max_friction_ratio"] < 1.0
+    walking = (ts["t_s"] > 2.0) & (ts["t_s"] < 3.0)  # at the commanded speed, turning
+    speed = np.hypot(ts["com_vx_mps"][walking], ts["com_vy_mps"][walking]).mean()
+    assert abs(speed - 0.3) < 0.05

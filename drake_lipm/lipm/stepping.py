@@ -10,9 +10,15 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from drake_lipm.lipm.dynamics import GRAVITY_MPS2
-from drake_lipm.lipm.lateral import energy_reference, exchange_speed_mps
+import numpy as np
 
+from drake_lipm.lipm.dynamics import GRAVITY_MPS2
+from drake_lipm.lipm.lateral import cop_offset_m, energy_feedback_input, energy_reference, exchange_speed_mps
+
+COP_MARGIN_M = 0.01
+"""The commanded CoP stays this far inside the sole's edges."""
+STOP_GAIN_PER_S = 2.0
+"""The final stop: the divergent component of motion decays at this rate toward the feet's midpoint."""
 SPEED_GAIN_PER_S = 10.0
 """Double support: lateral acceleration = gain x (v_ex - y_dot), through the ZMP."""
 MIN_DOUBLE_SUPPORT_S = 0.02
@@ -96,3 +102,56 @@ def predicted_double_support_s(timing: SteppingTiming, y_m: float, ydot_mps: flo
         r -= u * dt_s
         t += dt_s
     return t
+
+
+def single_support_targets(rel_com, v, foot, ss: dict, t: float, timing: SteppingTiming, gain: float, mass_kg, half):
+    """(CoM (position, velocity), CoM acceleration, ZMP) in the heading frame in single support on ``foot``.
+
+    Lateral: the free pendulum plus the orbital-energy feedback u_r (eqs. 25-27) as a CoP offset -u_r / (m g)
+    clipped to ``half`` of the sole; the CoM reference is the measured lateral state and its LIPM acceleration
+    about that CoP. Sagittal: the ideal LIPM from the lift-off state (eq. 31), the ZMP at the sole centre.
+    """
+    omega2 = GRAVITY_MPS2 / timing.zc_m
+    y, ydot = float(rel_com[1] - foot[1]), float(v[1])
+    u_r = float(energy_feedback_input(y, ydot, timing.energy_ref, gain, timing.zc_m))
+    p_y = foot[1] + min(max(float(cop_offset_m(u_r, mass_kg)), -half), half)
+    tau = t - ss["t0"]
+    c, sh = math.cosh(tau / timing.tc_s), math.sinh(tau / timing.tc_s)
+    x_ref = foot[0] + ss["x0"] * c + timing.tc_s * ss["v0"] * sh
+    v_ref = ss["x0"] / timing.tc_s * sh + ss["v0"] * c
+    a_ref = omega2 * (x_ref - foot[0])
+    local_com = (x_ref, float(rel_com[1])), (v_ref, float(v[1]))
+    return local_com, (a_ref, omega2 * (float(rel_com[1]) - p_y)), (float(foot[0]), p_y)
+
+
+def double_support_targets(rel_com, v, toward, other, timing: SteppingTiming, sagittal_speed: float):
+    """(CoM (position, velocity), acceleration, ZMP) in the heading frame in double support toward ``toward``.
+
+    The lateral speed is driven to v_ex (eq. 30) at SPEED_GAIN_PER_S through the ZMP, kept between the feet;
+    sagittally the body goes on at its speed.
+    """
+    omega2 = GRAVITY_MPS2 / timing.zc_m
+    direction = 1.0 if toward[1] > other[1] else -1.0
+    a_y = SPEED_GAIN_PER_S * (direction * timing.v_ex_mps - float(v[1]))
+    lo, hi = sorted((float(toward[1]), float(other[1])))
+    p_y = min(max(float(rel_com[1]) - a_y / omega2, lo), hi)
+    local_com = (float(rel_com[0]), float(rel_com[1])), (sagittal_speed, float(v[1]))
+    return local_com, (0.0, omega2 * (float(rel_com[1]) - p_y)), (float(rel_com[0]), p_y)
+
+
+def stop_targets(rel_com, v, feet: np.ndarray, timing: SteppingTiming, reach_m: float):
+    """(CoM (position, velocity), acceleration, ZMP) in the heading frame of the final stop over ``feet`` (2, 2).
+
+    The divergent component of motion xi = c + c_dot / omega decays toward the feet's midpoint at
+    STOP_GAIN_PER_S, the ZMP kept within the feet's extent plus ``reach_m`` fore and aft.
+    """
+    omega2 = GRAVITY_MPS2 / timing.zc_m
+    omega = math.sqrt(omega2)
+    mid = 0.5 * (feet[0] + feet[1])
+    xi = rel_com + v / omega
+    p = xi + STOP_GAIN_PER_S / omega * (xi - mid)
+    reach = np.array([reach_m, 0.0])
+    p = np.clip(p, feet.min(axis=0) - reach, feet.max(axis=0) + reach)
+    local_com = (float(rel_com[0]), float(rel_com[1])), (float(v[0]), float(v[1]))
+    acc = omega2 * (rel_com - p)
+    return local_com, (float(acc[0]), float(acc[1])), (float(p[0]), float(p[1]))

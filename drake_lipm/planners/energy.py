@@ -45,8 +45,6 @@ from drake_lipm.errors import ConfigError
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2, lipm_transition, time_constant_s
 from drake_lipm.lipm.footsteps import Footstep
 from drake_lipm.lipm.lateral import (
-    cop_offset_m,
-    energy_feedback_input,
     exchange_due,
 )
 from drake_lipm.lipm.placement import (
@@ -56,11 +54,14 @@ from drake_lipm.lipm.placement import (
 )
 from drake_lipm.lipm.planar import rotation
 from drake_lipm.lipm.stepping import (
+    COP_MARGIN_M,
     MIN_DOUBLE_SUPPORT_S,
-    SPEED_GAIN_PER_S,
     SteppingTiming,
+    double_support_targets,
     free_time_to_reach_s,
     predicted_double_support_s,
+    single_support_targets,
+    stop_targets,
 )
 from drake_lipm.lipm.swing import swing_trajectory
 from drake_lipm.planners import references as refs
@@ -71,10 +72,6 @@ from drake_lipm.planners.touchdown import EARLY_FRACTION, LATE_DESCENT_MPS, LATE
 from drake_lipm.planners.walk_plan import plan_walk
 from drake_lipm.robot.description import RobotDescription
 
-COP_MARGIN_M = 0.01
-"""The commanded CoP stays this far inside the sole's edges."""
-STOP_GAIN_PER_S = 2.0
-"""The final stop: the divergent component of motion decays at this rate toward the feet's midpoint."""
 MAX_DOUBLE_SUPPORT_FACTOR = 6.0
 """The run fails if a double support lasts this many times the nominal one without the exchange."""
 MAX_STEP_M = 0.3
@@ -371,7 +368,6 @@ class EnergyStepPlanner(Planner):
     def _references(self, t: float, com, vel) -> np.ndarray:
         s, timing = refs.SLICES, self.timing
         out = self._stand_row.copy()  # the stand: CoM and ZMP at the start, both feet down
-        zc = self._zc
         rel_com = self._local(com)
         v = self._local(vel)
         stance = {"left": True, "right": True}
@@ -380,45 +376,24 @@ class EnergyStepPlanner(Planner):
         if self._st.mode == "ss":
             ss, support = self._st.ss, self._st.support
             foot = self._local(self._st.feet[support])
-            y, ydot = float(rel_com[1] - foot[1]), float(v[1])
-            u_r = float(energy_feedback_input(y, ydot, timing.energy_ref, self.config.gait.energy_gain, zc))
             half = 0.5 * self.robot.sole_width_m - COP_MARGIN_M
-            p_y = foot[1] + min(max(float(cop_offset_m(u_r, self._mass)), -half), half)
-            tau = t - ss["t0"]
-            c = math.cosh(tau / timing.tc_s)
-            sh = math.sinh(tau / timing.tc_s)
-            x_ref = foot[0] + ss["x0"] * c + timing.tc_s * ss["v0"] * sh
-            v_ref = ss["x0"] / timing.tc_s * sh + ss["v0"] * c
-            a_ref = self._omega2 * (x_ref - foot[0])
-            local_com = (x_ref, float(rel_com[1])), (v_ref, float(v[1]))
-            local_acc = (a_ref, self._omega2 * (float(rel_com[1]) - p_y))
-            local_zmp = (float(foot[0]), p_y)
+            gain = self.config.gait.energy_gain
+            local_com, local_acc, local_zmp = single_support_targets(
+                rel_com, v, foot, ss, t, timing, gain, self._mass, half
+            )
             stance[ss["swing"]] = False
-            swing_refs = self._swing_refs(tau)
+            swing_refs = self._swing_refs(t - ss["t0"])
         elif self._st.mode == "ds":
             toward = self._local(self._st.feet[self._st.support])
             other = self._local(self._st.feet["right" if self._st.support == "left" else "left"])
-            direction = 1.0 if toward[1] > other[1] else -1.0
-            a_y = SPEED_GAIN_PER_S * (direction * timing.v_ex_mps - float(v[1]))
-            p_y = float(rel_com[1]) - a_y / self._omega2
-            lo, hi = sorted((float(toward[1]), float(other[1])))
-            p_y = min(max(p_y, lo), hi)
-            local_com = (float(rel_com[0]), float(rel_com[1])), (self._st.sagittal_speed, float(v[1]))
-            local_acc = (0.0, self._omega2 * (float(rel_com[1]) - p_y))
-            local_zmp = (float(rel_com[0]), p_y)
+            local_com, local_acc, local_zmp = double_support_targets(
+                rel_com, v, toward, other, timing, self._st.sagittal_speed
+            )
             swing_refs = None
         else:  # final: bring the divergent component of motion to the feet's midpoint
-            mid = 0.5 * (self._local(self._st.feet["left"]) + self._local(self._st.feet["right"]))
-            omega = math.sqrt(self._omega2)
-            xi = rel_com + v / omega
-            p = xi + STOP_GAIN_PER_S / omega * (xi - mid)
             feet = np.array([self._local(self._st.feet["left"]), self._local(self._st.feet["right"])])
-            reach = np.array([0.5 * self.robot.sole_length_m - COP_MARGIN_M, 0.0])
-            p = np.clip(p, feet.min(axis=0) - reach, feet.max(axis=0) + reach)
-            local_com = (float(rel_com[0]), float(rel_com[1])), (float(v[0]), float(v[1]))
-            acc = self._omega2 * (rel_com - p)
-            local_acc = (float(acc[0]), float(acc[1]))
-            local_zmp = (float(p[0]), float(p[1]))
+            reach = 0.5 * self.robot.sole_length_m - COP_MARGIN_M
+            local_com, local_acc, local_zmp = stop_targets(rel_com, v, feet, timing, reach)
             swing_refs = None
         rot = self._rot
         out[s["com"].start : s["com"].start + 2] = rot @ np.array(local_com[0])
