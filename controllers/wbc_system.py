@@ -33,9 +33,11 @@ import time
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from controllers.input_recorder import InputRecorder
 from controllers.model import RobotModel
 from controllers.qp_solvers import make_solver
-from controllers.wbc_qp import NO_BOUND, QpFailure, WbcQpBuffers, index_slice, solution_from_x
+from controllers.wbc_configuration import ROW_COM, ROW_SWING, SupportConfiguration, yaw_orientation_error
+from controllers.wbc_qp import NO_BOUND, QpFailure, index_slice, solution_from_x
 from drake_lipm.config import ControllerConfig
 from drake_lipm.errors import ConfigError
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
@@ -50,8 +52,6 @@ FULL_LOAD_SHARE = 0.3
 LOAD_CAP_FACTOR = 1.5
 JOINT_LIMIT_S = 0.05
 JOINT_LIMIT_ACC = 100.0  # rad/s^2: a joint already past its limit is pulled back at most this hard
-# rows of the stacked task matrix: CoM 3, ZMP 2, momentum 3, pelvis 3, then 6 per swing sole, then posture
-ROW_COM, ROW_ZMP, ROW_MOMENTUM, ROW_BASE, ROW_SWING = 0, 3, 5, 8, 11
 FOOT_REFERENCES = (
     "yaw",
     "yaw_rate",
@@ -66,100 +66,6 @@ FOOT_REFERENCES = (
     "acc_y",
     "acc_z",
 )
-
-
-def yaw_orientation_error(yaw: float, rot) -> tuple:
-    """World-frame small-angle rotation vector turning ``rot`` (3 x 3 or 3 x 4, nested rows) toward Rz(``yaw``).
-
-    It is the axial part of E = Rz(yaw) rot^T, (E_21 - E_12, E_02 - E_20, E_10 - E_01) / 2, written
-    out in floats (a control tick cannot afford numpy on 3 x 3 matrices).
-    """
-    c, s = math.cos(yaw), math.sin(yaw)
-    row0, row1, row2 = rot  # rows may carry more columns (a 3 x 4 pose): only the first three are read
-    r00, r01, r02 = row0[0], row0[1], row0[2]
-    r10, r11, r12 = row1[0], row1[1], row1[2]
-    r20, r21 = row2[0], row2[1]
-    return (
-        0.5 * (r12 - s * r20 - c * r21),
-        0.5 * (c * r20 - s * r21 - r02),
-        0.5 * (s * r00 + c * r01 - c * r10 + s * r11),
-    )
-
-
-class _Configuration:
-    """The preallocated QP and Jacobian buffers of one set of support feet."""
-
-    def __init__(self, stance: tuple, model: RobotModel, config: ControllerConfig, n_corner: int, kz: float, km: float):
-        """``kz`` and ``km`` scale the ZMP and momentum rows (sqrt of their weights over m g)."""
-        nv, n_u = model.nv, len(model.actuated_rows)
-        self.stance = stance
-        self.swing = tuple(side for side in SIDES if side not in stance)
-        n_c = n_corner * len(stance)
-        self.posture_row = ROW_SWING + 6 * len(self.swing)
-        self.buffers = WbcQpBuffers(
-            nv,
-            model.actuated_rows,
-            n_c,
-            6 * len(stance),
-            self.posture_row + n_u,
-            config.mu,
-            config.f_min_N,
-            model.tau_limit,
-            config.weight_force,
-        )
-        a = self.buffers.task_a
-        a[ROW_BASE : ROW_BASE + 3, :3] = np.diag(np.sqrt([config.weight_base_tilt] * 2 + [config.weight_base]))
-        a[self.posture_row + np.arange(n_u), model.actuated_rows] = math.sqrt(config.weight_posture)
-        self.contact_jacobian = np.zeros((3 * n_c, nv))
-        self.stance_jacobian = np.zeros((6 * len(stance), nv))
-        self.stance_bias = np.zeros(6 * len(stance))
-        self.stance_velocity = np.zeros(6 * len(stance))
-        self.mu = None
-        # the ZMP and momentum rows' force entries, written by one flat assignment per tick: entry
-        # (row r, corner i) of ``force_block`` goes to task_a[ROW_ZMP + r, nv + 3 i + axis]
-        rows = (ROW_ZMP, ROW_ZMP + 1, ROW_MOMENTUM, ROW_MOMENTUM, ROW_MOMENTUM + 1, ROW_MOMENTUM + 1)
-        rows += (ROW_MOMENTUM + 2, ROW_MOMENTUM + 2)
-        axes = (2, 2, 1, 2, 0, 2, 0, 1)
-        n = a.shape[1]
-        self.force_index = np.array(
-            [[row * n + nv + 3 * i + axis for i in range(n_c)] for row, axis in zip(rows, axes)]
-        ).ravel()
-        self.task_a_flat = a.reshape(-1)  # a view
-        # the block is force_map @ [corners; 1]: its first three columns are constant, the fourth
-        # (the ZMP target and the CoM) is written per tick
-        self.force_map = np.zeros((8, 4))
-        for row, (col, value) in enumerate(((0, kz), (1, kz), (2, -km), (1, km), (2, km), (0, -km), (1, -km), (0, km))):
-            self.force_map[row, col] = value
-        self.corners_h = np.ones((4, n_c))  # rows x, y, z of each corner, then 1
-        self.force_block = np.zeros((8, n_c))
-        self.forces = np.zeros((2 * n_corner, 3))
-        self.stance_slots = [(SIDES.index(side), i) for i, side in enumerate(stance)]
-
-
-class InputRecorder:
-    """Every tick's (state, references, time) in a few large arrays (the benchmark replays them).
-
-    Rows go into preallocated blocks that double when full: thousands of small copies would scatter
-    the heap, and a walk run after such a recording was measured about 9 % slower.
-    """
-
-    def __init__(self, n_x: int, n_r: int, capacity: int = 4096):
-        self._x, self._r, self._t = np.empty((capacity, n_x)), np.empty((capacity, n_r)), np.empty(capacity)
-        self._n = 0
-
-    def append(self, x: np.ndarray, r: np.ndarray, t_s: float) -> None:
-        """Record one tick."""
-        if self._n == len(self._t):
-            self._x, self._r, self._t = (np.concatenate([a, np.empty_like(a)]) for a in (self._x, self._r, self._t))
-        self._x[self._n], self._r[self._n], self._t[self._n] = x, r, t_s
-        self._n += 1
-
-    def __len__(self) -> int:
-        return self._n
-
-    def __iter__(self):
-        """(state, references, time) of each recorded tick, in order (row views)."""
-        return zip(self._x[: self._n], self._r[: self._n], self._t[: self._n].tolist())
 
 
 class WholeBodyController(LeafSystem):
@@ -198,7 +104,7 @@ class WholeBodyController(LeafSystem):
         self._k_zmp = self._sqrt_w["zmp"] / (m.mass_kg * GRAVITY_MPS2)
         self._k_momentum = self._sqrt_w["momentum"] / (m.mass_kg * GRAVITY_MPS2)
         self._configurations = {
-            stance: _Configuration(stance, m, config, self._n_corner, self._k_zmp, self._k_momentum)
+            stance: SupportConfiguration(stance, m, config, self._n_corner, self._k_zmp, self._k_momentum)
             for stance in (("left",), ("right",), ("left", "right"))
         }
         self._posture_kp = self._sqrt_w["posture"] * config.posture_kp
@@ -344,7 +250,39 @@ class WholeBodyController(LeafSystem):
             wt * (kpb * ey - kdb * wy + pitch * ay),
             wb * (kpb * ez + kdb * (rl[R.base_yaw_rate] - wz) + rl[R.base_yaw_acc]),
         )
-        # swing soles: position and yaw along the planned trajectory, kept flat
+        self._swing_rows(conf, v, rl, ta, tb)
+        mu = self._posture_and_bounds(conf, stance, x, v, rl, tb, buf)
+        return self._solve(conf, mu, mass_matrix, bias)
+
+    def _solve(self, conf, mu: tuple, mass_matrix: np.ndarray, bias: np.ndarray):
+        """Assemble the configuration's QP and solve it: (torque, solve_us, forces). Raises QpFailure."""
+        buf, nc = conf.buffers, self._n_corner
+        if mu != conf.mu:
+            buf.set_foot_mu(mu)
+            conf.mu = mu
+        problem = buf.assemble(
+            mass_matrix,
+            bias,
+            conf.contact_jacobian,
+            conf.stance_jacobian,
+            conf.stance_bias,
+            conf.stance_velocity,
+            self._config.contact_gain,
+        )
+        self.last_problem = problem
+        t0 = time.perf_counter()
+        x_qp = self._solver.solve(problem)
+        solve_us = (time.perf_counter() - t0) * 1e6
+        solution = solution_from_x(problem, x_qp)
+        self.last_solution = solution
+        forces = conf.forces  # zero rows on a foot that is not a support
+        for j, i in conf.stance_slots:
+            forces[j * nc : (j + 1) * nc] = solution.forces[i * nc : (i + 1) * nc]
+        return solution.tau, solve_us, forces
+
+    def _swing_rows(self, conf, v, rl: list, ta: np.ndarray, tb: np.ndarray) -> None:
+        """Each swing sole's rows: position and yaw along the planned trajectory, kept flat."""
+        m, cfg, w, nv = self._model, self._config, self._sqrt_w, self._model.nv
         kp, kd, ws = cfg.swing_kp, cfg.swing_kd, w["swing"]
         for n_swing, side in enumerate(conf.swing):
             jac, jdot_v = m.sole_jacobian(side)
@@ -364,6 +302,10 @@ class WholeBodyController(LeafSystem):
                 ws * (rl[i_ay] + kp * (rl[i_py] - py) + kd * (rl[i_vy] - jl[4]) - bl[4]),
                 ws * (rl[i_az] + kp * (rl[i_pz] - pz) + kd * (rl[i_vz] - jl[5]) - bl[5]),
             )
+
+    def _posture_and_bounds(self, conf, stance: tuple, x, v, rl: list, tb: np.ndarray, buf) -> tuple:
+        """The posture rows, the double support's load caps and joint bounds; returns the feet's friction."""
+        m, cfg = self._model, self._config
         # posture: w (kp (q_target - q) - kd q_dot) on the actuated joints
         q_act, v_act = x[self._q_act], v[self._v_act]
         posture = tb[conf.posture_row :]
@@ -379,28 +321,7 @@ class WholeBodyController(LeafSystem):
         # joint position limits: accelerations that stop each joint at its limit within JOINT_LIMIT_S
         ahead = q_act + JOINT_LIMIT_S * v_act  # where the joint gets at its speed
         buf.set_joint_acceleration_bounds(ahead, self._q_lower, self._q_upper, JOINT_LIMIT_S, JOINT_LIMIT_ACC)
-        if mu != conf.mu:
-            buf.set_foot_mu(mu)
-            conf.mu = mu
-        problem = buf.assemble(
-            mass_matrix,
-            bias,
-            conf.contact_jacobian,
-            conf.stance_jacobian,
-            conf.stance_bias,
-            conf.stance_velocity,
-            cfg.contact_gain,
-        )
-        self.last_problem = problem
-        t0 = time.perf_counter()
-        x_qp = self._solver.solve(problem)
-        solve_us = (time.perf_counter() - t0) * 1e6
-        solution = solution_from_x(problem, x_qp)
-        self.last_solution = solution
-        forces = conf.forces  # zero rows on a foot that is not a support
-        for j, i in conf.stance_slots:
-            forces[j * nc : (j + 1) * nc] = solution.forces[i * nc : (i + 1) * nc]
-        return solution.tau, solve_us, forces
+        return mu
 
     def _update(self, context, discrete_state):
         t_start = time.perf_counter()

@@ -201,7 +201,7 @@ def test_persistent_osqp_workspace_agrees_with_daqp_across_updates(model):
 def test_yaw_orientation_error_is_the_small_angle_rotation_vector():
     from scipy.spatial.transform import Rotation
 
-    from controllers.wbc_system import yaw_orientation_error
+    from controllers.wbc_configuration import yaw_orientation_error
 
     rng = np.random.default_rng(3)
     for _ in range(20):
@@ -253,7 +253,7 @@ def test_joint_limit_rows_bound_the_joint_accelerations_and_give_way_before_the_
 
 
 def test_the_input_recorder_keeps_every_tick_in_order_across_growth():
-    from controllers.wbc_system import InputRecorder
+    from controllers.input_recorder import InputRecorder
 
     recorder = InputRecorder(3, 2, capacity=2)
     ticks = [(np.arange(3.0) + k, np.array([k, -k], dtype=float), 0.001 * k) for k in range(5)]
