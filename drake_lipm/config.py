@@ -1,8 +1,10 @@
-"""The one configuration tree of a run, as dataclasses (the schema for ``yaml_load_typed``).
+"""The planning part of a run's one configuration tree, as dataclasses (the schema for ``yaml_load_typed``).
 
-Units are in the field names. Scenario YAML files in ``sims/scenarios/`` fill these; ``--set``
-overrides one field by its dotted name (for example ``gait.step_length_m=0.15``).
-:func:`validate_config` raises :class:`~drake_lipm.errors.ConfigError` for an out-of-range value.
+Units are in the field names. :class:`PlanningConfig` (gait, planner, controller, command) is what planners
+and controllers read; :class:`sims.settings.RunConfig` extends it with the ground, the simulation and a push.
+Scenario YAML files fill the tree; ``--set`` overrides one field by its dotted name (for example
+``gait.step_length_m=0.15``). :func:`validate_planning` raises :class:`~drake_lipm.errors.ConfigError` for an
+out-of-range value.
 """
 
 import dataclasses
@@ -170,30 +172,6 @@ class ControllerConfig:
 
 
 @dataclasses.dataclass
-class GroundConfig:
-    """The simulated ground: a flat half-space at z = 0."""
-
-    mu: float = 0.5
-    """Friction coefficient of the ground; it is given to the foot contact geometry too."""
-
-
-@dataclasses.dataclass
-class SimConfig:
-    """The MultibodyPlant simulation."""
-
-    time_step_s: float = 0.001
-    """Discrete step of the plant."""
-    duration_s: typing.Optional[float] = None
-    """Simulated time; None lets the scenario derive it (for example from the footstep plan)."""
-    contact_approximation: str = "lagged"
-    """Drake's discrete contact approximation: ``lagged``, ``sap``, ``similar`` or ``tamsi``."""
-    penetration_allowance_m: float = 0.0005
-    """Drake's point-contact penetration allowance, which sets the contact stiffness."""
-    progress_interval_s: float = 1.0
-    """Simulated time between two progress lines on stderr."""
-
-
-@dataclasses.dataclass
 class CommandConfig:
     """A walking-velocity command that changes during the run (drake_lipm.planners.velocity_command; MPC planner)."""
 
@@ -216,32 +194,16 @@ class CommandConfig:
 
 
 @dataclasses.dataclass
-class PushConfig:
-    """An external push on the pelvis (the base body), constant over its duration."""
+class PlanningConfig:
+    """What a planner and a controller read: the gait, the planner, the controller and a velocity command.
 
-    force_N: float = 0.0
-    """Magnitude of the horizontal force (0: no push)."""
-    force_per_weight: typing.Optional[float] = None
-    """The magnitude as a fraction of the robot's weight m g instead (null: use ``force_N``): the same push for
-    robots of any mass (0.182 is 100 N on Kajita's 56 kg humanoid)."""
-    direction_rad: float = 0.0
-    """Direction of the force in the world xy plane (0: +x, pi/2: +y)."""
-    start_s: float = 1.0
-    """Time at which the push starts."""
-    duration_s: float = 0.2
-    """How long the push lasts."""
-
-
-@dataclasses.dataclass
-class RunConfig:
-    """Everything one run needs besides the scenario and robot names."""
+    The run settings that are not planning (the ground, the simulation, a push) extend it in
+    :class:`sims.settings.RunConfig`.
+    """
 
     gait: GaitConfig = dataclasses.field(default_factory=GaitConfig)
     planner: PlannerConfig = dataclasses.field(default_factory=PlannerConfig)
     controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
-    ground: GroundConfig = dataclasses.field(default_factory=GroundConfig)
-    sim: SimConfig = dataclasses.field(default_factory=SimConfig)
-    push: PushConfig = dataclasses.field(default_factory=PushConfig)
     command: CommandConfig = dataclasses.field(default_factory=CommandConfig)
 
 
@@ -254,11 +216,10 @@ CHOICES = {
     "planner.momentum_model": (None, "kinematic", "nominal"),
     "controller.kind": ("wbc", "pd"),
     "controller.solver": ("daqp", "proxqp", "quadprog", "osqp"),
-    "sim.contact_approximation": ("lagged", "sap", "similar", "tamsi"),
 }
 
 
-def field_names(schema: type = RunConfig, prefix: str = "") -> list[str]:
+def field_names(schema: type = PlanningConfig, prefix: str = "") -> list[str]:
     """All dotted key names of a configuration dataclass, for example ``gait.steps``."""
     names = []
     for name, kind in typing.get_type_hints(schema).items():
@@ -269,13 +230,13 @@ def field_names(schema: type = RunConfig, prefix: str = "") -> list[str]:
     return names
 
 
-def get_value(config: RunConfig, key: str):
+def get_value(config: PlanningConfig, key: str):
     """The value of a dotted key."""
     section, name = key.split(".", 1)
     return getattr(getattr(config, section), name)
 
 
-def momentum_model(config: RunConfig) -> str:
+def momentum_model(config: PlanningConfig) -> str:
     """The legs' momentum model a run uses: ``planner.momentum_model``, or by planner when that is null.
 
     Kinematic with the placement planner (its ZMP tracks the reference within 3 mm p95 on the default walks,
@@ -288,25 +249,30 @@ def momentum_model(config: RunConfig) -> str:
     return "kinematic" if p.kind == "placement" else "nominal"
 
 
-def validate_config(config: RunConfig) -> None:
-    """Raise :class:`ConfigError` naming the first key whose value is out of range."""
+def requirer(config):
+    """``require(key, ok, what)``: raise :class:`ConfigError` naming ``key`` and its value unless ``ok``."""
 
     def require(key: str, ok: bool, what: str) -> None:
         if not ok:
             raise ConfigError(f"invalid value {get_value(config, key)!r} for {key}: {what}", key=key)
 
-    def finite(key: str) -> bool:
-        value = get_value(config, key)
-        return value is None or (isinstance(value, (int, float)) and math.isfinite(value))
+    return require
 
-    for key in field_names():
+
+def validate_common(config, keys: list, choices: dict) -> None:
+    """Every float among ``keys`` finite, every key of ``choices`` one of its allowed values."""
+    require = requirer(config)
+    for key in keys:
         value = get_value(config, key)
         if isinstance(value, float):
-            require(key, finite(key), "must be a finite number")
-    for key, allowed in CHOICES.items():
+            require(key, math.isfinite(value), "must be a finite number")
+    for key, allowed in choices.items():
         named = ", ".join(str(a) for a in allowed if a is not None) + (", or null" if None in allowed else "")
         require(key, get_value(config, key) in allowed, "must be one of " + named)
-    g, p, c, s, u = config.gait, config.planner, config.controller, config.sim, config.push
+
+
+def _validate_gait(config: PlanningConfig, require) -> None:
+    g = config.gait
     require("gait.steps", 0 <= g.steps <= MAX_STEPS, f"must be in [0, {MAX_STEPS}]")
     require("gait.step_length_m", abs(g.step_length_m) <= 1.0, "must be within [-1, 1] m")
     require("gait.step_width_m", g.step_width_m is None or 0.0 < g.step_width_m <= 1.0, "must be in (0, 1] m")
@@ -319,6 +285,10 @@ def validate_config(config: RunConfig) -> None:
     require("gait.lateral_beta", 0.0 <= g.lateral_beta < 1.0, "beta must be in [0, 1)")
     require("gait.energy_gain", g.energy_gain >= 0.0, "k_E must be >= 0")
     require("gait.com_height_m", g.com_height_m is None or g.com_height_m > 0.0, "zc must be > 0 m")
+
+
+def _validate_planner(config: PlanningConfig, require) -> None:
+    p = config.planner
     require("planner.placement_weight_position", p.placement_weight_position >= 0.0, "must be >= 0")
     require("planner.placement_weight_velocity", p.placement_weight_velocity >= 0.0, "must be >= 0")
     require(
@@ -335,6 +305,15 @@ def validate_config(config: RunConfig) -> None:
     )
     require("planner.friction_demand_target", 0.0 < p.friction_demand_target <= 1.0, "must be in (0, 1]")
     require("planner.touchdown_height_m", -0.001 <= p.touchdown_height_m <= 0.05, "must be in [-0.001, 0.05] m")
+    require(
+        "planner.momentum_model",
+        p.momentum_model != "kinematic" or p.kind == "placement",
+        "kinematic needs planner.kind=placement (with the MPC's replans it was measured worse: docs/design.md)",
+    )
+
+
+def _validate_controller(config: PlanningConfig, require) -> None:
+    c = config.controller
     require("controller.period_s", 1e-4 <= c.period_s <= 0.05, "must be in [1e-4, 0.05] s")
     require("controller.mu", c.mu > 0.0, "mu must be > 0")
     require("controller.max_failed_ticks", c.max_failed_ticks >= 0, "must be >= 0")
@@ -347,24 +326,9 @@ def validate_config(config: RunConfig) -> None:
         require("controller." + name, getattr(c, name) >= 0.0, "must be >= 0")
     for name in ("weight_com", "weight_base", "weight_base_tilt", "weight_swing", "weight_force"):
         require("controller." + name, getattr(c, name) > 0.0, "must be > 0")
-    require("ground.mu", config.ground.mu > 0.0, "mu must be > 0")
-    require("sim.time_step_s", 1e-5 <= s.time_step_s <= 0.01, "must be in [1e-5, 0.01] s")
-    require("sim.duration_s", s.duration_s is None or s.duration_s > 0.0, "must be > 0 s")
-    require("sim.penetration_allowance_m", s.penetration_allowance_m > 0.0, "must be > 0 m")
-    require("sim.progress_interval_s", s.progress_interval_s > 0.0, "must be > 0 s")
-    require("push.force_N", u.force_N >= 0.0, "must be >= 0 N (set the direction with push.direction_rad)")
-    require(
-        "push.force_per_weight",
-        u.force_per_weight is None or 0.0 <= u.force_per_weight <= 10.0,
-        "must be in [0, 10] (a fraction of the robot's weight), or null",
-    )
-    require(
-        "push.force_N",
-        u.force_per_weight is None or u.force_N == 0.0,
-        "give the push as force_N or as force_per_weight, not both (set the other to 0 / null)",
-    )
-    require("push.start_s", u.start_s >= 0.0, "must be >= 0 s")
-    require("push.duration_s", u.duration_s >= 0.0, "must be >= 0 s")
+
+
+def _validate_command(config: PlanningConfig, require) -> None:
     c = config.command
     require("command.speed_mps", 0.0 <= c.speed_mps <= 1.0, "must be in [0, 1] m/s")
     require("command.start_s", c.start_s >= 0.2, "must be >= 0.2 s (the initial weight shift)")
@@ -372,18 +336,25 @@ def validate_config(config: RunConfig) -> None:
     require("command.turn_duration_s", c.turn_duration_s >= 0.0, "must be >= 0 s")
     require("command.turn_rate_radps", abs(c.turn_rate_radps) <= 1.0, "must be within +-1 rad/s")
     require("command.stop_s", c.stop_s >= c.start_s + c.ramp_s, "must be >= command.start_s + command.ramp_s")
-    require("command.enabled", not c.enabled or p.kind in ("placement", "mpc"), "needs planner.kind placement or mpc")
-    require(
-        "planner.momentum_model",
-        p.momentum_model != "kinematic" or p.kind == "placement",
-        "kinematic needs planner.kind=placement (with the MPC's replans it was measured worse: docs/design.md)",
-    )
+    kind = config.planner.kind
+    require("command.enabled", not c.enabled or kind in ("placement", "mpc"), "needs planner.kind placement or mpc")
+
+
+def validate_planning(config: PlanningConfig) -> None:
+    """Raise :class:`ConfigError` naming the first planning key whose value is out of range.
+
+    The planner of ``planner.kind`` then checks what it alone needs (:meth:`Planner.check_config`).
+    """
+    validate_common(config, field_names(), CHOICES)
+    require = requirer(config)
+    for check in (_validate_gait, _validate_planner, _validate_controller, _validate_command):
+        check(config, require)
     from drake_lipm.planners.registry import planner_class
 
-    planner_class(p.kind).check_config(config)  # an unknown kind is a ConfigError naming the registered ones
+    planner_class(config.planner.kind).check_config(config)  # an unknown kind is a ConfigError naming the known
 
 
-def normalize_config(config: RunConfig) -> RunConfig:
+def normalize_config(config: PlanningConfig) -> PlanningConfig:
     """The configuration with deprecated keys turned into their replacements (a warning for each).
 
     ``gait.exchange=energy`` becomes ``planner.kind=energy``, and ``gait.exchange=timed`` turns an energy planner

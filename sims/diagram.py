@@ -18,10 +18,10 @@ from pydrake.multibody.plant import (
 )
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
-from drake_lipm.config import PushConfig, RunConfig
 from drake_lipm.lifetime import release_diagram, weak_callback
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
 from drake_lipm.robot.description import RobotDescription, add_robot
+from sims.settings import PushConfig, RunConfig
 
 
 @dataclasses.dataclass

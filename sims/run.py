@@ -19,7 +19,6 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
-from drake_lipm.config import RunConfig
 from drake_lipm.errors import DrakeLipmError, DrakeLipmFailure, FrictionDemandWarning
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
 from drake_lipm.lipm.planar import wrap_angle
@@ -29,6 +28,7 @@ from sims.diagram import build_simulation, push_force_N
 from sims.metrics import TIMESERIES_COLUMNS, MetricsLogger
 from sims.outputs import STEPS_COLUMNS, write_csv, write_json, write_plots, write_stepping_plots
 from sims.scenarios import load_scenario, resolve_config
+from sims.settings import RunConfig
 from sims.steps import step_rows as make_step_rows
 from sims.steps import walking_interval
 

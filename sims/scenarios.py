@@ -8,8 +8,9 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
-from drake_lipm.config import RunConfig, field_names, normalize_config, validate_config
+from drake_lipm.config import field_names, normalize_config
 from drake_lipm.errors import ConfigError, UnknownScenarioError
+from sims.settings import RunConfig, validate_config
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
@@ -52,7 +53,7 @@ def parse_override(text: str) -> tuple[str, object]:
         raise ConfigError(f"--set expects KEY=VALUE, got {text!r}")
     key, raw = text.split("=", 1)
     key = key.strip()
-    if key not in field_names():
+    if key not in field_names(RunConfig):
         raise ConfigError(f"unknown configuration key {key!r} (the keys: docs/configuration.md)", key=key)
     try:
         value = yaml.safe_load(raw) if raw.strip() else None

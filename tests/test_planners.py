@@ -6,13 +6,14 @@ import warnings
 import numpy as np
 import pytest
 
-from drake_lipm.config import RunConfig, normalize_config, validate_config
+from drake_lipm.config import normalize_config
 from drake_lipm.errors import ConfigError, DeprecatedKeyWarning
 from drake_lipm.lipm.footsteps import Footstep
 from drake_lipm.planners import references
 from drake_lipm.planners.base import Planner
 from drake_lipm.planners.registry import planner_class, planner_kinds, register_planner, unregister_planner
 from drake_lipm.robot.description import make_model_plant, nominal_positions
+from sims.settings import RunConfig, validate_config
 
 
 class StandStill(Planner):

@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from drake_lipm.config import RunConfig
 from drake_lipm.robot.description import load_robot
 from sims.diagram import build_simulation
 from sims.metrics import TIMESERIES_COLUMNS
 from sims.run import _make_controller, _make_logger
+from sims.settings import RunConfig
 
 
 @pytest.mark.parametrize("name", ["kajita_humanoid", "meltran_v"])

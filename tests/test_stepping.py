@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from drake_lipm.config import RunConfig
 from drake_lipm.errors import ConfigError
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2, time_constant_s
 from drake_lipm.lipm.lateral import energy_reference, exchange_speed_mps, half_period_s
@@ -24,6 +23,7 @@ from drake_lipm.lipm.stepping import (
 from drake_lipm.planners.energy import stepping_timing
 from drake_lipm.robot.description import load_robot
 from sims.run import run_scenario
+from sims.settings import RunConfig
 
 ZC = 0.798
 TC = time_constant_s(ZC)

@@ -22,7 +22,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from drake_lipm.config import RunConfig
+from drake_lipm.config import PlanningConfig
 from drake_lipm.lifetime import weak_callback
 from drake_lipm.robot.description import RobotDescription
 
@@ -39,7 +39,7 @@ class Planner(LeafSystem):
     kind = ""
     """The ``planner.kind`` this class is registered under."""
 
-    def __init__(self, robot: RobotDescription, config: RunConfig):
+    def __init__(self, robot: RobotDescription, config: PlanningConfig):
         super().__init__()
         self.robot = robot
         self.config = config
@@ -54,7 +54,7 @@ class Planner(LeafSystem):
         self._last_run_state = None
 
     @classmethod
-    def check_config(cls, config: RunConfig) -> None:
+    def check_config(cls, config: PlanningConfig) -> None:
         """Raise :class:`~drake_lipm.errors.ConfigError` for a value this planner cannot work with."""
 
     def declare_ports(self, n_state: int, initial_references: np.ndarray, period_s: float, update) -> None:

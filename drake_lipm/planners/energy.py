@@ -40,7 +40,7 @@ import math
 
 import numpy as np
 
-from drake_lipm.config import RunConfig
+from drake_lipm.config import PlanningConfig
 from drake_lipm.errors import ConfigError
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2, lipm_transition, time_constant_s
 from drake_lipm.lipm.footsteps import Footstep
@@ -78,7 +78,7 @@ MAX_STEP_M = 0.3
 """A foothold is at most this far ahead of or behind the support foot."""
 
 
-def stepping_timing(robot: RobotDescription, config: RunConfig) -> SteppingTiming:
+def stepping_timing(robot: RobotDescription, config: PlanningConfig) -> SteppingTiming:
     """The ideal stepping of the configuration; ConfigError if the swing would land inside the turning point."""
     g = config.gait
     zc = g.com_height_m if g.com_height_m is not None else robot.nominal_com_height_m
@@ -128,7 +128,7 @@ class EnergyStepPlanner(Planner):
     kind = "energy"
 
     @classmethod
-    def check_config(cls, config: RunConfig) -> None:
+    def check_config(cls, config: PlanningConfig) -> None:
         """Meltran V's stepping needs 1 - 2 beta > alpha and a straight walk (ConfigError otherwise)."""
         g = config.gait
         if not 1.0 - 2.0 * g.lateral_beta > g.lateral_alpha:
@@ -144,7 +144,7 @@ class EnergyStepPlanner(Planner):
                 key="gait.turn_per_step_rad",
             )
 
-    def __init__(self, robot: RobotDescription, config: RunConfig, initial_positions: np.ndarray | None = None):
+    def __init__(self, robot: RobotDescription, config: PlanningConfig, initial_positions: np.ndarray | None = None):
         super().__init__(robot, config)
         self.timing = stepping_timing(robot, config)
         self._steps_wanted = config.gait.steps

@@ -31,7 +31,7 @@ import time
 
 import numpy as np
 
-from drake_lipm.config import RunConfig
+from drake_lipm.config import PlanningConfig
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
 from drake_lipm.lipm.mpc import LipmMpc, MpcInfeasible
 from drake_lipm.lipm.mpc_problem import robot_mpc_settings, step_state
@@ -86,7 +86,7 @@ class MpcPlanner(Planner):
 
     kind = "mpc"
 
-    def __init__(self, robot: RobotDescription, config: RunConfig, initial_positions: np.ndarray | None = None):
+    def __init__(self, robot: RobotDescription, config: PlanningConfig, initial_positions: np.ndarray | None = None):
         planner = dataclasses.replace(config.planner, replan_footsteps=False)  # the MPC places the feet
         super().__init__(robot, command_config(dataclasses.replace(config, planner=planner)))
         self.queries = ModelQueries(robot, initial_positions)

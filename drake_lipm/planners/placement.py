@@ -18,7 +18,7 @@ import dataclasses
 
 import numpy as np
 
-from drake_lipm.config import RunConfig
+from drake_lipm.config import PlanningConfig
 from drake_lipm.lipm.dynamics import lipm_transition
 from drake_lipm.lipm.footsteps import place_next_foot
 from drake_lipm.planners.base import Planner
@@ -34,7 +34,7 @@ MAX_CORRECTION_PER_COM_HEIGHT = 0.1 / 0.542
 0.1 m on Kajita's humanoid)."""
 
 
-def command_config(config: RunConfig) -> RunConfig:
+def command_config(config: PlanningConfig) -> PlanningConfig:
     """With a velocity command, the initial stand lasts until the command starts (``command.start_s``)."""
     if not config.command.enabled:
         return config
@@ -54,7 +54,7 @@ class PlacementPlanner(Planner):
 
     kind = "placement"
 
-    def __init__(self, robot: RobotDescription, config: RunConfig, initial_positions: np.ndarray | None = None):
+    def __init__(self, robot: RobotDescription, config: PlanningConfig, initial_positions: np.ndarray | None = None):
         super().__init__(robot, command_config(config))
         self.queries = ModelQueries(robot, initial_positions)
         """The planner's own model (sole poses, corner heights, CoM)."""

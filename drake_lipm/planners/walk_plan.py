@@ -18,7 +18,7 @@ import dataclasses
 
 import numpy as np
 
-from drake_lipm.config import RunConfig, momentum_model
+from drake_lipm.config import PlanningConfig, momentum_model
 from drake_lipm.errors import ConfigError
 from drake_lipm.lipm.footsteps import Footstep, GaitParameters, closing_footstep, plan_footsteps
 from drake_lipm.planners.model_queries import ModelQueries
@@ -36,7 +36,7 @@ KNEE_HEIGHT_ITERATIONS = 3
 """Plans made at most to find that plane (a lower plane changes the footsteps a little)."""
 
 
-def gait_parameters(robot: RobotDescription, config: RunConfig) -> GaitParameters:
+def gait_parameters(robot: RobotDescription, config: PlanningConfig) -> GaitParameters:
     """The gait of the configuration, with the robot's defaults filled in."""
     g, p = config.gait, config.planner
     return GaitParameters(
@@ -65,7 +65,7 @@ class LegsMomentum:
     """Computed when a pitch share first needs it."""
 
     @classmethod
-    def of(cls, robot: RobotDescription, config: RunConfig) -> LegsMomentum:
+    def of(cls, robot: RobotDescription, config: PlanningConfig) -> LegsMomentum:
         """The model ``planner.momentum_model`` resolves to for this planner."""
         if not config.planner.compensate_momentum:
             return cls("none", None, None, None)
@@ -91,7 +91,7 @@ class WalkPlan:
     command: VelocityCommand | None
 
 
-def initial_footsteps(gait: GaitParameters, config: RunConfig, mid: np.ndarray, heading: float):
+def initial_footsteps(gait: GaitParameters, config: PlanningConfig, mid: np.ndarray, heading: float):
     """(footsteps with the closing step, planned final yaw, gait, command) from the feet's midpoint and heading."""
     if config.command.enabled:
         command = VelocityCommand(config.command, heading)
@@ -148,12 +148,12 @@ def _walk(robot, config, gait, queries: ModelQueries, momentum: LegsMomentum):
     return pattern, share, final_yaw, gait, command
 
 
-def knee_height_margin_m(pattern, gait, geometry, config: RunConfig) -> np.ndarray:
+def knee_height_margin_m(pattern, gait, geometry, config: PlanningConfig) -> np.ndarray:
     """(n,) :func:`drake_lipm.robot.reach.hip_height_margin_m` of a plan at ``controller.knee_min_rad``."""
     return hip_height_margin_m(pattern, geometry, gait.com_height_m, config.controller.knee_min_rad)
 
 
-def check_reach(robot, config: RunConfig, pattern, gait, geometry) -> None:
+def check_reach(robot, config: PlanningConfig, pattern, gait, geometry) -> None:
     """ConfigError when the legs cannot hold the CoM at ``gait.com_height_m`` even standing.
 
     Standing on the initial stances with the knees bent by ``controller.knee_min_rad`` the hips reach a
@@ -171,7 +171,7 @@ def check_reach(robot, config: RunConfig, pattern, gait, geometry) -> None:
         )
 
 
-def plan_walk(robot: RobotDescription, config: RunConfig, queries: ModelQueries) -> WalkPlan:
+def plan_walk(robot: RobotDescription, config: PlanningConfig, queries: ModelQueries) -> WalkPlan:
     """The initial walk of ``config`` for ``robot`` standing as ``queries`` has it (see the module text)."""
     gait = gait_parameters(robot, config)
     momentum = LegsMomentum.of(robot, config)
