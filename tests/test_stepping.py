@@ -154,7 +154,7 @@ def test_meltran_stepping_recovers_from_a_perturbed_lateral_start(tmp_path):
     push = ["push.force_N=60", "push.direction_rad=-1.5708", "push.start_s=0.35", "push.duration_s=0.2"]
     result = run_scenario("stepping", "meltran_v", tmp_path / "run", ["gait.steps=6"] + push, quiet=True)
     col, steps = _read(tmp_path / "run")
-    y0, v0 = result.planner.lateral_state_at_launch
+    y0, v0 = result.planner.stepping.lateral_state_at_launch
     assert v0 < -0.1  # the push sent the body right: the first support is the right foot
     assert col["phase"][np.flatnonzero(col["phase"] != "ds")[0]] == "ss_right"
     _check_stepping(result, col, steps, robot)

@@ -12,15 +12,21 @@ import math
 
 import numpy as np
 
-from drake_lipm.lipm.dynamics import GRAVITY_MPS2
+from drake_lipm.lipm.dynamics import GRAVITY_MPS2, lipm_transition
 from drake_lipm.lipm.lateral import cop_offset_m, energy_feedback_input, energy_reference, exchange_speed_mps
+from drake_lipm.lipm.placement import meltran_double_support_travel_m, placement_initial_position_m
 
 COP_MARGIN_M = 0.01
 """The commanded CoP stays this far inside the sole's edges."""
 STOP_GAIN_PER_S = 2.0
 """The final stop: the divergent component of motion decays at this rate toward the feet's midpoint."""
+MAX_STEP_PER_COM_HEIGHT = 0.3 / 0.798
+"""A foothold is at most this far ahead of or behind the support foot, per metre of nominal CoM height
+(0.3 m on Meltran V)."""
 SPEED_GAIN_PER_S = 10.0
 """Double support: lateral acceleration = gain x (v_ex - y_dot), through the ZMP."""
+MAX_DOUBLE_SUPPORT_FACTOR = 6.0
+"""The run fails if a double support lasts this many times the nominal one without the exchange."""
 MIN_DOUBLE_SUPPORT_S = 0.02
 """The exchange is not considered before the landed foot has carried load this long."""
 
@@ -155,3 +161,34 @@ def stop_targets(rel_com, v, feet: np.ndarray, timing: SteppingTiming, reach_m: 
     local_com = (float(rel_com[0]), float(rel_com[1])), (float(v[0]), float(v[1]))
     acc = omega2 * (rel_com - p)
     return local_com, (float(acc[0]), float(acc[1])), (float(p[0]), float(p[1]))
+
+
+def support_duration_s(y_m: float, ydot_mps: float, timing: SteppingTiming) -> float:
+    """The single support that starts at the exchange with (y, y_dot) about the new support foot, s.
+
+    The free pendulum's time to reach the touchdown position (1 - 2 beta) s, kept within half and one and a
+    half of the ideal stepping's single support (the nominal one when it never gets there).
+    """
+    duration = free_time_to_reach_s(y_m, ydot_mps, timing.touchdown_y_m, timing.tc_s)
+    nominal = timing.single_support_s
+    return nominal if duration is None else min(max(duration, 0.5 * nominal), 1.5 * nominal)
+
+
+def sagittal_step_m(x0, v0, y, ydot, duration_s, timing: SteppingTiming, end_state, weights, limit_m):
+    """(step length, x_f, v_f): the sagittal placement of Meltran's eqs. 32-34 at a lift-off.
+
+    From the sagittal state (x0, v0) about the support foot the body ends this support in (x_f, v_f)
+    (eq. 31); the double support then travels d = v_f 2 beta s / v_ex (eq. 34), with the double support's
+    predicted duration (from the lateral state at touchdown) in place of 2 beta s / v_ex; the next support
+    must start where eq. 42's minimizer puts it for ``end_state`` (x_bar, v_bar), with the weights (a, b)
+    of eq. 42. The step is clipped to +-``limit_m``.
+    """
+    x_f, v_f = lipm_transition(x0, v0, duration_s, timing.tc_s)
+    y_td, v_td = lipm_transition(y, ydot, duration_s, timing.tc_s)
+    ds_s = predicted_double_support_s(timing, float(y_td), float(v_td))
+    d = meltran_double_support_travel_m(v_f, timing.beta, timing.s_m, timing.v_ex_mps) * (
+        ds_s / timing.double_support_s
+    )
+    x_i = placement_initial_position_m(*end_state, v_f, timing.single_support_s, timing.tc_s, *weights)
+    step = min(max(x_f + d - x_i, -limit_m), limit_m)
+    return step, x_f, v_f

@@ -1,8 +1,8 @@
 """Meltran V's stepping controller as a planner LeafSystem (``planner.kind=energy``; Kajita, Matsumoto and Saigo).
 
-It makes the references online, from the measured state, in the frame of the initial heading
-(x forward, y to the left); ``s`` is half the step width, ``y`` the CoM's lateral position
-relative to a foot.
+References are made online from the measured state, in the initial heading's frame (x forward, y left);
+``s`` is half the step width, ``y`` the CoM's lateral position relative to a foot. The mathematics of each
+phase is in :mod:`drake_lipm.lipm.stepping`; this module is the state machine and the references.
 
 * **Single support** on foot S (section 4.2). Lateral: the pendulum runs free (eq. 20) except
   for the orbital-energy feedback u_r = sign(y_dot) k_E (E_ref - E) (eqs. 25-27), realized as a
@@ -17,8 +17,7 @@ relative to a foot.
   midpoint between the feet, where the exchange of the ideal stepping happens, Fig. 4).
   The foothold: beside the support foot at the step width laterally, and sagittally by the
   placement law (eqs. 32-33) for the steady walk of ``gait.step_length_m`` with the double
-  support's travel d = v_f 2 beta s / v_ex (eq. 34). Touchdown is detected from the sole corners
-  as in :class:`~drake_lipm.planners.placement.PlacementPlanner`.
+  support's travel d = v_f 2 beta s / v_ex (eq. 34). Touchdown: :func:`drake_lipm.planners.touchdown.landed`.
 * **Double support** after the touchdown: the body is driven toward the foot that just landed at
   the exchange speed v_ex (eq. 30) by a speed feedback through the ZMP (the paper's "simple
   torque control"); sagittally at constant speed. The next single support starts when the
@@ -42,55 +41,45 @@ import numpy as np
 
 from drake_lipm.config import PlanningConfig
 from drake_lipm.errors import ConfigError
-from drake_lipm.lipm.dynamics import GRAVITY_MPS2, lipm_transition, time_constant_s
+from drake_lipm.lipm.dynamics import GRAVITY_MPS2, time_constant_s
 from drake_lipm.lipm.footsteps import Footstep
 from drake_lipm.lipm.lateral import (
     exchange_due,
 )
 from drake_lipm.lipm.placement import (
-    meltran_double_support_travel_m,
     periodic_sagittal_state,
-    placement_initial_position_m,
 )
 from drake_lipm.lipm.planar import rotation
 from drake_lipm.lipm.stepping import (
     COP_MARGIN_M,
+    MAX_DOUBLE_SUPPORT_FACTOR,
+    MAX_STEP_PER_COM_HEIGHT,
     MIN_DOUBLE_SUPPORT_S,
     SteppingTiming,
     double_support_targets,
-    free_time_to_reach_s,
     predicted_double_support_s,
+    sagittal_step_m,
     single_support_targets,
     stop_targets,
+    support_duration_s,
 )
 from drake_lipm.lipm.swing import swing_trajectory
 from drake_lipm.planners import references as refs
 from drake_lipm.planners.base import Planner
 from drake_lipm.planners.model_queries import ModelQueries
 from drake_lipm.planners.reference_table import ReferenceTable
-from drake_lipm.planners.touchdown import EARLY_FRACTION, LATE_DESCENT_MPS, LATE_LIMIT_S
+from drake_lipm.planners.touchdown import EARLY_FRACTION, LATE_LIMIT_S, descend_late, landed
 from drake_lipm.planners.walk_plan import plan_walk
 from drake_lipm.robot.description import RobotDescription
-
-MAX_DOUBLE_SUPPORT_FACTOR = 6.0
-"""The run fails if a double support lasts this many times the nominal one without the exchange."""
-MAX_STEP_M = 0.3
-"""A foothold is at most this far ahead of or behind the support foot."""
 
 
 def stepping_timing(robot: RobotDescription, config: PlanningConfig) -> SteppingTiming:
     """The ideal stepping of the configuration; ConfigError if the swing would land inside the turning point."""
+    EnergyStepPlanner.check_config(config)
     g = config.gait
     zc = g.com_height_m if g.com_height_m is not None else robot.nominal_com_height_m
     width = g.step_width_m if g.step_width_m is not None else robot.nominal_step_width_m
-    timing = SteppingTiming(g.lateral_alpha, g.lateral_beta, 0.5 * width, time_constant_s(zc), zc)
-    if timing.touchdown_y_m <= timing.alpha * timing.s_m:
-        raise ConfigError(
-            f"gait.lateral_beta: (1 - 2 beta) must exceed alpha ({g.lateral_alpha}) for the swing to land "
-            f"after the turning point; got beta = {g.lateral_beta}",
-            key="gait.lateral_beta",
-        )
-    return timing
+    return SteppingTiming(g.lateral_alpha, g.lateral_beta, 0.5 * width, time_constant_s(zc), zc)
 
 
 @dataclasses.dataclass
@@ -196,19 +185,9 @@ class EnergyStepPlanner(Planner):
         return self.last_run_state.events
 
     @property
-    def exchanges(self) -> list:
-        """(t_s, new support side, energy about it in J/kg) at every state-triggered exchange."""
-        return self.last_run_state.exchanges
-
-    @property
-    def placements(self) -> list:
-        """(t_s, x0, v0, predicted x_f, v_f, step) in the heading frame at every lift-off (eqs. 32-34)."""
-        return self.last_run_state.placements
-
-    @property
-    def lateral_state_at_launch(self):
-        """(y about the first support foot, y_dot) at the first exchange."""
-        return self.last_run_state.lateral_state_at_launch
+    def stepping(self) -> EnergyRunState:
+        """The last run's stepping: its exchanges, placements and lateral state at launch (EnergyRunState)."""
+        return self.last_run_state
 
     @property
     def failed_reason(self) -> str:
@@ -298,32 +277,17 @@ class EnergyStepPlanner(Planner):
         """The exchange: single support on the next foot starts, the other foot swings to its foothold."""
         timing, support = self.timing, self._st.support
         swing = "right" if support == "left" else "left"
-        duration = free_time_to_reach_s(y, ydot, timing.touchdown_y_m, timing.tc_s)
-        nominal = timing.single_support_s
-        duration = nominal if duration is None else min(max(duration, 0.5 * nominal), 1.5 * nominal)
-        rel = self._local(com - self._st.feet[support])
-        v = self._local(vel)
+        duration = support_duration_s(y, ydot, timing)
+        rel, v = self._local(com - self._st.feet[support]), self._local(vel)
         x0, v0 = float(rel[0]), float(v[0])
-        # sagittal placement (eqs. 32-34): the body's state at the end of this support, the double
-        # support's travel, and the start state the next support needs for the steady walk's end state
-        x_f, v_f = lipm_transition(x0, v0, duration, timing.tc_s)
-        last = self._st.steps_taken + 1 >= self._steps_wanted
-        # eq. 34's travel d = v_f 2 beta s / v_ex, with the double support's predicted duration in place
-        # of 2 beta s / v_ex (the two agree when the body crosses at v_ex; here it lands slower)
-        y_td, v_td = lipm_transition(y, ydot, duration, timing.tc_s)
-        ds_s = predicted_double_support_s(timing, float(y_td), float(v_td))
-        d = meltran_double_support_travel_m(v_f, timing.beta, timing.s_m, timing.v_ex_mps) * (
-            ds_s / timing.double_support_s
-        )
         # the next support should end in the steady walk's state; the last one at rest (it is
         # never run: the body stops in the final double support over the capture point)
-        x_bar, v_bar = (0.0, 0.0) if last else self._sagittal_end
+        last = self._st.steps_taken + 1 >= self._steps_wanted
+        end = (0.0, 0.0) if last else self._sagittal_end
         p = self.config.planner
-        x_i = placement_initial_position_m(
-            x_bar, v_bar, v_f, nominal, timing.tc_s, p.placement_weight_position, p.placement_weight_velocity
-        )
-        step_x = x_f + d - x_i
-        step_x = min(max(step_x, -MAX_STEP_M), MAX_STEP_M)
+        weights = (p.placement_weight_position, p.placement_weight_velocity)
+        limit = MAX_STEP_PER_COM_HEIGHT * self.robot.nominal_com_height_m
+        step_x, x_f, v_f = sagittal_step_m(x0, v0, y, ydot, duration, timing, end, weights, limit)
         self._st.placements.append((t, x0, v0, x_f, v_f, step_x))
         sign = 1.0 if swing == "left" else -1.0
         target = self._st.feet[support] + self._rot @ np.array([step_x, sign * 2.0 * timing.s_m])
@@ -349,10 +313,10 @@ class EnergyStepPlanner(Planner):
     def _check_touchdown(self, t: float) -> None:
         ss = self._st.ss
         u = (t - ss["t0"]) / ss["duration"]
-        low = self.queries.lowest_corner_m(ss["swing"])
-        threshold = self.config.planner.touchdown_height_m
-        late = u >= 1.0 + LATE_LIMIT_S / ss["duration"]
-        if (u >= EARLY_FRACTION and low <= threshold) or late:
+        low = self.queries.lowest_corner_m(ss["swing"]) if u >= EARLY_FRACTION else math.inf
+        if landed(
+            u, low, self.config.planner.touchdown_height_m, ss["duration"], u >= 1.0 + LATE_LIMIT_S / ss["duration"]
+        ):
             swing = ss["swing"]
             self._st.events.append((t, "touchdown", swing, len(self._st.footsteps) - 1))
             pose = self.queries.sole_pose(swing)
@@ -407,22 +371,14 @@ class EnergyStepPlanner(Planner):
         out[s["base_yaw"]] = (self._heading, 0.0, 0.0)
         out[s["command_vel"]] = rot @ np.array([self._sagittal_end[1], 0.0])
         for side in ("left", "right"):
-            out[s[f"{side}_stance"]] = 1.0 if stance[side] else 0.0
-            out[s[f"{side}_pos"]] = (*self._st.feet[side], 0.0)
-            out[s[f"{side}_vel"]] = 0.0
-            out[s[f"{side}_acc"]] = 0.0
-            out[s[f"{side}_yaw"]] = (self._st.foot_yaw[side], 0.0, 0.0)
+            refs.write_foot(
+                out, side, stance[side], (*self._st.feet[side], 0.0), yaw=(self._st.foot_yaw[side], 0.0, 0.0)
+            )
         if swing_refs is not None:
-            side = self._st.ss["swing"]
             pos, vel_, acc, yaw, yaw_rate, yaw_acc = swing_refs
-            out[s[f"{side}_pos"]], out[s[f"{side}_vel"]], out[s[f"{side}_acc"]] = pos, vel_, acc
-            out[s[f"{side}_yaw"]] = (yaw, yaw_rate, yaw_acc)
-        left, right = stance["left"], stance["right"]
-        out[s["phase"]] = 0 if (left and right) else (1 if left else 2)
-        pl, pr = self._st.feet["left"], self._st.feet["right"]
-        d = pl - pr
-        share = float(np.dot(zmp - pr, d) / max(float(np.dot(d, d)), 1e-12)) if left and right else float(left)
-        out[s["left_load_share"]] = min(1.0, max(0.0, share))
+            refs.write_foot(out, self._st.ss["swing"], False, pos, vel_, acc, (yaw, yaw_rate, yaw_acc))
+        feet = self._st.feet
+        refs.write_support(out, zmp, feet["left"], feet["right"], stance["left"], stance["right"])
         return out
 
     def _swing_refs(self, tau: float):
@@ -439,8 +395,5 @@ class EnergyStepPlanner(Planner):
             self.config.gait.swing_horizontal_fraction,
         )
         pos, vel, acc = pos[0], vel[0], acc[0]
-        late = tau - ss["duration"]
-        if late > 0.0:  # not down yet: keep descending (as the placement planner does)
-            pos[2] -= LATE_DESCENT_MPS * late
-            vel[2] = -LATE_DESCENT_MPS
+        descend_late(pos, vel, tau - ss["duration"])  # not down yet: keep descending
         return pos, vel, acc, float(yaw[0]), float(yaw_rate[0]), float(yaw_acc[0])

@@ -11,7 +11,7 @@ import numpy as np
 
 from drake_lipm.lipm.swing import quintic_blend
 from drake_lipm.planners import references as refs
-from drake_lipm.planners.touchdown import LATE_DESCENT_MPS
+from drake_lipm.planners.touchdown import descend_late
 
 SIDES = ("left", "right")
 
@@ -96,12 +96,9 @@ class ReferenceTable:
             landing = self.landing[side][k]
             pos = f["pos"][landing].copy()
             vel = np.zeros(3)
-            if kind == "landed":
-                stance = 1.0
-            else:
-                stance = 0.0
-                pos[2] -= LATE_DESCENT_MPS * value
-                vel[2] = -LATE_DESCENT_MPS
+            stance = 1.0 if kind == "landed" else 0.0
+            if kind == "late":
+                descend_late(pos, vel, value)
             out[s[f"{side}_stance"]] = stance
             out[s[f"{side}_pos"]], out[s[f"{side}_vel"]], out[s[f"{side}_acc"]] = pos, vel, 0.0
             out[s[f"{side}_yaw"]] = (f["yaw"][landing], 0.0, 0.0)

@@ -74,3 +74,23 @@ INDEX = types.SimpleNamespace(**{name: i for i, name in enumerate(NAMES)})
 def empty() -> np.ndarray:
     """A zero references vector."""
     return np.zeros(SIZE)
+
+
+def write_foot(
+    out: np.ndarray, side: str, stance: bool, pos, vel=(0.0, 0.0, 0.0), acc=(0.0, 0.0, 0.0), yaw=(0.0, 0.0, 0.0)
+):
+    """One foot's entries: support or not, sole-centre position, velocity, acceleration, (yaw, rate, acc)."""
+    out[SLICES[f"{side}_stance"]] = 1.0 if stance else 0.0
+    out[SLICES[f"{side}_pos"]], out[SLICES[f"{side}_vel"]], out[SLICES[f"{side}_acc"]] = pos, vel, acc
+    out[SLICES[f"{side}_yaw"]] = yaw
+
+
+def write_support(out: np.ndarray, zmp_xy, left_xy, right_xy, left_down: bool, right_down: bool) -> None:
+    """``phase`` and ``left_load_share`` from the feet down and the ZMP's place between the sole centres."""
+    out[SLICES["phase"]] = 0 if (left_down and right_down) else (1 if left_down else 2)
+    if left_down and right_down:
+        d = np.asarray(left_xy) - np.asarray(right_xy)
+        share = float(np.dot(np.asarray(zmp_xy) - right_xy, d) / max(float(np.dot(d, d)), 1e-12))
+    else:
+        share = float(left_down)
+    out[SLICES["left_load_share"]] = min(1.0, max(0.0, share))

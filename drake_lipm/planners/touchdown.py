@@ -21,6 +21,25 @@ EARLY_FRACTION = 0.6
 SIDES = ("left", "right")
 
 
+def landed(u: float, lowest_corner_m: float, threshold_m: float, single_support_s: float, planned_down: bool) -> bool:
+    """Whether a swinging foot has touched down, ``u`` into its swing with its lowest corner that high.
+
+    Before the planned touchdown: a corner within ``threshold_m`` after EARLY_FRACTION of the swing. After it:
+    within three times that, or LATE_LIMIT_S past the planned touchdown whatever the height.
+    """
+    late = u >= 1.0 + LATE_LIMIT_S / single_support_s
+    if not planned_down:
+        return u >= EARLY_FRACTION and lowest_corner_m <= threshold_m
+    return lowest_corner_m <= 3.0 * threshold_m or late
+
+
+def descend_late(pos, vel, late_s: float) -> None:
+    """A swing foot ``late_s`` >= 0 past its planned touchdown keeps descending at LATE_DESCENT_MPS (in place)."""
+    if late_s >= 0.0:
+        pos[2] -= LATE_DESCENT_MPS * late_s
+        vel[2] = -LATE_DESCENT_MPS
+
+
 @dataclasses.dataclass
 class SwingTracker:
     """Per foot: swinging or not, when it lifted off, which footstep it swings to, when it touched down."""
@@ -62,9 +81,7 @@ class SwingTracker:
                 continue
             u = self.swing_fraction(side, t, single_support_s)
             if self.touch_s[side] is None and (planned or u >= EARLY_FRACTION):
-                low = lowest_corner_m(side)
-                late = u >= 1.0 + LATE_LIMIT_S / single_support_s
-                if (not planned and low <= threshold_m) or (planned and (low <= 3.0 * threshold_m or late)):
+                if landed(u, lowest_corner_m(side), threshold_m, single_support_s, planned):
                     self.touch_s[side] = t
                     self.events.append((t, "touchdown", side, self.target.get(side, -1)))
             if self.touch_s[side] is not None:
