@@ -20,7 +20,12 @@ VARIANT = dict(hip_spacing=0.16, thigh=0.30, shank=0.32, thigh_slant=0.05, foot_
 
 
 def _generator():
-    spec = importlib.util.spec_from_file_location("generate", REPO / "urdf" / "generate.py")
+    """urdf/generate_compact.py, which imports its helpers from urdf/generate.py beside it."""
+    import sys
+
+    if str(REPO / "urdf") not in sys.path:
+        sys.path.insert(0, str(REPO / "urdf"))
+    spec = importlib.util.spec_from_file_location("generate_compact", REPO / "urdf" / "generate_compact.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
