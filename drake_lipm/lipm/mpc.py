@@ -30,8 +30,6 @@ its nominal absolute place (so that a long walk does not drift).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from drake_lipm.errors import DrakeLipmFailure
@@ -41,10 +39,18 @@ from drake_lipm.lipm.mpc_problem import (
     MpcSettings,
     MpcSolution,
 )
-from drake_lipm.lipm.planar import rotation
+from drake_lipm.lipm.mpc_rows import (
+    NO_BOUND,
+    Rows,
+    dynamics_rows,
+    foothold_rows,
+    velocity_jerk_rows,
+    zmp_constraint_rows,
+    zmp_cost_rows,
+    zmp_rows,
+)
 from drake_lipm.qp.osqp_workspace import OsqpWorkspace
 
-NO_BOUND = 1e30
 LIFTED_FOOT_SLOTS = 4
 CONSTRAINT_TOLERANCE = {"daqp": 1e-6, "quadprog": 1e-6, "osqp": 1e-4}
 OSQP_RETRIES = 3
@@ -145,72 +151,29 @@ class LipmMpc:
         fixed_xy = np.array([[0.0, 0.0] if f.free else [f.x_m, f.y_m] for f in feet])
         sa = 1.0 - sb
         ratio = cfg.com_height_m / GRAVITY_MPS2
-        zu = self._u["zmp"]
         zmp0 = np.zeros((n, 2)) if lifted else self._s["zmp"] @ state  # (n, 2)
         if zmp_offset is not None:
             zmp0 = zmp0 + zmp_offset
         centre0 = sa[:, None] * fixed_xy[ia] + sb[:, None] * fixed_xy[ib]
 
         def state_col(axis: int, k, part: int):
-            return _state_col(n, axis, k, part)
+            return state_col(n, axis, k, part)
 
-        krow, nrm, bound = _zmp_rows(feet, ia, ib, sa, sb, self._half, lifted)
+        krow, nrm, bound = zmp_rows(feet, ia, ib, sa, sb, self._half, lifted)
+        rows = Rows(n, lifted, jx, jy, slots, n_eq, krow, nrm, bound, ia, ib, sa, sb, col, zmp0, centre0, ratio)
         n_zmp = len(krow)
         g = np.zeros((n_eq + n_zmp + 2 * slots, n_var))
         upper = np.zeros(len(g))
         lower = np.zeros(len(g))
         if lifted:
-            self._dynamics_rows(state, (jx, jy), g, lower, upper)
-        zr = n_eq + np.arange(n_zmp)
-        if lifted:
-            for axis in range(2):
-                g[zr, state_col(axis, krow, 0)] = nrm[:, axis]
-                g[zr, state_col(axis, krow, 2)] = -ratio * nrm[:, axis]
-        else:
-            g[zr, jx : jx + n] = nrm[:, 0:1] * zu[krow]
-            g[zr, jy : jy + n] = nrm[:, 1:2] * zu[krow]
-        for foot_index, weight in ((ia, sa), (ib, sb)):
-            c = col[foot_index][krow]
-            w = weight[krow]
-            sel = (c >= 0) & (w != 0.0)  # rows are unique here, so fancy += is exact
-            g[zr[sel], c[sel]] -= nrm[sel, 0] * w[sel]
-            g[zr[sel], c[sel] + slots] -= nrm[sel, 1] * w[sel]
-        offset = np.einsum("rd,rd->r", nrm, (zmp0 - centre0)[krow])
-        upper[zr] = bound - offset
-        lower[zr] = -bound - offset
+            dynamics_rows(self, state, (jx, jy), g, lower, upper)
+        zmp_constraint_rows(self, rows, g, lower, upper)
         # cost rows: ZMP to the support centre, velocity, jerk, then 4 per free foothold
-        w_z, w_v, w_j = math.sqrt(cfg.weight_zmp), math.sqrt(cfg.weight_velocity), math.sqrt(cfg.weight_jerk)
         a_mat = np.zeros((6 * n + 4 * slots, n_var))
         b_vec = np.zeros(6 * n + 4 * slots)
-        ks = np.arange(n)
-        for axis, j0 in ((0, jx), (1, jy)):
-            rows_z = axis * n + ks
-            if lifted:
-                a_mat[rows_z, state_col(axis, ks, 0)] = w_z
-                a_mat[rows_z, state_col(axis, ks, 2)] = -w_z * ratio
-            else:
-                a_mat[rows_z, j0 : j0 + n] = w_z * zu
-        for foot_index, weight in ((ia, sa), (ib, sb)):
-            c = col[foot_index]
-            sel = (c >= 0) & (weight != 0.0)
-            k_sel = np.flatnonzero(sel)
-            a_mat[k_sel, c[sel]] -= w_z * weight[sel]
-            a_mat[n + k_sel, c[sel] + slots] -= w_z * weight[sel]
-        b_vec[:n] = w_z * (centre0[:, 0] - zmp0[:, 0])
-        b_vec[n : 2 * n] = w_z * (centre0[:, 1] - zmp0[:, 1])
-        # velocity: the moving average over velocity_window samples (rows past the end repeat the last window)
-        avg = self._average
-        vel0 = np.zeros((n, 2)) if lifted else avg @ (self._s["vel"] @ state)
-        v_cmd = avg @ velocity
-        for axis, j0 in ((0, jx), (1, jy)):
-            rows_v = 2 * n + axis * n + ks
-            if lifted:
-                a_mat[np.ix_(rows_v, state_col(axis, ks, 1))] = w_v * avg
-            else:
-                a_mat[rows_v, j0 : j0 + n] = w_v * (avg @ self._u["vel"])
-            b_vec[rows_v] = w_v * (v_cmd[:, axis] - vel0[:, axis])
-        a_mat[4 * n + np.arange(2 * n), jx + np.arange(2 * n)] = w_j / cfg.sample_s if lifted else w_j
-        self._foothold_rows(feet, free, col, slots, fixed_xy, n_eq + n_zmp, 6 * n, g, lower, upper, a_mat, b_vec)
+        zmp_cost_rows(self, rows, a_mat, b_vec)
+        velocity_jerk_rows(self, state, velocity, rows, a_mat, b_vec)
+        foothold_rows(self, feet, free, col, slots, fixed_xy, n_eq + n_zmp, 6 * n, g, lower, upper, a_mat, b_vec)
         for k in range(m, slots):  # unused slots of the lifted form: pinned at 0
             row = n_eq + n_zmp + 2 * k
             g[row, n_x + 2 * n + k], g[row + 1, n_x + 2 * n + slots + k] = 1.0, 1.0
@@ -218,54 +181,6 @@ class LipmMpc:
         p[np.diag_indices(n_var)] += 1e-9
         q = -2.0 * a_mat.T @ b_vec
         return MpcQp(p, q, g, upper, lower, m, n_eq, slots, cfg.sample_s if lifted else 1.0)
-
-    def _dynamics_rows(self, state: np.ndarray, jerk_columns: tuple, g, lower, upper) -> None:
-        """The lifted form's dynamics rows, X_k - A X_{k-1} - B j_k = 0 with X_{-1} the measured ``state``."""
-        n, t = self.settings.horizon, self.settings.sample_s
-        a_dyn = np.array([[1.0, t, t * t / 2], [0.0, 1.0, t], [0.0, 0.0, 1.0]])
-        b_dyn = np.array([t**3 / 6, t * t / 2, t])
-        for axis, j0 in enumerate(jerk_columns):
-            for k in range(n):
-                rows3 = _state_col(n, axis, k, np.arange(3))  # the rows share the state's index
-                g[rows3, rows3] = 1.0
-                if k > 0:
-                    g[np.ix_(rows3, _state_col(n, axis, k - 1, np.arange(3)))] = -a_dyn
-                else:
-                    upper[rows3] = lower[rows3] = a_dyn @ state[:, axis]
-                g[rows3, j0 + k] = -b_dyn / t  # the lifted form's input is the acceleration step j T
-
-    def _foothold_rows(self, feet, free, col, slots, fixed_xy, g_row, r0, g, lower, upper, a_mat, b_vec) -> None:
-        """Write each free foothold's rows: its box and its costs.
-
-        The box lies in the previous foot's frame (constraint rows from ``g_row``); the cost rows from ``r0``
-        pull the foothold to its nominal displacement and to its nominal place.
-        """
-        cfg = self.settings
-        n_var = g.shape[1]
-        w_s, w_l, w_a = math.sqrt(cfg.weight_step), math.sqrt(cfg.weight_step_lateral), math.sqrt(cfg.weight_anchor)
-        for k, i in enumerate(free):
-            fwd, lat = rotation(feet[i - 1].yaw_rad).T  # the previous foot's x and y axes in the world
-            d_coef = np.zeros((2, n_var))  # p_i - p_prev
-            d_coef[0, col[i]], d_coef[1, col[i] + slots] = 1.0, 1.0
-            if col[i - 1] >= 0:
-                d_coef[0, col[i - 1]], d_coef[1, col[i - 1] + slots] = -1.0, -1.0
-            d0 = -fixed_xy[i - 1]
-            f_coef, l_coef = fwd @ d_coef, lat @ d_coef
-            f0, l0 = float(fwd @ d0), float(lat @ d0)
-            sigma = 1.0 if feet[i].side == "left" else -1.0
-            step_x, step_y = feet[i].step_xy
-            row = g_row + 2 * k
-            g[row], g[row + 1] = f_coef, sigma * l_coef
-            lower[row], upper[row] = step_x - cfg.step_box_m - f0, step_x + cfg.step_box_m - f0
-            lower[row + 1], upper[row + 1] = cfg.lateral_min_m - sigma * l0, cfg.lateral_max_m - sigma * l0
-            a_mat[r0 + 4 * k] = w_s * f_coef
-            a_mat[r0 + 4 * k + 1] = w_l * l_coef
-            b_vec[r0 + 4 * k] = w_s * (step_x - f0)
-            b_vec[r0 + 4 * k + 1] = w_l * (step_y - l0)
-            a_mat[r0 + 4 * k + 2, col[i]] = w_a
-            a_mat[r0 + 4 * k + 3, col[i] + slots] = w_a
-            b_vec[r0 + 4 * k + 2] = w_a * feet[i].nominal_xy[0]
-            b_vec[r0 + 4 * k + 3] = w_a * feet[i].nominal_xy[1]
 
     def solution(self, qp: MpcQp, u: np.ndarray, state: np.ndarray) -> MpcSolution:
         """Predicted trajectories of a solver's ``u`` (either form)."""
@@ -367,41 +282,3 @@ class LipmMpc:
         sense = np.zeros(len(qp.h), dtype=np.intc)
         sense[: qp.n_states] = 5  # equality rows (daqp)
         return sense
-
-
-def _zmp_rows(feet: list, ia, ib, sa, sb, half, lifted: bool):
-    """(sample index, normal (2,), bound) of each two-sided ZMP row: -h(n) <= n . (z - centre) <= h(n).
-
-    A single-support sample (or two soles of the same yaw) has its rectangle's 2 rows; a double support of
-    two yaws 4, with the support function (1 - s) h_A(n) + s h_B(n). The lifted form pads every sample to 4
-    rows (unbounded) so that its shapes stay fixed. Float arithmetic: 16 samples x 2-4 rows per tick.
-    """
-    k_rows, normal_rows, bound_rows = [], [], []
-    trig = [(math.cos(f.yaw_rad), math.sin(f.yaw_rad)) for f in feet]
-    hx, hy = float(half[0]), float(half[1])
-    for k, (fa, fb, wa, wb) in enumerate(zip(ia.tolist(), ib.tolist(), sa.tolist(), sb.tolist())):
-        before = len(k_rows)
-        ca, sa_ = trig[fa]
-        if fa != fb and abs(feet[fa].yaw_rad - feet[fb].yaw_rad) > 1e-9:
-            cb, sb_ = trig[fb]
-            for nx_, ny_ in ((ca, sa_), (-sa_, ca), (cb, sb_), (-sb_, cb)):
-                h_a = abs(nx_ * ca + ny_ * sa_) * hx + abs(-nx_ * sa_ + ny_ * ca) * hy
-                h_b = abs(nx_ * cb + ny_ * sb_) * hx + abs(-nx_ * sb_ + ny_ * cb) * hy
-                k_rows.append(k)
-                normal_rows.append((nx_, ny_))
-                bound_rows.append(wa * h_a + wb * h_b)
-        else:  # one rectangle (or two with the same yaw): its own half sizes
-            k_rows += [k, k]
-            normal_rows += [(ca, sa_), (-sa_, ca)]
-            bound_rows += [hx, hy]
-        if lifted:
-            pad = 4 - (len(k_rows) - before)
-            k_rows += [k] * pad
-            normal_rows += [(0.0, 0.0)] * pad
-            bound_rows += [NO_BOUND] * pad
-    return np.array(k_rows), np.array(normal_rows), np.array(bound_rows)
-
-
-def _state_col(n: int, axis: int, k, part: int):
-    """Column of state ``part`` (0 c, 1 c_dot, 2 c_ddot) of sample ``k`` on ``axis`` in the lifted form."""
-    return axis * 3 * n + 3 * np.asarray(k) + part
