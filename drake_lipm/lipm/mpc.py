@@ -40,7 +40,6 @@ from drake_lipm.lipm.mpc_problem import (
     MpcSolution,
 )
 from drake_lipm.lipm.mpc_rows import (
-    NO_BOUND,
     Rows,
     dynamics_rows,
     foothold_rows,
