@@ -196,7 +196,6 @@ def write_stepping_plots(out_dir: Path, columns, rows) -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
     index = {c: i for i, c in enumerate(columns)}
 
@@ -236,35 +235,45 @@ def write_stepping_plots(out_dir: Path, columns, rows) -> list[Path]:
         m = fn * offset if axis == 1 else -fn * offset
         alone = (on_left & (col("rf_contact") < 0.5)) | (on_right & (col("lf_contact") < 0.5))
         m = np.where(alone, m, np.nan)  # the measured CoP is the support foot's once the other is off
-        n_panels = 4 if axis == 1 else 3
-        fig, axes = plt.subplots(n_panels, 1, figsize=(9, 2.3 * n_panels), sharex=True)
-        label = "y" if axis == 1 else "x"
-        axes[0].plot(t, rel["rf_"], "k-", lw=0.6, label="right foot")
-        axes[0].plot(t, rel["lf_"], "k--", lw=0.6, label="left foot")
-        axes[0].plot(t, support, "b-", lw=2.0, label="support")
-        axes[0].set_ylabel(f"foot {label} - body [m]")
-        axes[1].plot(t, rel_v["rf_"], "k-", lw=0.6, label="right foot")
-        axes[1].plot(t, rel_v["lf_"], "k--", lw=0.6, label="left foot")
-        axes[1].plot(t, support_v, "b-", lw=2.0, label="support (= -body speed)")
-        axes[1].set_ylabel(f"foot v{label} - body [m/s]")
-        axes[2].plot(t, m, "r-", lw=0.8)
-        axes[2].set_ylabel(f"{moment} moment [N m]")
-        if axis == 1:
-            axes[3].plot(t, col("energy_y"), "b-", lw=1.0, label="E about the support foot (eq. 26)")
-            axes[3].plot(t, col("energy_ref_y"), "k:", lw=1.0, label="E_ref (eq. 27)")
-            axes[3].set_ylabel("E [J/kg]")
-        for ax in axes:
-            for tc in changes:
-                ax.axvline(tc, color="0.6", ls=":", lw=0.6)
-            ax.grid(True, alpha=0.3)
-            if ax.get_legend_handles_labels()[0]:
-                ax.legend(loc="upper right", fontsize=7, ncol=3)
-        axes[-1].set_xlabel("t [s]")
-        figure = "Figs. 8 and 9" if axis == 1 else "Fig. 11"
-        fig.suptitle(f"{name.capitalize()} motion relative to the body centre (Meltran V paper, {figure})")
-        fig.tight_layout()
-        path = plots / f"stepping_{name}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        energy = (col("energy_y"), col("energy_ref_y")) if axis == 1 else None
+        path = _stepping_figure(plots, name, axis, moment, t, changes, (rel, rel_v, support, support_v, m), energy)
         written.append(path)
     return written
+
+
+def _stepping_figure(plots: Path, name: str, axis: int, moment: str, t, changes, curves, energy) -> Path:
+    """One of Meltran V's figures: the feet relative to the body, their speeds, the moment, (the energy)."""
+    import matplotlib.pyplot as plt
+
+    rel, rel_v, support, support_v, m = curves
+    n_panels = 4 if axis == 1 else 3
+    fig, axes = plt.subplots(n_panels, 1, figsize=(9, 2.3 * n_panels), sharex=True)
+    label = "y" if axis == 1 else "x"
+    axes[0].plot(t, rel["rf_"], "k-", lw=0.6, label="right foot")
+    axes[0].plot(t, rel["lf_"], "k--", lw=0.6, label="left foot")
+    axes[0].plot(t, support, "b-", lw=2.0, label="support")
+    axes[0].set_ylabel(f"foot {label} - body [m]")
+    axes[1].plot(t, rel_v["rf_"], "k-", lw=0.6, label="right foot")
+    axes[1].plot(t, rel_v["lf_"], "k--", lw=0.6, label="left foot")
+    axes[1].plot(t, support_v, "b-", lw=2.0, label="support (= -body speed)")
+    axes[1].set_ylabel(f"foot v{label} - body [m/s]")
+    axes[2].plot(t, m, "r-", lw=0.8)
+    axes[2].set_ylabel(f"{moment} moment [N m]")
+    if axis == 1:
+        axes[3].plot(t, energy[0], "b-", lw=1.0, label="E about the support foot (eq. 26)")
+        axes[3].plot(t, energy[1], "k:", lw=1.0, label="E_ref (eq. 27)")
+        axes[3].set_ylabel("E [J/kg]")
+    for ax in axes:
+        for tc in changes:
+            ax.axvline(tc, color="0.6", ls=":", lw=0.6)
+        ax.grid(True, alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(loc="upper right", fontsize=7, ncol=3)
+    axes[-1].set_xlabel("t [s]")
+    figure = "Figs. 8 and 9" if axis == 1 else "Fig. 11"
+    fig.suptitle(f"{name.capitalize()} motion relative to the body centre (Meltran V paper, {figure})")
+    fig.tight_layout()
+    path = plots / f"stepping_{name}.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -256,6 +256,57 @@ def summarize(
     }
 
 
+def _warn_friction_demand(sim, config: RunConfig):
+    """The plan's friction demand (None without a CoM plan); a FrictionDemandWarning above 1."""
+    demand = plan_friction_demand(sim.planner, config)
+    if demand is not None and demand > 1.0:
+        warnings.warn(
+            FrictionDemandWarning(
+                f"the plan needs {demand:.2f} times the friction available: its CoM accelerates at up to "
+                f"{sim.planner.planned_max_com_acc_mps2:.2f} m/s^2 and mu g is "
+                f"{_friction_mu(config) * GRAVITY_MPS2:.2f} m/s^2 (shorter steps or a longer single support help)"
+            ),
+            stacklevel=3,
+        )
+    return demand
+
+
+def _status(sim, steps, sim_time: float, sim_error: str) -> tuple:
+    """(status, reason) of a finished run (docs/outputs.md)."""
+    logger, planner = sim.logger, sim.planner
+    steps_completed = sum(1 for r in steps if r["step"] >= 2)
+    diverged = logger.stop_reason if logger.stop_reason.startswith("the simulation diverged") else ""
+    failed = sim.controller.failed_reason or planner.failed_reason
+    if sim_error or diverged:
+        return "failed", sim_error or diverged
+    if logger.fall_reason:
+        return "fell", logger.fall_reason
+    if failed:
+        return "failed", failed
+    if steps_completed < planner.steps_planned and sim_time + 1e-9 >= planner.duration_s:
+        return "failed", f"only {steps_completed} of {planner.steps_planned} steps were taken"
+    return "ok", ""
+
+
+def _write_run(out_dir: Path, rows, steps, summary: dict, robot, stepping_plots: bool) -> None:
+    """Write the run's files into a temporary sibling directory, then rename it to ``out_dir``."""
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f".{out_dir.name}.tmp-"))
+    try:
+        write_csv(tmp / "timeseries.csv", TIMESERIES_COLUMNS, rows)
+        write_csv(tmp / "steps.csv", STEPS_COLUMNS, [[r[c] for c in STEPS_COLUMNS] for r in steps])
+        write_plots(tmp, list(TIMESERIES_COLUMNS), rows, steps, robot)
+        if stepping_plots:
+            write_stepping_plots(tmp, list(TIMESERIES_COLUMNS), rows)
+        write_json(tmp / "summary.json", summary)
+        if out_dir.exists():
+            shutil.rmtree(out_dir)
+        tmp.rename(out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
 def run_scenario(
     scenario_name: str,
     robot_name: str = "kajita_humanoid",
@@ -266,8 +317,9 @@ def run_scenario(
 ) -> RunResult:
     """Run one scenario and write its files; raises a :class:`DrakeLipmError` for bad input.
 
-    With ``record_controller_inputs`` the whole-body controller keeps every tick's (state,
-    references, time) in ``result.controller.input_log`` (the benchmark replays them).
+    ``robot_name`` is a robot of ``drake-lipm list`` or the path of a sidecar. With
+    ``record_controller_inputs`` the whole-body controller keeps every tick's (state, references, time) in
+    ``result.controller.input_log`` (the benchmark replays them).
     """
     scenario = load_scenario(scenario_name)
     robot = load_robot(robot_name)  # a name, or a sidecar's path: from here on the sidecar's robot name
@@ -277,77 +329,31 @@ def run_scenario(
     _prepare_out_dir(out_dir)
     sim = build_simulation(robot, config, _make_controller(robot, config), _make_logger(robot, config))
     duration = config.sim.duration_s or sim.planner.duration_s
-    demand = plan_friction_demand(sim.planner, config)
-    if demand is not None and demand > 1.0:
-        warnings.warn(
-            FrictionDemandWarning(
-                f"the plan needs {demand:.2f} times the friction available: its CoM accelerates at up to "
-                f"{sim.planner.planned_max_com_acc_mps2:.2f} m/s^2 and mu g is "
-                f"{_friction_mu(config) * GRAVITY_MPS2:.2f} m/s^2 (shorter steps or a longer single support help)"
-            ),
-            stacklevel=2,
-        )
+    demand = _warn_friction_demand(sim, config)
     if record_controller_inputs and config.controller.kind == "wbc":
         sim.controller.record_inputs()
     try:
         wall, sim_time, sim_error = _simulate(sim, duration, config, quiet, f"{scenario_name} {robot.name}")
     finally:
         sim.release()
-    logger = sim.logger
     derive_start = time.perf_counter()
-    logger.rows  # the columns are derived from the loop's raw records once, here  # noqa: B018
+    rows = sim.logger.rows  # the columns are derived from the loop's raw records once, here
     derive_s = time.perf_counter() - derive_start
-    failed = sim.controller.failed_reason or sim.planner.failed_reason
-    footsteps = sim.planner.footsteps
-    steps = make_step_rows(TIMESERIES_COLUMNS, logger.rows, footsteps)
-    steps_planned = sim.planner.steps_planned
-    steps_completed = sum(1 for r in steps if r["step"] >= 2)
-    diverged = logger.stop_reason if logger.stop_reason.startswith("the simulation diverged") else ""
-    if sim_error or diverged:
-        status, reason = "failed", sim_error or diverged
-    elif logger.fall_reason:
-        status, reason = "fell", logger.fall_reason
-    elif failed:
-        status, reason = "failed", failed
-    elif steps_completed < steps_planned and sim_time + 1e-9 >= sim.planner.duration_s:
-        status, reason = "failed", f"only {steps_completed} of {steps_planned} steps were taken"
-    else:
-        status, reason = "ok", ""
+    planner = sim.planner
+    steps = make_step_rows(TIMESERIES_COLUMNS, rows, planner.footsteps)
+    status, reason = _status(sim, steps, sim_time, sim_error)
+    completed = sum(1 for r in steps if r["step"] >= 2)
     summary = summarize(
-        scenario_name,
-        robot,
-        sim.planner.config,
-        logger.rows,
-        steps,
-        status,
-        reason,
-        wall,
-        sim_time,
-        sim.planner.planned_final_yaw_rad,
-        steps_planned,
-        steps_completed,
-    )
+        scenario_name, robot, planner.config, rows, steps, status, reason, wall, sim_time,
+        planner.planned_final_yaw_rad, planner.steps_planned, completed,
+    )  # fmt: skip
     summary["metrics_derive_s"] = derive_s  # after the loop: not in wall_time_s
     if demand is not None:
-        summary["planned_max_com_acc_mps2"] = sim.planner.planned_max_com_acc_mps2
+        summary["planned_max_com_acc_mps2"] = planner.planned_max_com_acc_mps2
         summary["plan_friction_demand"] = demand
     summary["steps_requested"] = requested.gait.steps
     summary["push_force_N"] = push_force_N(config.push, sim.plant.CalcTotalMass(sim.plant.CreateDefaultContext()))
-    summary.update(sim.planner.report())
+    summary.update(planner.report())
     summary.update(sim.controller.report())
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f".{out_dir.name}.tmp-"))
-    try:
-        write_csv(tmp / "timeseries.csv", TIMESERIES_COLUMNS, logger.rows)
-        write_csv(tmp / "steps.csv", STEPS_COLUMNS, [[r[c] for c in STEPS_COLUMNS] for r in steps])
-        write_plots(tmp, list(TIMESERIES_COLUMNS), logger.rows, steps, robot)
-        if config.planner.kind == "energy":
-            write_stepping_plots(tmp, list(TIMESERIES_COLUMNS), logger.rows)
-        write_json(tmp / "summary.json", summary)
-        if out_dir.exists():
-            shutil.rmtree(out_dir)
-        tmp.rename(out_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return RunResult(summary, out_dir, 0 if status == "ok" else 1, sim.controller, sim.planner)
+    _write_run(out_dir, rows, steps, summary, robot, config.planner.kind == "energy")
+    return RunResult(summary, out_dir, 0 if status == "ok" else 1, sim.controller, planner)
