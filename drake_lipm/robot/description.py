@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import weakref
 from pathlib import Path
 
 import numpy as np
@@ -242,13 +243,27 @@ def _add_actuators(plant, model, robot: RobotDescription, efforts: dict) -> None
         plant.AddJointActuator(f"{joint.name()}_actuator", joint, effort)
 
 
+_MODEL_PLANTS: dict = {}
+"""id(robot description) -> (plant, model): one model plant per description, while the description lives."""
+
+
 def make_model_plant(robot: RobotDescription):
-    """A finalized, continuous MultibodyPlant of the robot alone (for a controller or for analysis)."""
+    """(plant, model): the finalized, continuous MultibodyPlant of the robot alone, for a controller or analysis.
+
+    Built once per robot description and shared by everything of a run that reads the model (planner,
+    controller, logger, momentum and reach models), each with a context of its own: a finalized plant does
+    not change. The entry goes when the description is freed.
+    """
+    key = id(robot)
+    if key in _MODEL_PLANTS:
+        return _MODEL_PLANTS[key]
     from pydrake.multibody.plant import MultibodyPlant
 
     plant = MultibodyPlant(0.0)
     model = add_robot(plant, robot)
     plant.Finalize()
+    _MODEL_PLANTS[key] = (plant, model)
+    weakref.finalize(robot, _MODEL_PLANTS.pop, key, None)
     return plant, model
 
 
