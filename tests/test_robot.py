@@ -209,3 +209,36 @@ def test_a_robot_without_transmissions_stands_from_the_cli_given_as_a_sidecar_pa
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "ok" and summary["robot"] == "kajita_humanoid"
     assert summary["max_slip_m"] < 1e-3
+
+
+def test_the_wheel_installs_the_robots_with_the_package(tmp_path):
+    """A non-editable install finds the robots: the wheel carries urdf/ as drake_lipm/robots."""
+    import subprocess
+    import sys
+    import zipfile
+
+    from test_cli import REPO
+
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            "-w",
+            str(tmp_path),
+            str(REPO),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert res.returncode == 0, res.stderr
+    (wheel,) = tmp_path.glob("drake_lipm-*.whl")
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for robot in list_robots():
+        assert f"drake_lipm/robots/{robot}.urdf" in names and f"drake_lipm/robots/{robot}.yaml" in names
+    assert "sims/scenarios/circle.yaml" in names

@@ -43,8 +43,7 @@ MAX_PASSES = 10
 MOMENTUM_TOLERANCE_KGM2PS = 0.02
 """The CoM plan and the legs' momentum depend on each other (the momentum's ZMP shift moves the CoM, whose
 velocity drags the legs): _build iterates until the momentum changes by less than this between passes.
-Each pass shrinks the change to about 0.37 of the last; the three fixed passes of before left the plan's
-pitch momentum 0.45 kg m^2/s (7 %) off the momentum of its own CoM motion."""
+Each pass shrinks the change to about 0.37 of the last (at most MAX_PASSES passes)."""
 REPLAN_POSTURE_PERIODS = 1.25
 """A replan solves the postures again over this many step periods ahead; beyond, the map is kept (the
 footholds move by centimetres, and the next replans solve those postures again before they come)."""
@@ -314,28 +313,17 @@ class WalkingPattern:
     def _set_momentum(self, k: int, h: np.ndarray, hdot: np.ndarray) -> None:
         """Store the legs' planned momentum from sample k on, and let the base counter-rotate about z.
 
-        A swing leg moving forward beside the CoM carries angular momentum h_z about the vertical. With
-        the base held on its heading the stance foot must supply dh_z/dt by torsional friction: 13 N m
-        at peak for 0.2 m steps in 0.4 s, 23 N m in 0.3 s, where the stance foot spun by 0.36 rad. The
-        base takes it instead: it is given the yaw acceleration (M_z - dh_z/dt) / I_z, I_z the robot's yaw
-        inertia at the nominal posture and M_z the planned ground force's moment about the CoM's vertical
-        (:func:`ground_force_yaw_moment`): with the foot giving no torsion, the momentum about z changes
-        by M_z alone. Leaving M_z to the foot, as until this release, the fastest turns (0.25 m in 0.3 s,
-        pi/8 per step) spun their stance foot 0.03 rad at the second turning step and slipped 4.2 mm on
-        mu 0.5 and 6.0 mm on mu 0.4; with it, 1.6 and 2.7 mm, and every run of the parameter box is under
-        5 mm (docs/design.md). The pelvis swings further: 0.68 rad instead of 0.47 on 0.25 m steps in 0.3 s, 0.62
-        instead of 0.36 on the default walk. The counter-yaw has a critically damped return to the heading
-        (time constant ``settings.counter_yaw_decay_s``, 0.6 s; in the final
-        stand a quintic to rest within 80 % of it, :func:`to_rest`, so that the pelvis ends on the
-        heading). The planned total momentum about z is h_z + I_z psi_dot; the foot is left the return's
-        torque, -I_z (2 w psi_dot + w^2 psi): 10 N m at peak instead of 23 on that step with 0.3 s. That
-        torque spends the stance foot's torsional friction, which the fastest turns (0.25 m in 0.3 s,
-        pi/8 per step) need too: they slipped 5.5-9.7 mm with 0.3 s, 3.5-6.6 mm with 0.6 s (0.45 s:
-        5.2-5.8 mm; 0.2 s: a fall; these figures are from before M_z was planned). A slower return swings
-        the pelvis further and puts the hip yaw of those turns near its 0.8 rad limit. Leaving the foot a
-        share on top (clipping dh_z/dt to a torsional budget first) was measured worse: a budget of
-        5 % of mu m g times the sole's half-diagonal slipped 10 mm on the fast step. The x and y parts
-        are the legs' momentum alone.
+        A swing leg moving forward beside the CoM carries angular momentum h_z about the vertical; with the base
+        held on its heading the stance foot would supply dh_z/dt by torsional friction. The base takes it instead:
+        it is given the yaw acceleration (M_z - dh_z/dt) / I_z, I_z the robot's yaw inertia at the nominal
+        posture and M_z the planned ground force's moment about the CoM's vertical
+        (:func:`~drake_lipm.planners.heading.ground_force_yaw_moment`): with the foot giving no torsion, the
+        momentum about z changes by M_z alone. The counter-yaw returns to the heading critically damped (time
+        constant ``settings.counter_yaw_decay_s``) and, in the final stand, along a quintic to rest within 80 % of
+        it (:func:`~drake_lipm.planners.heading.to_rest`), so that the pelvis ends on the heading. The planned
+        momentum about z is h_z + I_z psi_dot; the foot is left the return's torque -I_z (2 w psi_dot + w^2 psi).
+        The x and y parts are the legs' momentum alone. The measurements behind these choices: docs/design.md
+        and CHANGELOG.md.
         """
         self.momentum[k:], self.momentum_rate[k:] = h, hdot
         moment = ground_force_yaw_moment(self.zmp_ref[k:], self.com[k:], self.com_acc[k:], self.mass_kg)

@@ -44,12 +44,15 @@ def urdf_dir() -> Path:
     env = os.environ.get("DRAKE_LIPM_URDF_DIR")
     if env:
         return Path(env)
-    try:
-        from importlib.resources import files
+    import importlib.util
 
-        return Path(str(files("drake_lipm.robots")))
-    except ModuleNotFoundError:  # run from a source tree that is not installed
-        return Path(__file__).resolve().parents[2] / "urdf"
+    try:
+        spec = importlib.util.find_spec("drake_lipm.robots")  # a namespace package: its folder, not its files
+    except ModuleNotFoundError:
+        spec = None
+    if spec is not None and spec.submodule_search_locations:
+        return Path(list(spec.submodule_search_locations)[0])
+    return Path(__file__).resolve().parents[2] / "urdf"  # a source tree that is not installed
 
 
 def is_sidecar_path(name: str) -> bool:
