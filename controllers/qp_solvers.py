@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from controllers.wbc_qp import NO_BOUND, QpFailure, WbcQp
+from drake_lipm.qp.backends import solve_daqp, solve_qpsolvers
 from drake_lipm.qp.osqp_workspace import OsqpWorkspace
 
 SOLVERS = ("daqp", "osqp", "quadprog", "proxqp")
@@ -33,9 +34,6 @@ class DaqpSolver:
     name = "daqp"
 
     def __init__(self, screen_torque_limits: bool = True):
-        import daqp
-
-        self._solve = daqp.solve
         self._screen = screen_torque_limits
         self.full_solves = 0
         """Screened solves whose torques broke a limit and were solved again with every row."""
@@ -43,16 +41,9 @@ class DaqpSolver:
         """Ticks whose joint-limit rows made the QP infeasible, solved without them."""
 
     def _call(self, problem: WbcQp, rows: int) -> np.ndarray:
-        x, _, exitflag, _ = self._solve(
-            problem.p,
-            problem.q,
-            problem.constraints[:rows],
-            problem.upper[:rows],
-            problem.lower[:rows],
-            problem.sense[:rows],
-        )
-        if exitflag <= 0 or not np.isfinite(x).all():
-            status = "infeasible" if exitflag in (-1, -2) else f"daqp exit flag {exitflag}"
+        c, lower, upper, sense = problem.constraints, problem.lower, problem.upper, problem.sense
+        x, solved, status = solve_daqp(problem.p, problem.q, c[:rows], lower[:rows], upper[:rows], sense[:rows])
+        if not solved:
             raise QpFailure(f"whole-body QP: daqp found no solution ({status})", problem, "infeasible")
         return x
 
@@ -126,16 +117,12 @@ class QpsolversSolver:
 
     def solve(self, problem: WbcQp) -> np.ndarray:
         """Return x; raise QpFailure when the backend finds none."""
-        import qpsolvers
-
-        try:
-            x = qpsolvers.solve_qp(problem.p, problem.q, problem.g, problem.h, problem.a, problem.b, solver=self.name)
-        except Exception as err:  # a solver's own exception
-            raise QpFailure(f"whole-body QP: {self.name} raised {err}", problem, "error") from err
-        if x is None or not np.all(np.isfinite(x)):
-            raise QpFailure(
-                f"whole-body QP: {self.name} found no solution (infeasible or failed)", problem, "infeasible"
-            )
+        c = problem.constraints
+        x, solved, status = solve_qpsolvers(
+            problem.p, problem.q, c, problem.lower, problem.upper, problem.n_eq, self.name
+        )
+        if not solved:
+            raise QpFailure(f"whole-body QP: {self.name} found no solution ({status})", problem, "infeasible")
         return x
 
 

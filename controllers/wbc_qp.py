@@ -40,9 +40,7 @@ import math
 import numpy as np
 
 from drake_lipm.errors import DrakeLipmFailure
-
-NO_BOUND = 1e30
-EQUALITY = 5  # daqp's sense flag of an equality row
+from drake_lipm.qp.backends import EQUALITY, NO_BOUND
 
 
 class QpFailure(DrakeLipmFailure):

@@ -48,6 +48,7 @@ from drake_lipm.lipm.mpc_rows import (
     zmp_cost_rows,
     zmp_rows,
 )
+from drake_lipm.qp.backends import solve_dense
 from drake_lipm.qp.osqp_workspace import OsqpWorkspace
 
 LIFTED_FOOT_SLOTS = 4
@@ -216,26 +217,8 @@ class LipmMpc:
                 if not ok or qp.violation(u) <= CONSTRAINT_TOLERANCE["osqp"]:
                     break
                 u, ok = self._osqp.solve(qp.p, qp.q, qp.g, qp.lower, qp.h)
-        elif solver == "daqp":
-            import daqp
-
-            u, _, flag, _ = daqp.solve(qp.p, qp.q, qp.g, qp.h, qp.lower, self._sense(qp))
-            ok = flag > 0
-        else:
-            import qpsolvers
-
-            eq = slice(0, qp.n_states)
-            rows = slice(qp.n_states, None)
-            u = qpsolvers.solve_qp(
-                qp.p,
-                qp.q,
-                np.vstack([qp.g[rows], -qp.g[rows]]),
-                np.concatenate([qp.h[rows], -qp.lower[rows]]),
-                qp.g[eq] if qp.n_states else None,
-                qp.h[eq] if qp.n_states else None,
-                solver=solver,
-            )
-            ok = u is not None
+        else:  # the lifted form's first n_states rows are its dynamics: equalities
+            u, ok, _ = solve_dense(qp.p, qp.q, qp.g, qp.lower, qp.h, qp.n_states, solver)
         if not ok or not np.all(np.isfinite(u)):
             raise MpcInfeasible(f"LIPM MPC: {solver} found no solution")
         violation = qp.violation(u)
@@ -275,9 +258,3 @@ class LipmMpc:
         mask_p = np.triu(structural | np.eye(n_var, dtype=bool))
         self._lifted_masks = (mask_p, mask_a)
         return self._lifted_masks
-
-    @staticmethod
-    def _sense(qp: MpcQp) -> np.ndarray:
-        sense = np.zeros(len(qp.h), dtype=np.intc)
-        sense[: qp.n_states] = 5  # equality rows (daqp)
-        return sense

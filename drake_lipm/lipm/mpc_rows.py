@@ -12,8 +12,7 @@ import math
 import numpy as np
 
 from drake_lipm.lipm.planar import rotation
-
-NO_BOUND = 1e30
+from drake_lipm.qp.backends import NO_BOUND
 
 
 @dataclasses.dataclass
