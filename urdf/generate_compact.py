@@ -9,17 +9,7 @@ sidecar is drafted by ``drake-lipm robot init urdf/compact_humanoid.urdf --out u
 
 from __future__ import annotations
 
-from generate import (
-    HERE,
-    _box_collision,
-    _box_inertia,
-    _cylinder_collision,
-    _foot_collisions,
-    _header,
-    _joint,
-    _link,
-    _rod_inertia,
-)
+from generate import HERE, _box_collision, _box_inertia, _foot_link, _header, _joint, _link, _rod_link
 
 C = dict(
     hip_spacing=0.13,
@@ -64,27 +54,19 @@ def compact_urdf(p=None, limits=None, name="compact_humanoid") -> str:
         out += _link(f"{side}_hip_pitch_link", p["m_pitch"], (0, 0, 0), _box_inertia(p["m_pitch"], 0.05, 0.05, 0.05))
         out += _link(f"{side}_hip_roll_link", p["m_roll"], (0, 0, 0), _box_inertia(p["m_roll"], 0.05, 0.05, 0.05))
         out += _link(f"{side}_thigh_upper", 0.2, (0, 0, -0.02), _box_inertia(0.2, 0.04, 0.04, 0.04))
-        out += _link(
-            f"{side}_thigh",
-            p["m_thigh"],
-            (0, 0, -p["thigh"] / 2),
-            _rod_inertia(p["m_thigh"], p["thigh"], 0.04),
-            _cylinder_collision(p["thigh"] - 0.1, 0.035, -p["thigh"] / 2),
-        )
-        out += _link(
-            f"{side}_shank",
-            p["m_shank"],
-            (0, 0, -p["shank"] / 2),
-            _rod_inertia(p["m_shank"], p["shank"], 0.035),
-            _cylinder_collision(p["shank"] - 0.1, 0.03, -p["shank"] / 2),
-        )
+        out += _rod_link(f"{side}_thigh", p["m_thigh"], p["thigh"], 0.04, 0.035)
+        out += _rod_link(f"{side}_shank", p["m_shank"], p["shank"], 0.035, 0.03)
         out += _link(f"{side}_ankle_link", p["m_ankle"], (0, 0, 0), _box_inertia(p["m_ankle"], 0.04, 0.04, 0.04))
-        out += _link(
+        out += _foot_link(
             f"{side}_foot",
             p["m_foot"],
-            (0, 0, p["foot_com_z"]),
-            _box_inertia(p["m_foot"], p["foot_l"], p["foot_w"], 0.02),
-            _foot_collisions(p["foot_l"], p["foot_w"], -p["ankle_sole"], p["sphere_r"], p["mu"]),
+            p["foot_com_z"],
+            p["foot_l"],
+            p["foot_w"],
+            0.02,
+            p["ankle_sole"],
+            p["sphere_r"],
+            p["mu"],
         )
         chain = [  # (joint, parent, child, origin xyz, origin rpy, axis)
             ("hip_pitch", "pelvis", f"{side}_hip_pitch_link", (0, sy * p["hip_spacing"] / 2, 0), (0, 0, 0), (0, 1, 0)),

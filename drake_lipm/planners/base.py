@@ -18,6 +18,8 @@ plus one line in :mod:`drake_lipm.planners.registry` (or a call of
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
@@ -25,6 +27,14 @@ from pydrake.systems.framework import LeafSystem
 from drake_lipm.config import PlanningConfig
 from drake_lipm.lifetime import weak_callback
 from drake_lipm.robot.description import RobotDescription
+
+
+@dataclasses.dataclass(kw_only=True)
+class RunState:
+    """Base of a planner's run state (:meth:`Planner.declare_run_state`): what every planner's run has."""
+
+    failed_reason: str = ""
+    """Why the planner could not go on ("" while it can)."""
 
 
 class Planner(LeafSystem):
@@ -44,8 +54,7 @@ class Planner(LeafSystem):
         self.robot = robot
         self.config = config
         """The configuration this planner uses (reported in ``summary.json``)."""
-        self.failed_reason = ""
-        """Set when the planner cannot go on (the run then ends ``failed`` with this reason)."""
+        self._failed_reason = ""
         self.planned_max_com_acc_mps2: float | None = None
         """Largest horizontal CoM acceleration of the plan, m/s^2 (None: no CoM plan ahead)."""
         self.planned_final_yaw_rad = 0.0
@@ -88,6 +97,22 @@ class Planner(LeafSystem):
         state = context.get_abstract_state(self._run_state_index).get_value()
         self._last_run_state = state
         return state
+
+    @property
+    def failed_reason(self) -> str:
+        """Set when the planner cannot go on (the run then ends ``failed`` with this reason).
+
+        A planner with a run state keeps it there (``RunState.failed_reason``), so each context has its own.
+        """
+        state = self._last_run_state
+        return state.failed_reason if state is not None else self._failed_reason
+
+    @failed_reason.setter
+    def failed_reason(self, value: str) -> None:
+        if self._last_run_state is not None:
+            self._last_run_state.failed_reason = value
+        else:
+            self._failed_reason = value
 
     @property
     def last_run_state(self):

@@ -65,7 +65,7 @@ from drake_lipm.lipm.stepping import (
 )
 from drake_lipm.lipm.swing import swing_trajectory
 from drake_lipm.planners import references as refs
-from drake_lipm.planners.base import Planner
+from drake_lipm.planners.base import Planner, RunState
 from drake_lipm.planners.model_queries import ModelQueries
 from drake_lipm.planners.reference_table import ReferenceTable
 from drake_lipm.planners.touchdown import EARLY_FRACTION, LATE_LIMIT_S, descend_late, landed
@@ -83,7 +83,7 @@ def stepping_timing(robot: RobotDescription, config: PlanningConfig) -> Stepping
 
 
 @dataclasses.dataclass
-class EnergyRunState:
+class EnergyRunState(RunState):
     """What changes while Meltran V steps (kept in the planner's Context)."""
 
     feet: dict
@@ -100,7 +100,6 @@ class EnergyRunState:
     """The current single support: start time, duration, sagittal start state, swing foot and its path."""
     sagittal_speed: float = 0.0
     steps_taken: int = 0
-    failed_reason: str = ""
     events: list = dataclasses.field(default_factory=list)
     """(t_s, kind, side, footstep index) for every lift-off and touchdown."""
     exchanges: list = dataclasses.field(default_factory=list)
@@ -188,17 +187,6 @@ class EnergyStepPlanner(Planner):
     def stepping(self) -> EnergyRunState:
         """The last run's stepping: its exchanges, placements and lateral state at launch (EnergyRunState)."""
         return self.last_run_state
-
-    @property
-    def failed_reason(self) -> str:
-        """Set when the exchange does not come."""
-        state = self.last_run_state
-        return state.failed_reason if state is not None else ""
-
-    @failed_reason.setter
-    def failed_reason(self, value: str) -> None:
-        if value:
-            self.last_run_state.failed_reason = value
 
     def report(self) -> dict:
         """The stand plan's figures (the steps are made online)."""

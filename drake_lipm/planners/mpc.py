@@ -37,12 +37,12 @@ from drake_lipm.lipm.mpc import LipmMpc, MpcInfeasible
 from drake_lipm.lipm.mpc_problem import robot_mpc_settings, step_state
 from drake_lipm.lipm.swing import quintic_blend
 from drake_lipm.planners import references as refs
-from drake_lipm.planners.base import Planner
+from drake_lipm.planners.base import Planner, RunState
 from drake_lipm.planners.model_queries import ModelQueries
 from drake_lipm.planners.mpc_walk import MpcWalk, WalkTiming
 from drake_lipm.planners.pattern import SIDES, moved_footstep
 from drake_lipm.planners.placement import command_config
-from drake_lipm.planners.timed_walk import TimedWalk
+from drake_lipm.planners.timed_walk import PatternReadouts, TimedWalk
 from drake_lipm.planners.walk_plan import plan_walk
 from drake_lipm.robot.description import RobotDescription
 
@@ -57,7 +57,7 @@ MAX_FAILED_SOLVES = 2
 
 
 @dataclasses.dataclass
-class MpcRunState:
+class MpcRunState(RunState):
     """What changes while the MPC walks (kept in the planner's Context)."""
 
     timed: TimedWalk
@@ -70,12 +70,11 @@ class MpcRunState:
     """Wall time of every MPC update (assembly + solve), us."""
     failures: int = 0
     consecutive_failures: int = 0
-    failed_reason: str = ""
     dcm_error_m: float = 0.0
     """The measured divergent component of motion's distance from the plan at the last solve."""
 
 
-class MpcPlanner(Planner):
+class MpcPlanner(PatternReadouts, Planner):
     """The receding-horizon LIPM MPC with footstep adaptation (see the module text).
 
     Args:
@@ -125,29 +124,9 @@ class MpcPlanner(Planner):
         return self.last_run_state.walk
 
     @property
-    def pattern(self):
-        """The walking pattern as currently planned (its CoM is the MPC's start, its feet the MPC's footholds)."""
-        return self.last_run_state.timed.pattern
-
-    @property
-    def events(self) -> list:
-        """(t_s, kind, side, footstep index) for every lift-off and touchdown the planner saw."""
-        return self.last_run_state.timed.events
-
-    @property
-    def footsteps(self) -> list:
-        """Footsteps as currently planned (the two initial stances first)."""
-        return self.pattern.footsteps
-
-    @property
-    def steps_planned(self) -> int:
-        """Steps the robot will take: the gait's steps plus the closing step."""
-        return self.pattern.n_steps
-
-    @property
-    def duration_s(self) -> float:
-        """Length of the whole pattern, standing phases included."""
-        return self.pattern.duration_s
+    def timed_walk(self) -> TimedWalk:
+        """The timed walk of the context last simulated (the pattern, its feet at the MPC's footholds)."""
+        return self.last_run_state.timed
 
     @property
     def solve_us(self) -> list:
@@ -160,17 +139,6 @@ class MpcPlanner(Planner):
         return self.last_run_state.failures
 
     @property
-    def failed_reason(self) -> str:
-        """Set when the MPC kept failing."""
-        state = self.last_run_state
-        return state.failed_reason if state is not None else ""
-
-    @failed_reason.setter
-    def failed_reason(self, value: str) -> None:
-        if value:  # the base class initializes it empty; the reason itself lives in the run state
-            self.last_run_state.failed_reason = value
-
-    @property
     def mpc_solve_us_median(self) -> float | None:
         """Median wall time of an MPC update in this run."""
         return float(np.median(self.solve_us)) if self.solve_us else None
@@ -178,9 +146,7 @@ class MpcPlanner(Planner):
     def report(self) -> dict:
         """The plan's figures and the MPC's own: failed solves and the update's median time."""
         return {
-            "trunk_pitch_share": self.trunk_pitch_share,
-            "planned_com_height_m": self.gait.com_height_m,
-            "momentum_model": self.momentum_model,
+            **self.plan_report(),
             "mpc_failures": self.mpc_failures,
             "mpc_update_us_median": self.mpc_solve_us_median,
         }

@@ -24,7 +24,7 @@ from drake_lipm.lipm.footsteps import place_next_foot
 from drake_lipm.planners.base import Planner
 from drake_lipm.planners.model_queries import ModelQueries
 from drake_lipm.planners.pattern import moved_footstep
-from drake_lipm.planners.timed_walk import TimedWalk
+from drake_lipm.planners.timed_walk import PatternReadouts, TimedWalk
 from drake_lipm.planners.walk_plan import knee_height_margin_m, plan_walk
 from drake_lipm.robot.description import RobotDescription
 from drake_lipm.robot.reach import leg_geometry
@@ -43,7 +43,7 @@ def command_config(config: PlanningConfig) -> PlanningConfig:
     )
 
 
-class PlacementPlanner(Planner):
+class PlacementPlanner(PatternReadouts, Planner):
     """Kajita's foot-placement law and LIPM pattern, corrected from the measured state (see the module text).
 
     Args:
@@ -86,38 +86,9 @@ class PlacementPlanner(Planner):
         """The run state of the context last simulated (the pattern as replanned, the swings, the events)."""
         return self.last_run_state
 
-    @property
-    def pattern(self):
-        """The walking pattern as currently planned."""
-        return self.timed_walk.pattern
-
-    @property
-    def events(self) -> list:
-        """(t_s, kind, side, footstep index) for every lift-off and touchdown the planner saw."""
-        return self.timed_walk.events
-
-    @property
-    def footsteps(self) -> list:
-        """Footsteps as currently planned (the two initial stances first)."""
-        return self.pattern.footsteps
-
-    @property
-    def steps_planned(self) -> int:
-        """Steps the robot will take: the gait's steps plus the closing step."""
-        return self.pattern.n_steps
-
-    @property
-    def duration_s(self) -> float:
-        """Length of the whole pattern, standing phases included."""
-        return self.pattern.duration_s
-
     def report(self) -> dict:
         """The plan's pelvis pitch share, LIPM plane and momentum model (docs/outputs.md)."""
-        return {
-            "trunk_pitch_share": self.trunk_pitch_share,
-            "planned_com_height_m": self.gait.com_height_m,
-            "momentum_model": self.momentum_model,
-        }
+        return self.plan_report()
 
     def knee_height_margin_m(self, geometry=None) -> np.ndarray:
         """(n,) :func:`drake_lipm.robot.reach.hip_height_margin_m` of the plan at ``controller.knee_min_rad``."""

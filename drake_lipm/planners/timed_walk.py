@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 
 from drake_lipm.lipm.footsteps import GaitParameters, beside
+from drake_lipm.planners.base import RunState
 from drake_lipm.planners.model_queries import ModelQueries
 from drake_lipm.planners.pattern import SIDES, WalkingPattern, moved_footstep
 from drake_lipm.planners.reference_table import ReferenceTable
@@ -20,7 +21,7 @@ from drake_lipm.planners.touchdown import SwingTracker
 
 
 @dataclasses.dataclass
-class TimedWalk:
+class TimedWalk(RunState):
     """What changes while a pattern is walked (kept in the planner's Context)."""
 
     pattern: WalkingPattern
@@ -75,3 +76,44 @@ class TimedWalk:
             fs[j + 1] = correct(fs, j, ps, k)
         pat.replan(t, fs, pat.com[k])
         self.table.build(pat, k)
+
+
+class PatternReadouts:
+    """The run pipeline's read-outs of a planner that follows a :class:`TimedWalk` (placement, MPC).
+
+    The planner provides ``timed_walk`` (its run state's timed walk), ``gait``, ``trunk_pitch_share`` and
+    ``momentum_model``.
+    """
+
+    @property
+    def pattern(self) -> WalkingPattern:
+        """The walking pattern as currently planned."""
+        return self.timed_walk.pattern
+
+    @property
+    def events(self) -> list:
+        """(t_s, kind, side, footstep index) for every lift-off and touchdown the planner saw."""
+        return self.timed_walk.events
+
+    @property
+    def footsteps(self) -> list:
+        """Footsteps as currently planned (the two initial stances first)."""
+        return self.pattern.footsteps
+
+    @property
+    def steps_planned(self) -> int:
+        """Steps the robot will take: the gait's steps plus the closing step."""
+        return self.pattern.n_steps
+
+    @property
+    def duration_s(self) -> float:
+        """Length of the whole pattern, standing phases included."""
+        return self.pattern.duration_s
+
+    def plan_report(self) -> dict:
+        """The plan's pelvis pitch share, LIPM plane and momentum model (docs/outputs.md)."""
+        return {
+            "trunk_pitch_share": self.trunk_pitch_share,
+            "planned_com_height_m": self.gait.com_height_m,
+            "momentum_model": self.momentum_model,
+        }
