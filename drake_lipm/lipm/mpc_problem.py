@@ -38,9 +38,10 @@ class MpcSettings:
     lateral_max_m: float = 0.25
 
 
-STEP_BOX_PER_COM_HEIGHT = 0.1 / 0.542
-"""A free foothold's forward freedom around its nominal place, per metre of nominal CoM height (the legs' scale;
-0.1 m on Kajita's humanoid, where the MPC's push figures were measured)."""
+STEP_BOX_PER_COM_HEIGHT = 0.25
+"""A free foothold's forward freedom around its nominal place, per metre of nominal CoM height (the legs' scale):
+0.135 m on Kajita's humanoid, 0.2 m on Meltran V. Measured: at 0.1845 (0.1 m on the humanoid) Meltran V's pushed
+walk ran out of step and fell; at 0.25 and 0.3 every robot's pushed walk ends ok (docs/limits.md)."""
 LATERAL_MIN_PER_STEP_WIDTH = 2.0 / 3.0
 """The least lateral distance of a foothold from the foot before it, per nominal step width (no crossing)."""
 LATERAL_REACH_PER_COM_HEIGHT = 0.13 / 0.542
@@ -56,7 +57,7 @@ def robot_mpc_settings(
 
     The box scales with the nominal CoM height (a stand-in for the legs' reach) and the nominal step width,
     the margin with the sole; the weights are per unit of what they weigh and stay. On Kajita's humanoid (CoM
-    0.542 m, step width 0.12 m, 0.1 m sole) these are MpcSettings' defaults.
+    0.542 m, step width 0.12 m, 0.1 m sole) the lateral bounds and the margin are MpcSettings' defaults.
     """
     return MpcSettings(
         com_height_m=com_height_m,
