@@ -117,3 +117,22 @@ def test_the_readmes_own_robot_walkthrough_runs_as_written_on_a_urdf_the_test_wr
     assert summary["status"] == "ok" and summary["steps_completed"] == summary["steps_planned"] == 5
     assert summary["max_slip_m"] < 0.002 and summary["max_friction_ratio"] < 1.0
     assert summary["mean_speed_mps"] > 0.2  # it walked forward
+
+
+def test_a_hand_written_sidecar_for_a_robot_with_an_arm_is_refused_with_one_clear_line(tmp_path):
+    urdf = _write_urdf(tmp_path)
+    sidecar = tmp_path / "my_robot.yaml"
+    write_sidecar(urdf, sidecar)
+    arm = (
+        '  <link name="arm"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" '
+        'izz="0.01"/></inertial></link>\n  <joint name="shoulder" type="revolute"><parent link="pelvis"/>'
+        '<child link="arm"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="10" velocity="5"/></joint>\n'
+    )
+    urdf.write_text(urdf.read_text().replace("</robot>", arm + "</robot>"))
+    with pytest.raises(RobotModelError, match="two 6-DOF legs.*19"):
+        make_model_plant(load_robot(str(sidecar)))
+    from test_cli import cli
+
+    res = cli("run", "stand", "--robot", str(sidecar), "--out", str(tmp_path / "run"))
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1 and "not supported" in res.stderr
+    assert not (tmp_path / "run").exists()

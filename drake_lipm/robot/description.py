@@ -246,6 +246,8 @@ def _add_actuators(plant, model, robot: RobotDescription, efforts: dict) -> None
         plant.AddJointActuator(f"{joint.name()}_actuator", joint, effort)
 
 
+BIPED_VELOCITIES = 18
+"""A floating base (6) and two legs of 6 joints: the class of robot the planners and the controller are for."""
 _MODEL_PLANTS: dict = {}
 """id(robot description) -> (plant, model): one model plant per description, while the description lives."""
 
@@ -265,6 +267,11 @@ def make_model_plant(robot: RobotDescription):
     plant = MultibodyPlant(0.0)
     model = add_robot(plant, robot)
     plant.Finalize()
+    if plant.num_velocities() != BIPED_VELOCITIES:
+        raise RobotModelError(
+            f"{robot.name}: drake-lipm walks bipeds with two 6-DOF legs on a floating base ({BIPED_VELOCITIES} "
+            f"velocities); this model has {plant.num_velocities()} (a waist, arms or more joints are not supported yet)"
+        )
     _MODEL_PLANTS[key] = (plant, model)
     weakref.finalize(robot, _MODEL_PLANTS.pop, key, None)
     return plant, model
