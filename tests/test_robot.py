@@ -213,29 +213,21 @@ def test_a_robot_without_transmissions_stands_from_the_cli_given_as_a_sidecar_pa
 
 def test_the_wheel_installs_the_robots_with_the_package(tmp_path):
     """A non-editable install finds the robots: the wheel carries urdf/ as drake_lipm/robots."""
+    import shutil
     import subprocess
     import sys
     import zipfile
 
     from test_cli import REPO
 
-    res = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pip",
-            "wheel",
-            "--no-deps",
-            "--no-build-isolation",
-            "-q",
-            "-w",
-            str(tmp_path),
-            str(REPO),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    source = tmp_path / "source"  # a copy: building in place would leave build/ in the repository
+    source.mkdir()
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(REPO / name, source / name)
+    for name in ("drake_lipm", "controllers", "sims", "urdf"):
+        shutil.copytree(REPO / name, source / name, ignore=shutil.ignore_patterns("__pycache__"))
+    command = [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(tmp_path)]
+    res = subprocess.run([*command, str(source)], capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
     (wheel,) = tmp_path.glob("drake_lipm-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
