@@ -167,3 +167,23 @@ def test_the_same_diagram_simulated_twice_from_fresh_contexts_gives_identical_re
     assert events1 == events2
     np.testing.assert_array_equal(x1, x2)
     sim.release()
+
+
+def test_each_planner_exposes_the_settings_it_was_built_from():
+    from drake_lipm.config import PlannerConfig
+    from drake_lipm.lipm.mpc_problem import MpcSettings
+    from drake_lipm.lipm.stepping import SteppingTiming
+    from drake_lipm.planners.registry import make_planner
+    from drake_lipm.robot.description import load_robot
+    from sims.scenarios import load_scenario, resolve_config
+
+    expected = {"placement": PlannerConfig, "mpc": MpcSettings, "energy": SteppingTiming}
+    robot = load_robot("meltran_v")
+    for kind, kind_type in expected.items():
+        config = resolve_config(load_scenario("forward"), "meltran_v", [f"planner.kind={kind}", "gait.steps=2"])
+        planner = make_planner(robot, config)
+        assert isinstance(planner.settings, kind_type)
+    mpc = make_planner(robot, resolve_config(load_scenario("push"), "meltran_v", []))
+    # the MPC's footstep box scales with the robot (a quarter of its nominal CoM height), not the humanoid's 0.1 m
+    assert mpc.settings.step_box_m == pytest.approx(0.25 * robot.nominal_com_height_m)
+    assert mpc.settings.lateral_min_m == pytest.approx(2.0 / 3.0 * robot.nominal_step_width_m)

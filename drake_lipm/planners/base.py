@@ -59,6 +59,9 @@ class Planner(LeafSystem):
         """Largest horizontal CoM acceleration of the plan, m/s^2 (None: no CoM plan ahead)."""
         self.planned_final_yaw_rad = 0.0
         """Heading the walk should end on, rad (the summary's heading error is measured against it)."""
+        self.settings = config.planner
+        """The planner's own settings dataclass, resolved for this robot (``planner.*`` by default; the MPC's
+        :class:`~drake_lipm.lipm.mpc_problem.MpcSettings`, the energy planner's ideal stepping)."""
         self._run_state_index = None
         self._last_run_state = None
 

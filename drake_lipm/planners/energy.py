@@ -134,7 +134,7 @@ class EnergyStepPlanner(Planner):
 
     def __init__(self, robot: RobotDescription, config: PlanningConfig, initial_positions: np.ndarray | None = None):
         super().__init__(robot, config)
-        self.timing = stepping_timing(robot, config)
+        self.timing = self.settings = stepping_timing(robot, config)
         self._steps_wanted = config.gait.steps
         self.queries = ModelQueries(robot, initial_positions)
         # the initial stand's references: the walk's plan with no steps (the steps are made online)

@@ -99,6 +99,7 @@ class MpcPlanner(PatternReadouts, Planner):
         settings = robot_mpc_settings(
             gait.com_height_m, robot.sole_length_m, robot.sole_width_m, robot.nominal_com_height_m, gait.step_width_m
         )
+        self.settings = settings
         self._dcm_deadband_m = DCM_DEADBAND_PER_SOLE_WIDTH * robot.sole_width_m
         timing = WalkTiming(gait.single_support_s, gait.double_support_s, p.initial_stand_s, p.final_stand_s)
         walk = MpcWalk(LipmMpc(settings), plan.pattern.footsteps, timing, adapt=True, solver=p.solver)

@@ -130,6 +130,8 @@ class WalkingPattern:
             self.duration_s = settings.initial_stand_s + settings.final_stand_s
         n = int(round(self.duration_s / settings.dt_s)) + 1
         self.t = np.arange(n) * settings.dt_s
+        self.com = None
+        """(n, 2) the planned CoM (None until the first build)."""
         self._build(0, self.com_start_xy)
 
     # ----------------------------------------------------------------- timeline
@@ -268,7 +270,7 @@ class WalkingPattern:
         lipm_zmp = ref.copy()
         offset = np.zeros_like(ref)
         h = hdot = np.zeros((len(ref), 3))
-        replanned = getattr(self, "com", None) is not None
+        replanned = self.com is not None
         window = self._posture_window(k_from) if replanned else None
         if replanned and self.compensates:  # start from the previous plan's momentum: one or two passes then
             h = self.momentum[k_from:]
