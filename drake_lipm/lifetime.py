@@ -12,7 +12,9 @@ own MultibodyPlant, buffers, recorded data; the whole diagram), for two reasons:
    callback that refers to its system only weakly.
 
 With both, a finished diagram is freed as soon as the caller drops it (``tests/test_lifetime.py``
-checks that repeated runs leave no controller or plant behind).
+checks that repeated runs leave no controller or plant behind, and that pydrake still needs both measures).
+Keeping the planners' changing state in the Context (:meth:`drake_lipm.planners.base.Planner.declare_run_state`)
+does not remove the need: the leak is of the Python systems themselves, whatever state they hold.
 """
 
 from __future__ import annotations

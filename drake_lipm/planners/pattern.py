@@ -31,8 +31,8 @@ import numpy as np
 from drake_lipm.errors import FootstepPlanError
 from drake_lipm.lipm.footsteps import Footstep, GaitParameters
 from drake_lipm.lipm.planar import rotation
-from drake_lipm.lipm.swing import swing_trajectory
 from drake_lipm.lipm.zmp_lipm import dcm_start_offset, lipm_from_zmp
+from drake_lipm.planners.feet import feet_trajectories
 from drake_lipm.planners.heading import base_heading, ground_force_yaw_moment, plan_counter_yaw
 from drake_lipm.planners.legs_momentum import mapped_momentum
 from drake_lipm.planners.trunk_pitch import trunk_pitch
@@ -177,49 +177,6 @@ class WalkingPattern:
         return times, points
 
     # ----------------------------------------------------------------- building
-    def _feet(self):
-        g, s, fs = self.gait, self.settings, self.footsteps
-        n = len(self.t)
-        feet = {}
-        for side in SIDES:
-            feet[side] = {
-                "pos": np.zeros((n, 3)),
-                "vel": np.zeros((n, 3)),
-                "acc": np.zeros((n, 3)),
-                "yaw": np.zeros(n),
-                "yaw_rate": np.zeros(n),
-                "yaw_acc": np.zeros(n),
-                "stance": np.ones(n, dtype=bool),
-            }
-        for side, idx in (("left", 0), ("right", 1)):
-            f = fs[idx]
-            feet[side]["pos"][:] = [f.x_m, f.y_m, s.ground_z_m]
-            feet[side]["yaw"][:] = f.yaw_rad
-        for j in range(2, len(fs)):
-            prev, land = fs[j - 2], fs[j]
-            side = land.side
-            t_lo = self.support_start_s(j - 1)
-            i0 = self.index(t_lo)
-            i1 = self.index(t_lo + g.single_support_s)
-            tt = self.t[i0 : i1 + 1] - t_lo
-            pos, vel, acc, yaw, yaw_rate, yaw_acc = swing_trajectory(
-                (prev.x_m, prev.y_m, s.ground_z_m),
-                (land.x_m, land.y_m, s.ground_z_m),
-                prev.yaw_rad,
-                land.yaw_rad,
-                g.single_support_s,
-                s.swing_height_m,
-                tt,
-                s.swing_horizontal_fraction,
-            )
-            d = feet[side]
-            d["pos"][i0 : i1 + 1], d["vel"][i0 : i1 + 1], d["acc"][i0 : i1 + 1] = pos, vel, acc
-            d["yaw"][i0 : i1 + 1], d["yaw_rate"][i0 : i1 + 1], d["yaw_acc"][i0 : i1 + 1] = yaw, yaw_rate, yaw_acc
-            d["stance"][i0 + 1 : i1] = False
-            d["pos"][i1 + 1 :] = [land.x_m, land.y_m, s.ground_z_m]
-            d["yaw"][i1 + 1 :] = yaw[-1]
-        return feet
-
     def _momentum(self, com: np.ndarray, com_vel: np.ndarray, k_from: int, postures_until: int | None = None):
         """Planned angular momentum of the legs about the CoM and its rate from sample ``k_from`` on, (n, 3) each.
 
@@ -257,7 +214,7 @@ class WalkingPattern:
         times, points = self._zmp_knots()
         points = np.array(points)
         zmp_ref = np.stack([np.interp(self.t, times, points[:, i]) for i in range(2)], axis=1)
-        self.feet = self._feet()
+        self.feet = feet_trajectories(self)
         self._matrix_cache = self._feet_velocity_cache = None
         self.heading = base_heading(self)
         self.base_yaw, self.base_yaw_rate, self.base_yaw_acc = (a.copy() for a in self.heading)
@@ -350,7 +307,7 @@ class WalkingPattern:
             raise FootstepPlanError("a replanned footstep list must keep the number of footsteps")
         k = self.index(t_s)
         self.footsteps = list(footsteps)
-        feet = self._feet()
+        feet = feet_trajectories(self)
         for side in SIDES:
             for name, value in feet[side].items():
                 self.feet[side][name][k:] = value[k:]
