@@ -1,4 +1,4 @@
-"""Meltran V's stepping controller (``gait.exchange=energy``): its timing model and the diagram.
+"""Meltran V's stepping controller (``planner.kind=energy``): its timing model and the diagram.
 
 Oracles: numerical integration of the free LIPM (scipy), the closed forms of eqs. 24, 27 and 30,
 and, in the diagram tests, the orbital energy recomputed from the logged CoM and foot positions.
