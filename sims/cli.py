@@ -36,6 +36,16 @@ def _parser() -> argparse.ArgumentParser:
     init.add_argument("--out", required=True, help="The sidecar to write (a new file; its urdf: is relative to it).")
     check = robot_sub.add_parser("check", help="Print a sidecar's robot and fail on an inconsistency.")
     check.add_argument("sidecar", help="The sidecar YAML file (or a robot name from `drake-lipm list`).")
+    sync = sub.add_parser("lip-sync", help="The 3D LIP's self-synchronization under the invariant gait (Razavi).")
+    sync.add_argument("--x0-m", type=float, default=0.10, help="x0 of the (x0, y0)-invariant gait, m (default 0.1).")
+    sync.add_argument("--y0-m", type=float, default=0.15, help="y0, m (default 0.15; y0 > x0 synchronizes).")
+    sync.add_argument("--z0-m", type=float, default=0.80, help="Height of the LIP's plane, m (default 0.8).")
+    sync.add_argument("--kinetic-energy", type=float, default=0.5, help="K0 = v^2 / 2, J/kg (default 0.5).")
+    sync.add_argument(
+        "--sync-error", type=float, default=0.2, help="Start with y_dot off its synchronized value by this fraction."
+    )
+    sync.add_argument("--steps", type=int, default=30, help="Steps to walk (default 30).")
+    sync.add_argument("--out", default="runs/lip_sync", help="Output directory (default runs/lip_sync).")
     bench = sub.add_parser("bench", help="Measure the performance figures of docs/outputs.md.")
     bench.add_argument("--json", action="store_true", help="End the output with one JSON object.")
     bench.add_argument("--steps", type=int, default=10, help="Steps of the forward walk to time (default 10).")
@@ -107,6 +117,17 @@ def main(argv=None) -> int:
             return result.exit_status
         if args.command == "robot":
             return _robot(args)
+        if args.command == "lip-sync":
+            from sims.lip_sync import lip_sync
+
+            r = lip_sync(args.x0_m, args.y0_m, args.z0_m, args.kinetic_energy, args.sync_error, args.steps, args.out)
+            kind = "self-synchronizing" if r["self_synchronizing"] else "not self-synchronizing"
+            line = f"lambda (eq. 9) {r['lambda_eq9']:.6f}, {kind}: {len(r['steps'])} steps"
+            if r["steps"] and r["steps"][-1]["t_x_s"] is not None and r["steps"][-1]["t_y_s"] is not None:
+                line += f", last |t_x - t_y| = {abs(r['steps'][-1]['t_x_s'] - r['steps'][-1]['t_y_s']):.2e} s"
+            print(line + (f" ({r['reason']})" if r["reason"] else ""))
+            print(f"wrote {args.out}/ (lip_sync.json, plots/lip_sync.png)")
+            return 0 if r["status"] == "ok" else 1
         if args.command == "bench":
             from sims.bench import main as bench_main
 
