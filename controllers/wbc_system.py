@@ -219,7 +219,7 @@ class WholeBodyController(LeafSystem):
         np.multiply(mass_matrix[3:6], wc / m.mass_kg, out=ta[ROW_COM : ROW_COM + 3, :nv])
         # ZMP of the corner forces: sum_i f_zi (p_i - zmp) = 0, scaled by 1 / (m g); the CoM feedback
         # shifts the ZMP the LIPM implies by -feedback z / g. Angular-momentum rate about the CoM =
-        # moment of the corner forces. Both rows' force entries are one block (_Configuration.force_map).
+        # moment of the corner forces. Both rows' force entries are one block (SupportConfiguration.force_map).
         h_over_g = max(rl[R.com_z], 1e-3) / GRAVITY_MPS2
         zx, zy = rl[R.zmp_x] - fx * h_over_g, rl[R.zmp_y] - fy * h_over_g
         kz, km = self._k_zmp, self._k_momentum

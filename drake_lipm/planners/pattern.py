@@ -67,7 +67,7 @@ class PatternSettings:
     counter_yaw_decay_s: float = 0.6
     """Time constant of the base counter-rotation's return to the heading while walking (_set_momentum)."""
     trunk_pitch_share: float = 0.0
-    """Share of the legs' pitch-momentum rate taken up by a planned pelvis pitch (WalkingPattern._trunk_pitch)."""
+    """Share of the legs' pitch-momentum rate a planned pelvis pitch takes up (planners.trunk_pitch)."""
     trunk_pitch_decay_s: float = 0.3
     """Time constant of the pelvis pitch's return to upright."""
 

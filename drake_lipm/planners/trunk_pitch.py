@@ -61,7 +61,7 @@ def plan_with_pitch_share(build, mu: float, target_demand: float, share_max: flo
     its largest horizontal CoM acceleration over mu g (the feet must supply m times it by friction,
     and with the weight on them they give at most mu m g). The upright plan (share 0) is kept when
     its demand is at most ``target_demand``; otherwise the demand falls with the share (the pelvis
-    takes up that share of the legs' pitch moment, :meth:`WalkingPattern._trunk_pitch`) nearly
+    takes up that share of the legs' pitch moment, :func:`trunk_pitch`) nearly
     linearly, about 0.8 of itself per unit share on this project's humanoid, so the share is
     interpolated between 0 and ``share_max`` to meet the target, capped at ``share_max``.
     """
