@@ -166,6 +166,7 @@ BAD_INPUTS = [
     (["run", "stepping", "--set", "gait.turn_per_step_rad=0.1"], "gait.turn_per_step_rad"),
     (["run", "stand", "--set", "nokey"], "KEY=VALUE"),
     (["run", "forward", "--set", "gait.com_height_m=5"], "beyond kajita_humanoid's reach"),
+    (["run", "stepping", "--robot", "meltran_v", "--set", "gait.com_height_m=5"], "beyond meltran_v's reach"),
     (["run", "forward", "--set", "gait.steps=100000", "--set", "sim.duration_s=0.01"], "gait.steps"),
 ]
 

@@ -63,3 +63,21 @@ def test_the_planner_lowers_the_com_plane_until_no_stance_knee_must_straighten_b
     assert np.max(np.abs(np.diff(z) / 0.001 - vz[1:])) < 0.01
     # the default gait needs only millimetres
     assert 0.542 - 0.015 < _planner([]).gait.com_height_m <= 0.542
+
+
+def test_the_highest_standing_com_is_what_the_telescopic_legs_reach_at_full_extension():
+    """Meltran V's oracle by hand: the prismatic legs at their 0.9 m stop, the rest of the nominal posture."""
+    from drake_lipm.robot.description import load_robot, make_model_plant, nominal_positions
+    from drake_lipm.robot.reach import highest_standing_com_m
+
+    robot = load_robot("meltran_v")
+    plant, model = make_model_plant(robot)
+    context = plant.CreateDefaultContext()
+    q = nominal_positions(plant, model, robot)
+    for name in ("l_leg", "r_leg"):
+        q[plant.GetJointByName(name, model).position_start()] = 0.9
+    plant.SetPositions(context, q)
+    soles = [plant.GetFrameByName(f.sole_frame, model).CalcPoseInWorld(context) for f in robot.feet.values()]
+    extended = plant.CalcCenterOfMassPositionInWorld(context)[2] - soles[0].translation()[2]
+    assert highest_standing_com_m(robot) == pytest.approx(extended, abs=1e-4)
+    assert extended > robot.nominal_com_height_m + 0.1

@@ -28,10 +28,12 @@ from drake_lipm.planners.velocity_command import VelocityCommand, command_footst
 from drake_lipm.robot.centroidal import MomentumMap
 from drake_lipm.robot.description import RobotDescription
 from drake_lipm.robot.momentum import foot_momentum_gains, pitch_inertia_kgm2, yaw_inertia_kgm2
-from drake_lipm.robot.reach import hip_height_margin_m, leg_geometry
+from drake_lipm.robot.reach import highest_standing_com_m, hip_height_margin_m, leg_geometry
 
 KNEE_HEIGHT_SAFETY_M = 0.003
 """How far below the knee-limited height the automatic CoM plane goes (tracking errors, the linear leg model)."""
+REACH_TOLERANCE_M = 0.001
+"""How far above the highest standing CoM a plane set by hand may be (the solver's accuracy)."""
 KNEE_HEIGHT_ITERATIONS = 3
 """Plans made at most to find that plane (a lower plane changes the footsteps a little)."""
 
@@ -157,13 +159,22 @@ def check_reach(robot, config: PlanningConfig, pattern, gait, geometry) -> None:
     """ConfigError when the legs cannot hold the CoM at ``gait.com_height_m`` even standing.
 
     Standing on the initial stances with the knees bent by ``controller.knee_min_rad`` the hips reach a
-    highest point; a plane above it is out of reach. Robots without ``knee_joints`` are not checked.
+    highest point; a plane above it is out of reach. A robot without ``knee_joints`` (telescopic legs) is
+    checked by inverse kinematics: :func:`drake_lipm.robot.reach.highest_standing_com_m`.
     """
+    height = config.gait.com_height_m
     if geometry is None:
+        highest = highest_standing_com_m(robot)
+        if height > highest + REACH_TOLERANCE_M:
+            raise ConfigError(
+                f"invalid value {height!r} for gait.com_height_m: beyond {robot.name}'s reach (standing, its CoM "
+                f"reaches at most {highest:.3f} m within the joint limits)",
+                key="gait.com_height_m",
+            )
         return
     margin = float(knee_height_margin_m(pattern, gait, geometry, config)[0])
     if margin < 0.0:
-        height, bend = config.gait.com_height_m, config.controller.knee_min_rad
+        bend = config.controller.knee_min_rad
         raise ConfigError(
             f"invalid value {height!r} for gait.com_height_m: beyond {robot.name}'s reach (standing, the "
             f"hips would be {-margin:.3f} m above where knees bent by controller.knee_min_rad = {bend} rad reach)",

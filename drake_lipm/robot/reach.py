@@ -175,3 +175,45 @@ def hip_height_margin_m(pattern, geometry: LegGeometry, com_height_m: float, kne
         mine = ankle_z + room - hip_z
         margin = np.where(stance, np.minimum(margin, mine), margin)
     return margin
+
+
+def highest_standing_com_m(robot: RobotDescription, knee_min_rad: float = 0.0) -> float:
+    """The highest CoM height the robot can stand at, m: any robot, whatever its legs (knees or telescopic).
+
+    Inverse kinematics (pydrake ``InverseKinematics`` with the joint limits, the knees of ``knee_joints`` kept
+    bent by ``knee_min_rad``) maximizes the CoM's height with both soles where and as the nominal posture puts
+    them and the pelvis as upright as there.
+    """
+    from pydrake.math import RotationMatrix
+    from pydrake.multibody.inverse_kinematics import ComPositionConstraint, InverseKinematics
+    from pydrake.solvers import Solve
+
+    from drake_lipm.robot.description import make_model_plant, nominal_positions
+
+    plant, model = make_model_plant(robot)
+    context = plant.CreateDefaultContext()
+    q0 = nominal_positions(plant, model, robot)
+    plant.SetPositions(context, q0)
+    world = plant.world_frame()
+    ik = InverseKinematics(plant, with_joint_limits=True)
+    frames = [plant.GetFrameByName(f.sole_frame, model) for f in robot.feet.values()]
+    frames.append(plant.GetBodyByName(robot.base_body, model).body_frame())
+    for frame in frames:
+        pose = frame.CalcPoseInWorld(context)
+        if frame is not frames[-1]:
+            p = pose.translation()
+            ik.AddPositionConstraint(frame, np.zeros(3), world, p, p)
+        ik.AddOrientationConstraint(world, pose.rotation(), frame, RotationMatrix(), 0.0)
+    prog, q = ik.get_mutable_prog(), ik.q()
+    for name in robot.knee_joints:
+        joint = plant.GetJointByName(name, model)
+        prog.AddBoundingBoxConstraint(knee_min_rad, joint.position_upper_limits()[0], q[joint.position_start()])
+    com = prog.NewContinuousVariables(3, "com")
+    prog.AddConstraint(ComPositionConstraint(plant, None, world, ik.context()), np.concatenate([q, com]))
+    prog.AddLinearCost(-com[2])
+    prog.SetInitialGuess(q, q0)
+    prog.SetInitialGuess(com, plant.CalcCenterOfMassPositionInWorld(context))
+    result = Solve(prog)
+    if not result.is_success():
+        return float(plant.CalcCenterOfMassPositionInWorld(context)[2])  # at least the nominal posture stands
+    return float(result.GetSolution(com)[2])
