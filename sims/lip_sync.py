@@ -9,13 +9,11 @@ the paper's figures: the two half-periods, and |L| on a log scale against the |l
 from __future__ import annotations
 
 import math
-import shutil
-import tempfile
 from pathlib import Path
 
 from drake_lipm.errors import ConfigError
 from drake_lipm.lipm import invariance as inv
-from sims.outputs import write_json
+from sims.outputs import write_directory, write_json
 
 
 def lip_sync(x0_m: float, y0_m: float, z0_m: float, k0: float, sync_error: float, steps: int, out_dir) -> dict:
@@ -56,17 +54,12 @@ def lip_sync(x0_m: float, y0_m: float, z0_m: float, k0: float, sync_error: float
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise ConfigError(f"output directory {out_dir} exists and is not a directory")
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f".{out_dir.name}.tmp-"))
-    try:
+
+    def write(tmp: Path) -> None:
         write_json(tmp / "lip_sync.json", result)
         _plot(tmp / "plots" / "lip_sync.png", result)
-        if out_dir.exists():
-            shutil.rmtree(out_dir)
-        tmp.rename(out_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+
+    write_directory(out_dir, write)
     return result
 
 

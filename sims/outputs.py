@@ -40,6 +40,25 @@ def _atomic_write(path: Path, write) -> None:
         raise
 
 
+def write_directory(out_dir: Path, write) -> None:
+    """Call ``write(tmp)`` on a temporary sibling directory, then put it in ``out_dir``'s place (replacing it).
+
+    A crash or an exception leaves no partial ``out_dir``: the temporary directory is removed.
+    """
+    import shutil
+
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f".{out_dir.name}.tmp-"))
+    try:
+        write(tmp)
+        if out_dir.exists():
+            shutil.rmtree(out_dir)
+        tmp.rename(out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
 def _cell(value):
     if value is None or value == "":
         return ""

@@ -9,9 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import shutil
 import sys
-import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -26,7 +24,7 @@ from drake_lipm.planners.registry import make_planner
 from drake_lipm.robot.description import RobotDescription, load_robot
 from sims.diagram import build_simulation, push_force_N
 from sims.metrics import TIMESERIES_COLUMNS, MetricsLogger
-from sims.outputs import STEPS_COLUMNS, write_csv, write_json, write_plots, write_stepping_plots
+from sims.outputs import STEPS_COLUMNS, write_csv, write_directory, write_json, write_plots, write_stepping_plots
 from sims.scenarios import load_scenario, resolve_config
 from sims.settings import RunConfig
 from sims.steps import step_rows as make_step_rows
@@ -290,21 +288,16 @@ def _status(sim, steps, sim_time: float, sim_error: str) -> tuple:
 
 def _write_run(out_dir: Path, rows, steps, summary: dict, robot, stepping_plots: bool) -> None:
     """Write the run's files into a temporary sibling directory, then rename it to ``out_dir``."""
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f".{out_dir.name}.tmp-"))
-    try:
+
+    def write(tmp: Path) -> None:
         write_csv(tmp / "timeseries.csv", TIMESERIES_COLUMNS, rows)
         write_csv(tmp / "steps.csv", STEPS_COLUMNS, [[r[c] for c in STEPS_COLUMNS] for r in steps])
         write_plots(tmp, list(TIMESERIES_COLUMNS), rows, steps, robot)
         if stepping_plots:
             write_stepping_plots(tmp, list(TIMESERIES_COLUMNS), rows)
         write_json(tmp / "summary.json", summary)
-        if out_dir.exists():
-            shutil.rmtree(out_dir)
-        tmp.rename(out_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+
+    write_directory(out_dir, write)
 
 
 def run_scenario(
