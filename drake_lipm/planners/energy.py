@@ -166,7 +166,6 @@ class EnergyStepPlanner(Planner):
                 footsteps=list(stand.pattern.footsteps[:2]),
             )
         )
-        self._st = self.last_run_state
         q = self.queries
         self.declare_ports(q.nq + q.nv, self._stand_row, config.controller.period_s, self._update)
 
@@ -182,6 +181,11 @@ class EnergyStepPlanner(Planner):
     def events(self) -> list:
         """(t_s, kind, side, footstep index) for every lift-off and touchdown of the last run."""
         return self.last_run_state.events
+
+    @property
+    def _st(self) -> EnergyRunState:
+        """The stepping state the current tick updates (the context's, :meth:`Planner.run_state`)."""
+        return self.last_run_state
 
     @property
     def stepping(self) -> EnergyRunState:
@@ -224,7 +228,7 @@ class EnergyStepPlanner(Planner):
 
     # ---------------------------------------------------------------- the tick
     def _update(self, context, discrete_state):
-        self._st = self.run_state(context)
+        self.run_state(context)  # the context's stepping state: self._st from here on
         t = context.get_time()
         self.queries.set_state(self.state_input.Eval(context))
         com, vel = self.queries.com_m()[:2], self.queries.com_velocity_mps()[:2]

@@ -100,6 +100,7 @@ class PlacementPlanner(PatternReadouts, Planner):
         walk = self.run_state(context)
         t = context.get_time()
         self.queries.set_state(self.state_input.Eval(context))
+        # the bound method is made per tick: kept on the system it would hold the system alive (drake_lipm.lifetime)
         correct = self._correct_foothold if self.config.planner.replan_footsteps else None
         _, row = walk.tick(t, self.queries, self.gait, self.config.planner.touchdown_height_m, correct)
         discrete_state.get_mutable_vector(0).SetFromVector(row)
