@@ -13,7 +13,7 @@ from pathlib import Path
 
 from drake_lipm.errors import ConfigError
 from drake_lipm.lipm import invariance as inv
-from sims.outputs import write_directory, write_json
+from sims.outputs import check_out_dir, write_directory, write_json
 
 
 def lip_sync(x0_m: float, y0_m: float, z0_m: float, k0: float, sync_error: float, steps: int, out_dir) -> dict:
@@ -52,8 +52,7 @@ def lip_sync(x0_m: float, y0_m: float, z0_m: float, k0: float, sync_error: float
         ],
     }
     out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise ConfigError(f"output directory {out_dir} exists and is not a directory")
+    check_out_dir(out_dir, "lip_sync.json", "lip-sync output")
 
     def write(tmp: Path) -> None:
         write_json(tmp / "lip_sync.json", result)

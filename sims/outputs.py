@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_lipm.errors import DrakeLipmError
+
 STEPS_COLUMNS = (
     "step",
     "foot",
@@ -38,6 +40,25 @@ def _atomic_write(path: Path, write) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+class OutputDirectoryError(DrakeLipmError):
+    """The output directory is not a directory, or exists and does not hold an earlier output of the command."""
+
+
+def check_out_dir(out_dir: Path, marker: str, what: str) -> None:
+    """Raise OutputDirectoryError unless ``out_dir`` may be (re)written.
+
+    No file may stand on its path, and if it exists it must be empty or hold an earlier ``what`` (its ``marker``
+    file): a command never deletes a folder of the user's.
+    """
+    for folder in [out_dir, *out_dir.parents]:
+        if folder.exists() and not folder.is_dir():
+            raise OutputDirectoryError(f"output directory {out_dir}: {folder} exists and is not a directory")
+        if folder.exists():
+            break
+    if out_dir.exists() and any(out_dir.iterdir()) and not (out_dir / marker).exists():
+        raise OutputDirectoryError(f"output directory {out_dir} exists and does not hold a drake-lipm {what}")
 
 
 def write_directory(out_dir: Path, write) -> None:

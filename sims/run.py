@@ -17,22 +17,26 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
-from drake_lipm.errors import DrakeLipmError, DrakeLipmFailure, FrictionDemandWarning
+from drake_lipm.errors import DrakeLipmFailure, FrictionDemandWarning
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
 from drake_lipm.lipm.planar import wrap_angle
 from drake_lipm.planners.registry import make_planner
 from drake_lipm.robot.description import RobotDescription, load_robot
 from sims.diagram import build_simulation, push_force_N
 from sims.metrics import TIMESERIES_COLUMNS, MetricsLogger
-from sims.outputs import STEPS_COLUMNS, write_csv, write_directory, write_json, write_plots, write_stepping_plots
+from sims.outputs import (
+    STEPS_COLUMNS,
+    check_out_dir,
+    write_csv,
+    write_directory,
+    write_json,
+    write_plots,
+    write_stepping_plots,
+)
 from sims.scenarios import load_scenario, resolve_config
 from sims.settings import RunConfig
 from sims.steps import step_rows as make_step_rows
 from sims.steps import walking_interval
-
-
-class OutputDirectoryError(DrakeLipmError):
-    """The output directory exists and does not hold an earlier run."""
 
 
 @dataclasses.dataclass
@@ -137,16 +141,6 @@ def steps_within_duration(config: RunConfig) -> RunConfig:
     if g.steps <= needed:
         return config
     return dataclasses.replace(config, gait=dataclasses.replace(g, steps=needed))
-
-
-def _prepare_out_dir(out_dir: Path) -> None:
-    for folder in [out_dir, *out_dir.parents]:
-        if folder.exists() and not folder.is_dir():
-            raise OutputDirectoryError(f"output directory {out_dir}: {folder} exists and is not a directory")
-        if folder.exists():
-            break
-    if out_dir.exists() and any(out_dir.iterdir()) and not (out_dir / "summary.json").exists():
-        raise OutputDirectoryError(f"output directory {out_dir} exists and does not hold a drake-lipm run")
 
 
 def _simulate(sim, duration_s: float, config: RunConfig, quiet: bool, label: str):
@@ -319,7 +313,7 @@ def run_scenario(
     requested = resolve_config(scenario, robot.name, list(overrides))
     config = steps_within_duration(requested)
     out_dir = Path(out_dir) if out_dir is not None else Path("runs") / f"{scenario_name}_{robot.name}"
-    _prepare_out_dir(out_dir)
+    check_out_dir(out_dir, "summary.json", "run")
     sim = build_simulation(robot, config, _make_controller(robot, config), _make_logger(robot, config))
     duration = config.sim.duration_s or sim.planner.duration_s
     demand = _warn_friction_demand(sim, config)

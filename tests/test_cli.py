@@ -293,3 +293,14 @@ def test_a_plan_beyond_friction_warns_in_one_line_even_when_quiet(tmp_path):
     demand = json.loads((out / "summary.json").read_text())["plan_friction_demand"]
     assert demand > 1.0 and f"needs {demand:.2f} times" in lines[0]
     assert (out / "plots" / "steps.png").exists()
+
+
+def test_a_run_never_replaces_a_folder_of_the_users(tmp_path):
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    (folder / "notes.txt").write_text("keep me")
+    res = cli("run", "stand", "--out", str(folder), "--quiet")
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "does not hold a drake-lipm run" in lines[0]
+    assert sorted(p.name for p in folder.iterdir()) == ["notes.txt"]

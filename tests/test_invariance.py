@@ -153,3 +153,18 @@ def test_lip_sync_writes_the_walk_and_its_plot_and_says_when_it_does_not_synchro
     assert not result["self_synchronizing"] and abs(result["lambda_eq9"]) > 1.0
     assert main(["lip-sync", "--z0-m", "0", "--out", str(tmp_path / "bad")]) == 2
     assert not (tmp_path / "bad").exists()
+
+
+def test_lip_sync_never_replaces_a_folder_of_the_users(tmp_path, capsys):
+    from sims.cli import main
+
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    (folder / "notes.txt").write_text("keep me")
+    assert main(["lip-sync", "--steps", "3", "--out", str(folder)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "does not hold a drake-lipm lip-sync output" in err[0]
+    assert (folder / "notes.txt").read_text() == "keep me" and sorted(p.name for p in folder.iterdir()) == ["notes.txt"]
+    out = tmp_path / "sync"
+    assert main(["lip-sync", "--steps", "3", "--out", str(out)]) == 0
+    assert main(["lip-sync", "--steps", "4", "--out", str(out)]) == 0  # an earlier output is replaced
