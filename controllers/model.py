@@ -11,6 +11,11 @@ free once M(q) and C(q, v) v are known (docs/drake-notes.md; checked against Dra
 * the generalized gravity force is tau_g = J_com^T m g = g_z M[5, :];
 * rows 0-5 of M v are the robot's spatial momentum about the base origin in the world frame, so the
   angular momentum about the CoM is L_Bo - (c - p_Bo) x P.
+
+A point foot (sidecar ``feet.type: point``) touches the ground at the lowest point of its sphere, ``radius_m``
+straight below the sole frame (the sphere's centre) whatever the foot's orientation: :meth:`corner_positions`
+and :meth:`corner_jacobian` are of the foot's material point there at this instant, so a stance foot's no-slip
+condition J v = 0 is the rolling sphere's (its contact point does not slide) and not a weld.
 """
 
 from __future__ import annotations
@@ -48,6 +53,10 @@ class RobotModel:
         ):
             raise ValueError(f"{robot.name}: the base must be a quaternion floating body first in v")
         self._origin = np.zeros(3)
+        self.point_feet = robot.point_feet
+        self._down = np.array([0.0, 0.0, -robot.foot_radius_m])
+        self.stance_rows = 3 if robot.point_feet else 6
+        """Rows of one stance foot's no-slip condition: the contact point's velocity (point) or the sole's spatial one."""
         self._v = np.zeros(self.nv)
         self._base_position = np.zeros(3)
 
@@ -79,12 +88,29 @@ class RobotModel:
         bias = cv[3:6].tolist()
         return com, (bias[0] * inv_m, bias[1] * inv_m, bias[2] * inv_m), (px * inv_m, py * inv_m, pz * inv_m), l_com
 
+    def _contact_points(self, side: str) -> np.ndarray:
+        """(3, n_c) the foot's contact points in its sole frame: the corners, or a point foot's lowest point."""
+        if not self.point_feet:
+            return self._points
+        rotation = self.soles[side].CalcPoseInWorld(self.context).rotation().matrix()
+        return (rotation.T @ self._down).reshape(3, 1)
+
     def corner_jacobian(self, side: str):
-        """Stacked translational Jacobian of one foot's sole corners, world frame, (3 n_c, nv)."""
+        """Stacked translational Jacobian of one foot's sole corners (or contact point), world frame, (3 n_c, nv)."""
         plant, ctx, frame = self.plant, self.context, self.soles[side]
         return plant.CalcJacobianTranslationalVelocity(
-            ctx, JacobianWrtVariable.kV, frame, self._points, self._world, self._world
+            ctx, JacobianWrtVariable.kV, frame, self._contact_points(side), self._world, self._world
         )
+
+    def stance_jacobian(self, side: str):
+        """(J, Jdot v) of a stance foot's no-slip condition: the sole's spatial velocity, or the contact point's."""
+        if not self.point_feet:
+            return self.sole_jacobian(side)
+        plant, ctx, frame, world = self.plant, self.context, self.soles[side], self._world
+        point = self._contact_points(side)[:, 0]
+        jac = plant.CalcJacobianTranslationalVelocity(ctx, JacobianWrtVariable.kV, frame, point, world, world)
+        acc = plant.CalcBiasTranslationalAcceleration(ctx, JacobianWrtVariable.kV, frame, point, world, world)
+        return jac, acc[:, 0]
 
     def sole_jacobian(self, side: str):
         """(J, Jdot v) of one sole frame's spatial velocity [w; v] in the world frame."""
@@ -99,8 +125,8 @@ class RobotModel:
         return jac, bias, jac @ self._v
 
     def corner_positions(self, side: str) -> np.ndarray:
-        """World positions of one foot's sole corners, (3, n_c)."""
-        return self.plant.CalcPointsPositions(self.context, self.soles[side], self._points, self._world)
+        """World positions of one foot's sole corners (or contact point), (3, n_c)."""
+        return self.plant.CalcPointsPositions(self.context, self.soles[side], self._contact_points(side), self._world)
 
     def sole_pose(self, side: str) -> np.ndarray:
         """[R | p] (3 x 4) of a sole frame in the world."""

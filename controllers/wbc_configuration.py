@@ -51,20 +51,24 @@ class SupportConfiguration:
             nv,
             model.actuated_rows,
             n_c,
-            6 * len(stance),
+            model.stance_rows * len(stance),
             self.posture_row + n_u,
             config.mu,
             config.f_min_N,
             model.tau_limit,
             config.weight_force,
+            rows_per_foot=model.stance_rows,
         )
         a = self.buffers.task_a
-        a[ROW_BASE : ROW_BASE + 3, :3] = np.diag(np.sqrt([config.weight_base_tilt] * 2 + [config.weight_base]))
+        # a point foot cannot hold a moment about the vertical: the torso's yaw is left free (Razavi et al. Lemma 15)
+        weight_yaw = 0.0 if model.point_feet else config.weight_base
+        a[ROW_BASE : ROW_BASE + 3, :3] = np.diag(np.sqrt([config.weight_base_tilt] * 2 + [weight_yaw]))
         a[self.posture_row + np.arange(n_u), model.actuated_rows] = math.sqrt(config.weight_posture)
         self.contact_jacobian = np.zeros((3 * n_c, nv))
-        self.stance_jacobian = np.zeros((6 * len(stance), nv))
-        self.stance_bias = np.zeros(6 * len(stance))
-        self.stance_velocity = np.zeros(6 * len(stance))
+        rows = model.stance_rows * len(stance)
+        self.stance_jacobian = np.zeros((rows, nv))
+        self.stance_bias = np.zeros(rows)
+        self.stance_velocity = np.zeros(rows)
         self.mu = None
         # the ZMP and momentum rows' force entries, written by one flat assignment per tick: entry
         # (row r, corner i) of ``force_block`` goes to task_a[ROW_ZMP + r, nv + 3 i + axis]

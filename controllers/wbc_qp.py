@@ -12,7 +12,8 @@ Constraints:
   * floating-base dynamics (6 equalities);
   * no-slip of each stance sole: J_s v_dot + Jdot_s v = -K_contact J_s v on its spatial velocity
     (6 equalities per foot; the 12 corner rows of a rigid foot are rank-deficient and, with the
-    stabilizing term, inconsistent when the foot rotates, which makes the QP infeasible);
+    stabilizing term, inconsistent when the foot rotates, which makes the QP infeasible); a point foot
+    has 3, on its contact point's velocity (a pivot: no moment rows, no CoP), and one force;
   * friction pyramid per corner |f_x|, |f_y| <= (mu / sqrt 2) f_z: the pyramid inscribed in the true
     cone, so ||f_t|| <= mu f_z holds for every feasible force; f_z >= f_min;
   * |tau| <= the URDF effort limits;
@@ -139,6 +140,7 @@ class WbcQpBuffers:
         f_min_N: float,
         tau_limit: np.ndarray,
         force_weight: float = 1e-5,
+        rows_per_foot: int = 6,
     ):
         self.nv = nv
         self.n_contacts = n_contacts
@@ -149,7 +151,7 @@ class WbcQpBuffers:
         self._base_slice, self._act_slice = index_slice(self.base_rows), index_slice(self.actuated_rows)
         n_eq = n_base + n_stance_rows
         self._friction = n_eq
-        n_feet = n_stance_rows // 6
+        n_feet = n_stance_rows // rows_per_foot
         self._caps = n_eq + 5 * n_contacts
         self._torque = self._caps + (n_feet if n_feet > 1 else 0)  # torque-limit rows last (screened solves)
         self._joint_limits = self._torque + 2 * n_u  # then the joint-acceleration bounds (screened too)

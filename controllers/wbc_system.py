@@ -16,7 +16,17 @@ Tasks (weights and gains are ``controller.*`` keys):
     (``weight_base``);
   * swing sole: position and yaw along the planned trajectory, sole kept flat;
   * posture regularization toward the nominal joint positions; force regularization.
-A support foot is held by the 6-row no-slip equality of :mod:`controllers.wbc_qp`. The QP of each
+A support foot is held by the 6-row no-slip equality of :mod:`controllers.wbc_qp`.
+
+Point feet (sidecar ``feet.type: point``): one 3-D force per stance foot in its friction pyramid, a 3-row no-slip
+equality on the contact point (a pivot), no ZMP or momentum rows (a point has no CoP to place, and no ankle
+torque moves it) and no torso-yaw task (a point cannot resist a moment about the vertical); the swing foot is a
+point (position rows only). The robot is then underactuated: :meth:`WholeBodyController.report` gives the degree
+(``underactuated_dofs``), and the QP, whose tasks are all weighted costs, still has a solution.
+
+In the posture mode of the references (``task_mode`` 1, Razavi's invariant gait) the CoM, ZMP and momentum rows
+are off; each knee tracks its reference (``weight_knee``, ``knee_kp``, ``knee_kd``) and the swing foot is tracked
+horizontally only (its height follows from its knee). The QP of each
 set of support feet is allocated once (:class:`controllers.wbc_qp.WbcQpBuffers`); a tick writes
 only the changing blocks.
 
@@ -101,8 +111,17 @@ class WholeBodyController(LeafSystem):
         self._i_stance = (R.left_stance, R.right_stance)
         # each side's references: yaw, yaw rate, yaw acceleration, then position, velocity, acceleration (x, y, z)
         self._foot_index = {side: tuple(getattr(R, f"{side}_{name}") for name in FOOT_REFERENCES) for side in SIDES}
-        self._k_zmp = self._sqrt_w["zmp"] / (m.mass_kg * GRAVITY_MPS2)
-        self._k_momentum = self._sqrt_w["momentum"] / (m.mass_kg * GRAVITY_MPS2)
+        self._knee_index = {side: getattr(R, f"{side}_knee") for side in SIDES}
+        no_cop = 0.0 if m.point_feet else 1.0  # a point foot has no CoP and no moment to place
+        self._k_zmp = no_cop * self._sqrt_w["zmp"] / (m.mass_kg * GRAVITY_MPS2)
+        self._k_momentum = no_cop * self._sqrt_w["momentum"] / (m.mass_kg * GRAVITY_MPS2)
+        self._swing_weights = np.full(6, self._sqrt_w["swing"])
+        if m.point_feet:
+            self._swing_weights[:3] = 0.0  # a point has no orientation
+        self._swing_weights_posture = self._swing_weights.copy()
+        self._swing_weights_posture[5] = 0.0  # in a posture gait the knee sets the swing foot's height
+        self._knee = self._knee_rows(robot)
+        self._sqrt_w_knee = math.sqrt(config.weight_knee)
         self._configurations = {
             stance: SupportConfiguration(stance, m, config, self._n_corner, self._k_zmp, self._k_momentum)
             for stance in (("left",), ("right",), ("left", "right"))
@@ -134,6 +153,25 @@ class WholeBodyController(LeafSystem):
                 )
             self._q_lower[i] = max(self._q_lower[i], bend)
 
+    def _knee_rows(self, robot: RobotDescription) -> dict:
+        """Side -> index among the actuated joints of that leg's knee (sidecar ``knee_joints``), for each leg that has one."""
+        m = self._model
+        plant = m.plant
+        out = {}
+        for name in robot.knee_joints:
+            joint = plant.GetJointByName(name, m.model)
+            below = {int(b) for b in plant.GetBodiesKinematicallyAffectedBy([joint.index()])}
+            for side, foot in robot.feet.items():
+                if int(plant.GetBodyByName(foot.body, m.model).index()) in below:
+                    out[side] = int(np.nonzero(m.actuated_rows == joint.velocity_start())[0][0])
+        return out
+
+    @property
+    def underactuated_dofs(self) -> int:
+        """Degrees of freedom in single support that no actuator drives: nv - actuators - the stance's no-slip rows."""
+        m = self._model
+        return max(0, m.nv - len(m.actuated_rows) - m.stance_rows)
+
     def record_inputs(self) -> InputRecorder:
         """From now on record every tick's inputs in :attr:`input_log` (the benchmark replays them)."""
         self.input_log = InputRecorder(self._state.size(), self._refs.size())
@@ -146,7 +184,7 @@ class WholeBodyController(LeafSystem):
 
     def report(self) -> dict:
         """What the controller adds to ``summary.json``."""
-        return {"joint_limit_relaxations": self.joint_limit_relaxations}
+        return {"joint_limit_relaxations": self.joint_limit_relaxations, "underactuated_dofs": self.underactuated_dofs}
 
     @property
     def model(self) -> RobotModel:
@@ -203,10 +241,11 @@ class WholeBodyController(LeafSystem):
         ta, tb = buf.task_a, buf.task_b
         v = x[m.nq :]
         corners = conf.corners_h
+        k = m.stance_rows
         for i, side in enumerate(stance):
             corners[:3, i * nc : (i + 1) * nc] = m.corner_positions(side)
             conf.contact_jacobian[3 * i * nc : 3 * (i + 1) * nc] = m.corner_jacobian(side)
-            conf.stance_jacobian[6 * i : 6 * i + 6], conf.stance_bias[6 * i : 6 * i + 6] = m.sole_jacobian(side)
+            conf.stance_jacobian[k * i : k * i + k], conf.stance_bias[k * i : k * i + k] = m.stance_jacobian(side)
         np.matmul(conf.stance_jacobian, v, out=conf.stance_velocity)
         com, (bx, by, bz), (vx, vy, vz), (lx, ly, lz) = m.com_terms(mass_matrix, cv)
         # CoM: LIPM acceleration + PD; height held (J_com = M[3:6] / m)
@@ -215,7 +254,8 @@ class WholeBodyController(LeafSystem):
         fx = kp * (rl[R.com_x] - cx) + kd * (rl[R.com_vel_x] - vx)
         fy = kp * (rl[R.com_y] - cy) + kd * (rl[R.com_vel_y] - vy)
         fz = kp * (rl[R.com_z] - cz) + kd * (rl[R.com_vel_z] - vz)
-        wc = w["com"]
+        posture_gait = rl[R.task_mode] > 0.5
+        wc = 0.0 if posture_gait else w["com"]
         np.multiply(mass_matrix[3:6], wc / m.mass_kg, out=ta[ROW_COM : ROW_COM + 3, :nv])
         # ZMP of the corner forces: sum_i f_zi (p_i - zmp) = 0, scaled by 1 / (m g); the CoM feedback
         # shifts the ZMP the LIPM implies by -feedback z / g. Angular-momentum rate about the CoM =
@@ -226,6 +266,9 @@ class WholeBodyController(LeafSystem):
         conf.force_map[:, 3] = (-kz * zx, -kz * zy, km * cz, -km * cy, -km * cz, km * cx, km * cy, -km * cx)
         np.matmul(conf.force_map, corners, out=conf.force_block)
         conf.task_a_flat[conf.force_index] = conf.force_block.reshape(-1)
+        if posture_gait:
+            conf.task_a_flat[conf.force_index] = 0.0  # no ZMP and momentum rows
+            kz = km = 0.0
         kl = cfg.momentum_kd
         # pelvis orientation (its angular Jacobian is [I 0] with zero bias)
         # (roll 0, pitch theta about the heading's lateral axis a = (-sin yaw, cos yaw, 0): the error is the
@@ -250,8 +293,8 @@ class WholeBodyController(LeafSystem):
             wt * (kpb * ey - kdb * wy + pitch * ay),
             wb * (kpb * ez + kdb * (rl[R.base_yaw_rate] - wz) + rl[R.base_yaw_acc]),
         )
-        self._swing_rows(conf, v, rl, ta, tb)
-        mu = self._posture_and_bounds(conf, stance, x, v, rl, tb, buf)
+        self._swing_rows(conf, v, rl, ta, tb, self._swing_weights_posture if posture_gait else self._swing_weights)
+        mu = self._posture_and_bounds(conf, stance, x, v, rl, ta, tb, buf, posture_gait)
         return self._solve(conf, mu, mass_matrix, bias)
 
     def _solve(self, conf, mu: tuple, mass_matrix: np.ndarray, bias: np.ndarray):
@@ -280,10 +323,11 @@ class WholeBodyController(LeafSystem):
             forces[j * nc : (j + 1) * nc] = solution.forces[i * nc : (i + 1) * nc]
         return solution.tau, solve_us, forces
 
-    def _swing_rows(self, conf, v, rl: list, ta: np.ndarray, tb: np.ndarray) -> None:
-        """Each swing sole's rows: position and yaw along the planned trajectory, kept flat."""
-        m, cfg, w, nv = self._model, self._config, self._sqrt_w, self._model.nv
-        kp, kd, ws = cfg.swing_kp, cfg.swing_kd, w["swing"]
+    def _swing_rows(self, conf, v, rl: list, ta: np.ndarray, tb: np.ndarray, weights: np.ndarray) -> None:
+        """Each swing sole's rows: position and yaw along the planned trajectory, kept flat (rows weighted by ``weights``)."""
+        m, cfg, nv = self._model, self._config, self._model.nv
+        kp, kd = cfg.swing_kp, cfg.swing_kd
+        w0, w1, w2, w3, w4, w5 = weights.tolist()
         for n_swing, side in enumerate(conf.swing):
             jac, jdot_v = m.sole_jacobian(side)
             jl = (jac @ v).tolist()
@@ -293,18 +337,20 @@ class WholeBodyController(LeafSystem):
             px, py, pz = pose[0][3], pose[1][3], pose[2][3]
             bl = jdot_v.tolist()
             row = ROW_SWING + 6 * n_swing
-            np.multiply(jac, ws, out=ta[row : row + 6, :nv])
+            np.multiply(jac, weights[:, None], out=ta[row : row + 6, :nv])
             tb[row : row + 6] = (
-                ws * (kp * ex - kd * jl[0] - bl[0]),
-                ws * (kp * ey - kd * jl[1] - bl[1]),
-                ws * (kp * ez + kd * (rl[i_yaw_rate] - jl[2]) + rl[i_yaw_acc] - bl[2]),
-                ws * (rl[i_ax] + kp * (rl[i_px] - px) + kd * (rl[i_vx] - jl[3]) - bl[3]),
-                ws * (rl[i_ay] + kp * (rl[i_py] - py) + kd * (rl[i_vy] - jl[4]) - bl[4]),
-                ws * (rl[i_az] + kp * (rl[i_pz] - pz) + kd * (rl[i_vz] - jl[5]) - bl[5]),
+                w0 * (kp * ex - kd * jl[0] - bl[0]),
+                w1 * (kp * ey - kd * jl[1] - bl[1]),
+                w2 * (kp * ez + kd * (rl[i_yaw_rate] - jl[2]) + rl[i_yaw_acc] - bl[2]),
+                w3 * (rl[i_ax] + kp * (rl[i_px] - px) + kd * (rl[i_vx] - jl[3]) - bl[3]),
+                w4 * (rl[i_ay] + kp * (rl[i_py] - py) + kd * (rl[i_vy] - jl[4]) - bl[4]),
+                w5 * (rl[i_az] + kp * (rl[i_pz] - pz) + kd * (rl[i_vz] - jl[5]) - bl[5]),
             )
 
-    def _posture_and_bounds(self, conf, stance: tuple, x, v, rl: list, tb: np.ndarray, buf) -> tuple:
-        """The posture rows, the double support's load caps and joint bounds; returns the feet's friction."""
+    def _posture_and_bounds(self, conf, stance: tuple, x, v, rl: list, ta, tb, buf, posture_gait: bool) -> tuple:
+        """The posture rows (and a posture gait's knee rows), the double support's load caps and joint bounds;
+        returns the feet's friction.
+        """
         m, cfg = self._model, self._config
         # posture: w (kp (q_target - q) - kd q_dot) on the actuated joints
         q_act, v_act = x[self._q_act], v[self._v_act]
@@ -312,6 +358,18 @@ class WholeBodyController(LeafSystem):
         np.subtract(self._q_target, q_act, out=posture)
         posture *= self._posture_kp
         posture -= self._posture_kd * v_act
+        w_knee = self._sqrt_w_knee if posture_gait else self._sqrt_w["posture"]
+        for side, i in self._knee.items():
+            ta[conf.posture_row + i, m.actuated_rows[i]] = w_knee
+            if posture_gait:
+                angle, rate, acc = (
+                    rl[self._knee_index[side]],
+                    rl[self._knee_index[side] + 1],
+                    rl[self._knee_index[side] + 2],
+                )
+                tb[conf.posture_row + i] = w_knee * (
+                    acc + cfg.knee_kp * (angle - float(q_act[i])) + cfg.knee_kd * (rate - float(v_act[i]))
+                )
         if len(stance) == 2:  # each foot's planned share of the load (references: left_load_share)
             share = min(1.0, max(0.0, rl[R.left_load_share]))
             mu = (self.load_share_mu(cfg.mu, share), self.load_share_mu(cfg.mu, 1.0 - share))

@@ -64,8 +64,9 @@ class PlannerConfig:
 
     kind: str = "placement"
     """The planner (:mod:`drake_lipm.planners.registry`): ``placement`` (the papers' foot-placement law, closed-form
-    LIPM phases), ``mpc`` (the LIPM MPC that also moves footsteps) or ``energy`` (Meltran V's lateral energy control
-    and state-triggered exchange), or a kind registered with ``register_planner``."""
+    LIPM phases), ``mpc`` (the LIPM MPC that also moves footsteps), ``energy`` (Meltran V's lateral energy control
+    and state-triggered exchange) or ``invariant`` (Razavi et al.'s M_P-invariant gait), or a kind registered with
+    ``register_planner``."""
     solver: str = "daqp"
     """The MPC's QP backend: ``daqp`` or ``quadprog`` (condensed, dense) or ``osqp`` (lifted, sparse, persistent)."""
     placement_weight_position: float = 1.0
@@ -96,6 +97,19 @@ class PlannerConfig:
     friction_demand_target: float = 0.75
     """Friction demand (largest planned horizontal CoM acceleration over controller.mu g) above which the
     automatic ``trunk_pitch_share`` pitches the pelvis, and which it aims for."""
+    invariant_pitch_rad: float = 0.01
+    """Razavi's theta_p^d (``planner.kind=invariant``): the torso's pitch, positive leaning forward, in (0, 0.5] rad."""
+    invariant_x0_m: typing.Optional[float] = None
+    """Razavi's x0: the swing foot lands x0 ahead of the hip point (in the yaw frame). None: a share of the leg's
+    hip height (0.1, drake_lipm.planners.invariant.X0_PER_LEG_LENGTH)."""
+    invariant_y0_m: typing.Optional[float] = None
+    """Razavi's y0: the swing foot lands y0 to the side of the hip point. None: half the robot's nominal step width."""
+    invariant_knee_rad: typing.Optional[float] = None
+    """Razavi's q_k^d: both knees' angle at impact. None: the robot's nominal knee angle."""
+    invariant_swing_bend_rad: typing.Optional[float] = None
+    """Extra swing-knee bend at mid-step, for clearance. None: the bend that shortens the leg by gait.swing_height_m."""
+    invariant_start_lean: float = 0.25
+    """At rest the hip point stands this many x0 ahead of the stance foot; it sets how hard the walk from rest begins."""
     touchdown_height_m: float = 0.0
     """A swinging foot lands when a sole corner is this close to (or, negative, this deep into) the ground.
 
@@ -169,6 +183,12 @@ class ControllerConfig:
     """WBC cost weight of the posture task, per (rad/s^2)^2."""
     weight_force: float = 1e-5
     """WBC cost weight of the corner-force regularization, per N^2."""
+    weight_knee: float = 100.0
+    """WBC cost weight of the knee task of a posture gait (``planner.kind=invariant``), per (rad/s^2)^2."""
+    knee_kp: float = 1600.0
+    """WBC: knee-angle feedback of a posture gait, 1/s^2."""
+    knee_kd: float = 80.0
+    """WBC: knee-rate feedback of a posture gait, 1/s."""
 
 
 @dataclasses.dataclass
@@ -305,6 +325,24 @@ def _validate_planner(config: PlanningConfig, require) -> None:
     )
     require("planner.friction_demand_target", 0.0 < p.friction_demand_target <= 1.0, "must be in (0, 1]")
     require("planner.touchdown_height_m", -0.001 <= p.touchdown_height_m <= 0.05, "must be in [-0.001, 0.05] m")
+    require("planner.invariant_pitch_rad", 0.0 < p.invariant_pitch_rad <= 0.5, "theta_p^d must be in (0, 0.5] rad")
+    require(
+        "planner.invariant_x0_m", p.invariant_x0_m is None or 0.0 < p.invariant_x0_m <= 1.0, "x0 must be in (0, 1] m"
+    )
+    require(
+        "planner.invariant_y0_m", p.invariant_y0_m is None or 0.0 < p.invariant_y0_m <= 1.0, "y0 must be in (0, 1] m"
+    )
+    require(
+        "planner.invariant_knee_rad",
+        p.invariant_knee_rad is None or 0.0 < p.invariant_knee_rad < math.pi / 2,
+        "q_k^d must be in (0, pi/2) rad",
+    )
+    require(
+        "planner.invariant_swing_bend_rad",
+        p.invariant_swing_bend_rad is None or 0.0 <= p.invariant_swing_bend_rad <= 1.5,
+        "must be in [0, 1.5] rad",
+    )
+    require("planner.invariant_start_lean", 0.0 <= p.invariant_start_lean <= 1.0, "must be in [0, 1] (times x0)")
     require(
         "planner.momentum_model",
         p.momentum_model != "kinematic" or p.kind == "placement",
@@ -324,7 +362,9 @@ def _validate_controller(config: PlanningConfig, require) -> None:
         require("controller." + name, getattr(c, name) >= 0.0, "must be >= 0")
     for name in ("momentum_kd", "contact_gain", "f_min_N", "weight_zmp", "weight_momentum", "weight_posture"):
         require("controller." + name, getattr(c, name) >= 0.0, "must be >= 0")
-    for name in ("weight_com", "weight_base", "weight_base_tilt", "weight_swing", "weight_force"):
+    for name in ("knee_kp", "knee_kd"):
+        require("controller." + name, getattr(c, name) >= 0.0, "must be >= 0")
+    for name in ("weight_com", "weight_base", "weight_base_tilt", "weight_swing", "weight_force", "weight_knee"):
         require("controller." + name, getattr(c, name) > 0.0, "must be > 0")
 
 

@@ -130,5 +130,8 @@ def build_simulation(robot: RobotDescription, config: RunConfig, make_controller
         builder.Connect(push.get_output_port(), plant.get_applied_spatial_force_input_port())
     logger = make_logger(builder, plant, model, controller, planner)
     diagram = builder.Build()
-    q0 = nominal_positions(plant, model, robot)
+    q0 = planner.initial_positions()
+    q0 = nominal_positions(plant, model, robot) if q0 is None else q0.copy()
+    if robot.point_feet:  # Drake's point contact sinks by about the penetration allowance under the weight: start there
+        q0[6] -= config.sim.penetration_allowance_m  # (without it the first ms loads the sphere from nothing, sideways)
     return Simulation(diagram, plant, model, controller, planner, logger, q0)

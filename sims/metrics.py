@@ -207,6 +207,8 @@ class MetricsLogger(LeafSystem):
             zmp_x += fz * px
             zmp_y += fz * py
             zmp_den += fz
+        if self._robot.point_feet:  # a point foot has no CoP: the ZMP columns stay empty (docs/outputs.md)
+            return per_foot, ("", "")
         zmp = (zmp_x / zmp_den, zmp_y / zmp_den) if zmp_den > 1e-6 else (math.nan, math.nan)
         return per_foot, zmp
 
@@ -222,6 +224,8 @@ class MetricsLogger(LeafSystem):
             sl = refs.SLICES
             com_ref, zmp_ref = r[sl["com"]], r[sl["zmp"]]
             ref = (com_ref[0], com_ref[1], zmp_ref[0], zmp_ref[1], r[sl["phase"]][0])
+            if self._robot.point_feet:
+                ref = (com_ref[0], com_ref[1], "", "", ref[4])
             cmd = r[sl["command_vel"]].tolist()
             share = float(r[sl["left_load_share"].start])
         else:

@@ -158,7 +158,7 @@ def _simulate(sim, duration_s: float, config: RunConfig, quiet: bool, label: str
         return sim.controller.failed_reason or sim.planner.failed_reason
 
     error = ""
-    while t < duration_s - 1e-12 and not sim.logger.stop_reason and not failed():
+    while t < duration_s - 1e-12 and not sim.logger.stop_reason and not failed() and not sim.planner.finished:
         t = min(duration_s, t + chunk)
         try:
             simulator.AdvanceTo(t)
@@ -193,6 +193,7 @@ def summarize(
     planned_final_yaw: float = 0.0,
     steps_planned: int = 0,
     steps_completed: int = 0,
+    initial_stances: int = 2,
 ) -> dict:
     """The summary.json object of outputs.md from the timeseries and step rows."""
     cols = list(TIMESERIES_COLUMNS)
@@ -203,7 +204,7 @@ def summarize(
     yaw_final = float(_column(rows, cols, "base_yaw_rad")[-1])
     heading_error = float(wrap_angle(yaw_final - planned_final_yaw))
     speed_from, speed_to = 0, len(t) - 1
-    interval = walking_interval(step_rows) if step_rows else None
+    interval = walking_interval(step_rows, initial_stances) if step_rows else None
     if interval is not None:
         speed_from, speed_to = int(np.searchsorted(t, interval[0])), int(np.searchsorted(t, interval[1]))
         speed_to = min(speed_to, len(t) - 1)
@@ -266,7 +267,7 @@ def _warn_friction_demand(sim, config: RunConfig):
 def _status(sim, steps, sim_time: float, sim_error: str) -> tuple:
     """(status, reason) of a finished run (docs/outputs.md)."""
     logger, planner = sim.logger, sim.planner
-    steps_completed = sum(1 for r in steps if r["step"] >= 2)
+    steps_completed = sum(1 for r in steps if r["step"] >= planner.initial_stances)
     diverged = logger.stop_reason if logger.stop_reason.startswith("the simulation diverged") else ""
     failed = sim.controller.failed_reason or planner.failed_reason
     if sim_error or diverged:
@@ -329,10 +330,10 @@ def run_scenario(
     planner = sim.planner
     steps = make_step_rows(TIMESERIES_COLUMNS, rows, planner.footsteps)
     status, reason = _status(sim, steps, sim_time, sim_error)
-    completed = sum(1 for r in steps if r["step"] >= 2)
+    completed = sum(1 for r in steps if r["step"] >= planner.initial_stances)
     summary = summarize(
         scenario_name, robot, planner.config, rows, steps, status, reason, wall, sim_time,
-        planner.planned_final_yaw_rad, planner.steps_planned, completed,
+        planner.planned_final_yaw_rad, planner.steps_planned, completed, planner.initial_stances,
     )  # fmt: skip
     summary["metrics_derive_s"] = derive_s  # after the loop: not in wall_time_s
     if demand is not None:

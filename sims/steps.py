@@ -80,10 +80,13 @@ def step_rows(columns, rows, footsteps) -> list:
     return out
 
 
-def walking_interval(step_rows_: list):
-    """(t_first_liftoff, t_last_touchdown) of the walk, or None when no step was taken."""
-    liftoffs = [r["t_liftoff_s"] for r in step_rows_ if r["step"] < 2 and r["t_liftoff_s"] != ""]
-    touchdowns = [r["t_touchdown_s"] for r in step_rows_ if r["step"] >= 2]
+def walking_interval(step_rows_: list, initial_stances: int = 2):
+    """(t_first_liftoff, t_last_touchdown) of the walk, or None when no step was taken.
+
+    ``initial_stances``: the footsteps that are stances at the start (the planner's ``initial_stances``).
+    """
+    liftoffs = [r["t_liftoff_s"] for r in step_rows_ if r["step"] < initial_stances and r["t_liftoff_s"] != ""]
+    touchdowns = [r["t_touchdown_s"] for r in step_rows_ if r["step"] >= initial_stances]
     if not liftoffs or not touchdowns:
         return None
     return min(liftoffs), max(touchdowns)

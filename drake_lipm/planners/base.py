@@ -48,6 +48,8 @@ class Planner(LeafSystem):
 
     kind = ""
     """The ``planner.kind`` this class is registered under."""
+    initial_stances = 2
+    """Footsteps at the head of :attr:`footsteps` that are stances at the start, not steps (both feet standing)."""
 
     def __init__(self, robot: RobotDescription, config: PlanningConfig):
         super().__init__()
@@ -160,3 +162,12 @@ class Planner(LeafSystem):
     def report(self) -> dict:
         """What this planner adds to ``summary.json`` (keys of docs/outputs.md)."""
         return {}
+
+    def initial_positions(self):
+        """The generalized positions the simulation starts from, or None for the robot's nominal posture."""
+        return None
+
+    @property
+    def finished(self) -> bool:
+        """True when the planner's walk is over before ``duration_s`` (the run then ends)."""
+        return False

@@ -8,6 +8,8 @@ acceleration. ``zmp`` is the multibody ZMP the controller should produce; ``mome
 (0..1; the right foot carries the rest): the controller scales each foot's friction and caps the
 unloading foot's normal force with it. ``command_vel`` is the CoM velocity the planner is asked for
 (the MPC's command; the placement planner's planned CoM velocity), logged as ``cmd_vx_mps``/``cmd_vy_mps``.
+``task_mode`` picks the controller's tasks (:data:`TASK_CENTROIDAL` or :data:`TASK_POSTURE`); per foot ``knee``
+is the knee angle, rate and acceleration a posture gait asks for (read only in that mode).
 """
 
 from __future__ import annotations
@@ -28,11 +30,16 @@ _FIELDS = [
     ("phase", 1),
     ("left_load_share", 1),
     ("command_vel", 2),
+    ("task_mode", 1),
 ]
-_FOOT_FIELDS = [("stance", 1), ("pos", 3), ("vel", 3), ("acc", 3), ("yaw", 3)]
+_FOOT_FIELDS = [("stance", 1), ("pos", 3), ("vel", 3), ("acc", 3), ("yaw", 3), ("knee", 3)]
 _XYZ = ("x", "y", "z")
 _ANGLE = ("", "rate", "acc")
-_COMPONENTS = {"base_yaw": _ANGLE, "base_pitch": _ANGLE, "yaw": _ANGLE}
+_COMPONENTS = {"base_yaw": _ANGLE, "base_pitch": _ANGLE, "yaw": _ANGLE, "knee": _ANGLE}
+TASK_CENTROIDAL, TASK_POSTURE = 0.0, 1.0
+"""``task_mode``: 0 the controller tracks the CoM, the ZMP and the legs' momentum (the LIPM planners); 1 a posture
+gait (Razavi's invariant gait): no CoM, ZMP or momentum task, each leg's knee tracks ``<side>_knee`` and the swing
+foot only horizontally (its height follows from the knee)."""
 
 
 def _layout():

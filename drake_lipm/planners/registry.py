@@ -14,6 +14,7 @@ _PLANNERS: dict = {
     "placement": "drake_lipm.planners.placement:PlacementPlanner",
     "mpc": "drake_lipm.planners.mpc:MpcPlanner",
     "energy": "drake_lipm.planners.energy:EnergyStepPlanner",
+    "invariant": "drake_lipm.planners.invariant:InvariantPlanner",
 }
 
 

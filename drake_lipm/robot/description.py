@@ -1,8 +1,12 @@
 """Robot descriptions: a URDF and its YAML sidecar in ``urdf/``, loaded into a MultibodyPlant.
 
-The sidecar (``urdf/<robot>.yaml``) names the foot bodies and their sole frames, the sole
-rectangle, the contact points, the nominal posture and the nominal CoM height; nothing
+The sidecar (``urdf/<robot>.yaml``) names the foot bodies and their sole frames, the foot type, the sole
+rectangle and contact points (sole feet), the nominal posture and the nominal CoM height; nothing
 robot-specific is hard-coded elsewhere. The base body becomes a quaternion floating base.
+
+Two foot types (``feet.type``): ``sole`` (the default: a flat sole rectangle touching through its corner
+points) and ``point`` (one contact sphere of ``feet.radius_m``; the sole frame is the sphere's centre and the
+contact is ``radius_m`` below it, whatever the foot's orientation).
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import yaml
 from drake_lipm.errors import RobotModelError, UnknownRobotError
 
 SIDES = ("left", "right")
+FOOT_TYPES = ("sole", "point")
 REQUIRED_KEYS = (
     "robot",
     "urdf",
@@ -26,13 +31,11 @@ REQUIRED_KEYS = (
     "feet.left.sole_offset_m",
     "feet.right.body",
     "feet.right.sole_offset_m",
-    "sole.length_m",
-    "sole.width_m",
-    "contact_points_m",
     "nominal_posture",
     "nominal_com_height_m",
     "nominal_step_width_m",
 )
+REQUIRED_KEYS_BY_FOOT = {"sole": ("sole.length_m", "sole.width_m", "contact_points_m"), "point": ("feet.radius_m",)}
 
 
 def urdf_dir() -> Path:
@@ -102,6 +105,15 @@ class RobotDescription:
     knee_joints: tuple = ()
     """Revolute knee joints (sidecar ``knee_joints``, optional): straight, the leg is singular, so the
     whole-body controller keeps them bent by at least ``controller.knee_min_rad``."""
+    foot_type: str = "sole"
+    """``sole`` or ``point`` (sidecar ``feet.type``; module text)."""
+    foot_radius_m: float = 0.0
+    """A point foot's contact-sphere radius (its contact is this far below the sole frame); 0 for soles."""
+
+    @property
+    def point_feet(self) -> bool:
+        """True for point feet: one contact per foot, no CoP, no ankle torque."""
+        return self.foot_type == "point"
 
     def sole_corners_m(self) -> np.ndarray:
         """(4, 2) corners of the sole rectangle in the sole frame, counter-clockwise."""
@@ -140,7 +152,10 @@ def load_robot(name: str) -> RobotDescription:
         raise RobotModelError(f"sidecar {sidecar} does not parse: {err}".replace("\n", " ")) from err
     if not isinstance(data, dict):
         raise RobotModelError(f"sidecar {sidecar} is not a mapping")
-    for key in REQUIRED_KEYS:
+    foot_type = data.get("feet", {}).get("type", "sole") if isinstance(data.get("feet"), dict) else "sole"
+    if foot_type not in FOOT_TYPES:
+        raise RobotModelError(f"sidecar {sidecar}: feet.type must be one of {', '.join(FOOT_TYPES)}, got {foot_type!r}")
+    for key in REQUIRED_KEYS + REQUIRED_KEYS_BY_FOOT[foot_type]:
         try:
             _lookup(data, key)
         except KeyError:
@@ -157,24 +172,35 @@ def load_robot(name: str) -> RobotDescription:
             )
             for side in SIDES
         }
-        points = np.asarray(data["contact_points_m"], dtype=float)
+        if foot_type == "point":
+            radius = float(data["feet"]["radius_m"])
+            points = np.zeros((1, 3))  # the contact, radius_m below the sole frame: placed per tick
+            sole_length = sole_width = 0.0
+        else:
+            radius = 0.0
+            points = np.asarray(data["contact_points_m"], dtype=float)
+            sole_length, sole_width = float(data["sole"]["length_m"]), float(data["sole"]["width_m"])
         description = RobotDescription(
             name=str(data["robot"]),
             urdf_path=urdf_path,
             base_body=str(data["base_body"]),
             feet=feet,
-            sole_length_m=float(data["sole"]["length_m"]),
-            sole_width_m=float(data["sole"]["width_m"]),
+            sole_length_m=sole_length,
+            sole_width_m=sole_width,
             contact_points_m=points,
             nominal_posture={str(k): float(v) for k, v in data["nominal_posture"].items()},
             nominal_com_height_m=float(data["nominal_com_height_m"]),
             nominal_step_width_m=float(data["nominal_step_width_m"]),
             raw=data,
             knee_joints=tuple(str(name) for name in data.get("knee_joints", [])),
+            foot_type=foot_type,
+            foot_radius_m=radius,
         )
     except (TypeError, ValueError, AttributeError) as err:
         raise RobotModelError(f"sidecar {sidecar} has a malformed value: {err}") from err
-    if points.ndim != 2 or points.shape[1] != 3 or len(points) < 3:
+    if foot_type == "point" and not radius > 0.0:
+        raise RobotModelError(f"sidecar {sidecar}: feet.radius_m must be positive")
+    if foot_type == "sole" and (points.ndim != 2 or points.shape[1] != 3 or len(points) < 3):
         raise RobotModelError(f"sidecar {sidecar}: contact_points_m must be a list of at least 3 points [x, y, z]")
     for foot in feet.values():
         if len(foot.sole_offset_m) != 3:
@@ -182,7 +208,8 @@ def load_robot(name: str) -> RobotDescription:
     unknown = [name for name in description.knee_joints if name not in description.nominal_posture]
     if unknown:
         raise RobotModelError(f"sidecar {sidecar}: knee_joints {unknown} are not joints of nominal_posture")
-    if description.nominal_com_height_m <= 0 or description.sole_length_m <= 0 or description.sole_width_m <= 0:
+    soles_bad = foot_type == "sole" and (description.sole_length_m <= 0 or description.sole_width_m <= 0)
+    if description.nominal_com_height_m <= 0 or soles_bad:
         raise RobotModelError(f"sidecar {sidecar}: heights and sole sizes must be positive")
     return description
 
@@ -246,8 +273,9 @@ def _add_actuators(plant, model, robot: RobotDescription, efforts: dict) -> None
         plant.AddJointActuator(f"{joint.name()}_actuator", joint, effort)
 
 
-BIPED_VELOCITIES = 18
-"""A floating base (6) and two legs of 6 joints: the class of robot the planners and the controller are for."""
+BIPED_VELOCITIES = {"sole": (18,), "point": (12, 18)}
+"""Velocities per foot type: a floating base (6) and two legs of 6 joints on soles; on point feet legs of 3
+(hip roll, hip pitch, knee: Razavi et al.'s biped) or of 6. The class of robot the planners and the controller are for."""
 _MODEL_PLANTS: dict = {}
 """id(robot description) -> (plant, model): one model plant per description, while the description lives."""
 
@@ -267,10 +295,13 @@ def make_model_plant(robot: RobotDescription):
     plant = MultibodyPlant(0.0)
     model = add_robot(plant, robot)
     plant.Finalize()
-    if plant.num_velocities() != BIPED_VELOCITIES:
+    allowed = BIPED_VELOCITIES[robot.foot_type]
+    if plant.num_velocities() not in allowed:
+        legs = "6-DOF legs" if robot.foot_type == "sole" else "3- or 6-DOF legs"
         raise RobotModelError(
-            f"{robot.name}: drake-lipm walks bipeds with two 6-DOF legs on a floating base ({BIPED_VELOCITIES} "
-            f"velocities); this model has {plant.num_velocities()} (a waist, arms or more joints are not supported yet)"
+            f"{robot.name}: drake-lipm walks bipeds on {robot.foot_type} feet with two {legs} on a floating base "
+            f"({' or '.join(map(str, allowed))} velocities); this model has {plant.num_velocities()} (a waist, arms "
+            "or more joints are not supported yet)"
         )
     _MODEL_PLANTS[key] = (plant, model)
     weakref.finalize(robot, _MODEL_PLANTS.pop, key, None)
@@ -278,7 +309,7 @@ def make_model_plant(robot: RobotDescription):
 
 
 def nominal_positions(plant, model, robot: RobotDescription, xy_yaw=(0.0, 0.0, 0.0)) -> np.ndarray:
-    """Generalized positions of the nominal posture with both soles flat on z = 0.
+    """Generalized positions of the nominal posture with both soles flat on z = 0 (point feet: touching it).
 
     ``xy_yaw`` places the point midway between the soles at (x, y) with the given heading.
     """
@@ -294,6 +325,7 @@ def nominal_positions(plant, model, robot: RobotDescription, xy_yaw=(0.0, 0.0, 0
     soles = [plant.GetFrameByName(f.sole_frame, model).CalcPoseInWorld(context) for f in robot.feet.values()]
     mid = 0.5 * (soles[0].translation() + soles[1].translation())
     x, y, yaw = xy_yaw
-    X_WB = RigidTransform(RollPitchYaw(0.0, 0.0, yaw), [x, y, 0.0]) @ RigidTransform(-mid)
+    lift = robot.foot_radius_m  # a point foot's sole frame is its sphere's centre, radius_m above the ground
+    X_WB = RigidTransform(RollPitchYaw(0.0, 0.0, yaw), [x, y, lift]) @ RigidTransform(-mid)
     plant.SetFreeBodyPose(context, base, X_WB)
     return plant.GetPositions(context, model).copy()

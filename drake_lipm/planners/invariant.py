@@ -1,0 +1,521 @@
+"""Razavi et al.'s M_P-invariant gait as a planner (``planner.kind=invariant``; §III-C and §III-D).
+
+The gait's parameters P = (theta_p^d, x0, y0, q_k^d) (Proposition 18) are ``planner.invariant_*`` keys. Each tick
+works in the paper's frame Y: centred at the stance foot's contact point, rotated by the torso's yaw, right-handed
+for a right stance foot and mirrored (y -> -y) for a left one (Remark 22), so that in both the robot's midline is
+at +y. H is the hip point, the base body's origin. The references ask the whole-body controller, in its posture
+mode (:data:`drake_lipm.planners.references.TASK_POSTURE`), for:
+
+* posture control by the stance leg (y1 of §III-D): torso roll 0, pitch theta_p^d, stance knee q_k^d;
+* foot placement by the swing leg (y2): the swing foot driven from where it lifted off to (x0, y0) beyond where
+  H will be at impact (so r_FH = (-x0, -y0) then, Proposition 18 (ii)): H's x at impact is x0 by the definition
+  of the step's end, its y is predicted by the 3D LIP from the present state and re-predicted every tick. The
+  foot arrives at rest on the ground rather than moving with H (the paper's x_FH_dot = 0): a point foot landing
+  at the hip's speed slid 9 mm in every stance. The landing velocity is still a function of H's, so the step
+  still ends on a manifold parametrized by (alpha, gamma, theta_y_dot, v). The swing knee at q_k^d plus a
+  clearance bend b sin^2 that is largest mid-way and gone before impact (the paper bends it in the first half
+  only; a smooth bump keeps the knee's acceleration bounded). Both settle by ``SETTLE_SHARE`` of the step: a knee
+  still bending at impact lands off M_P, and the stance knee straightening under load then pumps energy into the
+  walk (measured: +1.4 to +2.2 J a step, and a period-2 divergence). The step's progress is the hip's, s = (x + x0) / (2 x0) of
+  H's x in Y from lift-off, so the controllers do not depend on time or on theta_y (Corollary 19);
+* the support exchange when the swing foot's contact point reaches the ground (the switching surface z_F = 0,
+  ``planner.touchdown_height_m``) after half the step, not at a time: the stance and swing legs swap there.
+
+The walk starts at rest (scenario ``invariant``) on one foot, the other lifted, H offset from the stance foot by
+``planner.invariant_start_lean`` (x0, y0), the torso at theta_p^d (:func:`start_positions`, by inverse kinematics). After
+``gait.steps`` steps the run ends (walking; this gait has no stop). A step that has not landed after
+``MAX_STEP_FACTOR`` times the LIP's time constant fails the run.
+
+Every impact's restricted section coordinates (alpha, gamma, theta_y_dot, v) of Proposition 14 are recorded
+(:attr:`InvariantPlanner.sections`), just before the impact, in the frame Y of the stance foot that is ending.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from drake_lipm.config import PlanningConfig
+from drake_lipm.errors import ConfigError
+from drake_lipm.lipm.dynamics import GRAVITY_MPS2
+from drake_lipm.lipm.footsteps import Footstep
+from drake_lipm.planners import references as refs
+from drake_lipm.planners.base import Planner, RunState
+from drake_lipm.robot.description import RobotDescription, make_model_plant, nominal_positions
+
+SIDES = ("left", "right")
+X0_PER_LEG_LENGTH = 0.1
+"""Default x0 over the leg's hip-to-ground length: half-steps of 0.1 leg lengths (0.087 m on the 9-DOF biped)."""
+MAX_STEP_FACTOR = 6.0
+"""A step that has not landed after this many LIP time constants sqrt(z0 / g) fails the run."""
+SETTLE_SHARE = 0.8
+"""Share of the step by which the swing foot's offset and knee have reached their impact values (then held)."""
+EARLY_SHARE = 0.5
+"""Share of the step after which a swing foot on the ground is an impact (the paper's switching surface)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class InvariantSettings:
+    """The gait's parameters P and what follows from them for this robot (lengths in m, angles in rad)."""
+
+    pitch_rad: float
+    """theta_p^d: the torso's pitch (positive leans forward)."""
+    x0_m: float
+    y0_m: float
+    knee_rad: float
+    """q_k^d: the knee angle of both legs at impact."""
+    swing_bend_rad: float
+    """Extra swing-knee bend at mid-step, for clearance."""
+    swing_height_m: float
+    """The swing foot's height above the ground at rest (``gait.swing_height_m``)."""
+    start_lean_m: float
+    """H ahead of the feet at rest."""
+    z0_m: float
+    """H's height at impact (Proposition 18, z0 = sqrt(r1^2 - x0^2 - y0^2))."""
+    max_step_s: float
+
+
+def _knee_legs(robot: RobotDescription):
+    """(mean nominal knee angle, thigh, shank) from the model at the nominal posture; ConfigError without knees."""
+    if not robot.knee_joints:
+        raise ConfigError(
+            f"planner.kind=invariant needs knee joints (sidecar knee_joints), and {robot.name} lists none",
+            key="planner.kind",
+        )
+    plant, model = make_model_plant(robot)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, nominal_positions(plant, model, robot))
+    thighs, shanks = [], []
+    for name in robot.knee_joints:
+        knee = plant.GetJointByName(name, model)
+        p_knee = knee.frame_on_child().CalcPoseInWorld(context).translation()
+        hip = next(
+            plant.get_joint(i)
+            for i in plant.GetJointIndices(model)
+            if plant.get_joint(i).child_body() == knee.parent_body()
+        )
+        p_hip = hip.frame_on_child().CalcPoseInWorld(context).translation()
+        below = {int(b) for b in plant.GetBodiesKinematicallyAffectedBy([knee.index()])}
+        foot = next(f for f in robot.feet.values() if int(plant.GetBodyByName(f.body, model).index()) in below)
+        p_foot = plant.GetFrameByName(foot.sole_frame, model).CalcPoseInWorld(context).translation()
+        thighs.append(float(np.linalg.norm(p_knee - p_hip)))
+        shanks.append(float(np.linalg.norm(p_foot - p_knee)))
+    knee = float(np.mean([robot.nominal_posture[n] for n in robot.knee_joints]))
+    base = plant.GetBodyByName(robot.base_body, model).EvalPoseInWorld(context).translation()
+    return knee, float(np.mean(thighs)), float(np.mean(shanks)), float(base[2])
+
+
+def invariant_settings(robot: RobotDescription, config: PlanningConfig) -> InvariantSettings:
+    """P for this robot: the ``planner.invariant_*`` keys, each null one derived from the robot; ConfigError if unreachable."""
+    p = config.planner
+    nominal_knee, thigh, shank, hip_height = _knee_legs(robot)
+    knee = p.invariant_knee_rad if p.invariant_knee_rad is not None else nominal_knee
+    x0 = p.invariant_x0_m if p.invariant_x0_m is not None else X0_PER_LEG_LENGTH * hip_height
+    y0 = p.invariant_y0_m if p.invariant_y0_m is not None else 0.5 * robot.nominal_step_width_m
+
+    def leg(q):
+        return math.sqrt(thigh * thigh + shank * shank + 2.0 * thigh * shank * math.cos(q))
+
+    length = leg(knee)
+    z0_sq = length * length - x0 * x0 - y0 * y0 + (hip_height - leg(nominal_knee)) ** 2
+    if z0_sq <= (0.5 * length) ** 2:
+        raise ConfigError(
+            f"invalid value {x0!r} for planner.invariant_x0_m: with y0 = {y0:.3f} m and the knee at {knee:.3f} rad "
+            f"the {robot.name}'s leg ({length:.3f} m) cannot reach the foot placement (x0, y0)",
+            key="planner.invariant_x0_m",
+        )
+    if p.invariant_swing_bend_rad is not None:
+        bend = p.invariant_swing_bend_rad
+    else:  # the bend that shortens the leg by gait.swing_height_m (law of cosines, eq. 20)
+        target = max(length - config.gait.swing_height_m, 0.3 * length)
+        cos_q = (target * target - thigh * thigh - shank * shank) / (2.0 * thigh * shank)
+        bend = math.acos(max(-1.0, min(1.0, cos_q))) - knee
+    z0 = math.sqrt(z0_sq)
+    return InvariantSettings(
+        pitch_rad=p.invariant_pitch_rad,
+        x0_m=x0,
+        y0_m=y0,
+        knee_rad=knee,
+        swing_bend_rad=bend,
+        swing_height_m=config.gait.swing_height_m,
+        start_lean_m=p.invariant_start_lean * x0,
+        z0_m=z0,
+        max_step_s=MAX_STEP_FACTOR * math.sqrt(z0 / GRAVITY_MPS2),
+    )
+
+
+def start_positions(robot: RobotDescription, settings: InvariantSettings, stance: str = "right") -> np.ndarray:
+    """Generalized positions at rest: on the ``stance`` foot, H just ahead of it, the other foot lifted behind.
+
+    From rest the 3D LIP falls away from the stance foot along the hip's offset from it (x and y both grow as
+    cosh(omega t)), so the offset is along (x0, y0): ``start_lean`` x0 ahead and ``start_lean`` y0 toward the
+    midline. Falling from near the top, the pendulum reaches the switching surface with x_dot y_dot close to
+    omega^2 x0 y0, the synchronized gait's (L of Definition 7 near 0, Proposition 8), and with the energy
+    omega^2 r0^2 / 2 > omega^2 x0 y0 that eq. 9 needs.
+    Inverse kinematics (pydrake): the stance foot where the nominal posture puts it (a sole flat), the base at the
+    pitch theta_p^d, the knees at q_k^d, the swing foot ``gait.swing_height_m`` up, start_lean_m behind H and y0 to
+    its side.
+    """
+    from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+    from pydrake.multibody.inverse_kinematics import InverseKinematics
+    from pydrake.solvers import Solve
+
+    plant, model = make_model_plant(robot)
+    context = plant.CreateDefaultContext()
+    q0 = nominal_positions(plant, model, robot)
+    plant.SetPositions(context, q0)
+    world = plant.world_frame()
+    base = plant.GetBodyByName(robot.base_body, model)
+    swing = "left" if stance == "right" else "right"
+    frames = {side: plant.GetFrameByName(f.sole_frame, model) for side, f in robot.feet.items()}
+    poses = {side: frame.CalcPoseInWorld(context) for side, frame in frames.items()}
+    p_stance = poses[stance].translation()
+    inward = 1.0 if stance == "right" else -1.0  # the midline is +y of a right foot
+    share = settings.start_lean_m / settings.x0_m
+    hip = p_stance + np.array([settings.start_lean_m, inward * share * settings.y0_m, 0.0])
+    p_swing = hip + np.array([-settings.start_lean_m, inward * settings.y0_m, 0.0])
+    p_swing[2] = p_stance[2] + settings.swing_height_m
+    ik = InverseKinematics(plant, with_joint_limits=True)
+    ik.AddPositionConstraint(frames[stance], np.zeros(3), world, p_stance, p_stance)
+    ik.AddPositionConstraint(frames[swing], np.zeros(3), world, p_swing, p_swing)
+    if not robot.point_feet:
+        for side in (stance, swing):
+            ik.AddOrientationConstraint(world, poses[side].rotation(), frames[side], RotationMatrix(), 0.0)
+    tilt = RotationMatrix(RollPitchYaw(0.0, settings.pitch_rad, 0.0))
+    ik.AddOrientationConstraint(world, tilt, base.body_frame(), RotationMatrix(), 0.0)
+    ik.AddPositionConstraint(base.body_frame(), np.zeros(3), world, hip, hip + np.array([0.0, 0.0, 10.0]))
+    prog, q = ik.get_mutable_prog(), ik.q()
+    for name in robot.knee_joints:
+        joint = plant.GetJointByName(name, model)
+        below = {int(b) for b in plant.GetBodiesKinematicallyAffectedBy([joint.index()])}
+        if int(plant.GetBodyByName(robot.feet[stance].body, model).index()) in below:
+            prog.AddBoundingBoxConstraint(settings.knee_rad, settings.knee_rad, q[joint.position_start()])
+    plant.SetFreeBodyPose(
+        context, base, RigidTransform(tilt, base.EvalPoseInWorld(context).translation() + hip - p_stance * [1, 1, 0])
+    )
+    prog.SetInitialGuess(q, plant.GetPositions(context))
+    result = Solve(prog)
+    if not result.is_success():
+        raise ConfigError(
+            f"invalid value {settings.start_lean_m / settings.x0_m!r} for planner.invariant_start_lean: {robot.name} "
+            "cannot stand on one foot with its hip that far ahead of it",
+            key="planner.invariant_start_lean",
+        )
+    return result.GetSolution(q)
+
+
+@dataclasses.dataclass
+class Section:
+    """One impact: the restricted section coordinates (Proposition 14) just before it, and the full state."""
+
+    t_s: float
+    step: int
+    stance: str
+    """The stance foot whose step ends here."""
+    alpha: float
+    gamma: float
+    yaw_rate: float
+    v: float
+
+
+@dataclasses.dataclass
+class InvariantRunState(RunState):
+    """What changes while the robot walks (kept in the planner's Context)."""
+
+    stance: str
+    footsteps: list
+    mode: str = "walk"
+    """``walk`` or ``done`` (gait.steps steps taken)."""
+    step_start_s: float = 0.0
+    s_lift: float = 0.0
+    """The step's progress s at lift-off (0 on the invariant gait; more at the start from rest)."""
+    lift_offset: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
+    """The swing foot's horizontal offset from the stance foot in Y at lift-off."""
+    steps_taken: int = 0
+    sections: list = dataclasses.field(default_factory=list)
+    events: list = dataclasses.field(default_factory=list)
+    """(t_s, kind, side, footstep index) of every lift-off and touchdown."""
+
+
+def _smooth(u: float) -> tuple:
+    """(sigma, d sigma / du) of the smoothstep 3 u^2 - 2 u^3 on [0, 1]."""
+    u = min(1.0, max(0.0, u))
+    return u * u * (3.0 - 2.0 * u), 6.0 * u * (1.0 - u)
+
+
+class InvariantPlanner(Planner):
+    """Razavi et al.'s M_P-invariant gait (see the module text)."""
+
+    kind = "invariant"
+    initial_stances = 1
+    """The walk starts on one foot: footstep 0 is its stance, every later one a step."""
+
+    @classmethod
+    def check_config(cls, config: PlanningConfig) -> None:
+        """The gait walks straight ahead in its own frame and needs gait.steps >= 1 (ConfigError otherwise)."""
+        if config.gait.turn_per_step_rad != 0.0:
+            raise ConfigError(
+                f"invalid value {config.gait.turn_per_step_rad!r} for gait.turn_per_step_rad: planner.kind=invariant "
+                "has no direction control (its heading is neutrally stable, Proposition 23)",
+                key="gait.turn_per_step_rad",
+            )
+        if config.command.enabled:
+            raise ConfigError(
+                "invalid value True for command.enabled: planner.kind=invariant takes no velocity command"
+            )
+
+    def __init__(self, robot: RobotDescription, config: PlanningConfig):
+        super().__init__(robot, config)
+        self.settings = invariant_settings(robot, config)
+        self.plant, self.model = make_model_plant(robot)
+        self.context = self.plant.CreateDefaultContext()
+        self.nq = self.plant.num_positions()
+        self._base = self.plant.GetBodyByName(robot.base_body, self.model)
+        self._soles = {s: self.plant.GetFrameByName(f.sole_frame, self.model) for s, f in robot.feet.items()}
+        self._knee_q = {}
+        for name in robot.knee_joints:
+            joint = self.plant.GetJointByName(name, self.model)
+            below = {int(b) for b in self.plant.GetBodiesKinematicallyAffectedBy([joint.index()])}
+            for side, foot in robot.feet.items():
+                if int(self.plant.GetBodyByName(foot.body, self.model).index()) in below:
+                    self._knee_q[side] = joint.position_start()
+        first = "right"  # the first stance foot: the left lifts off first, as in the paper's Fig. 5
+        self.start_q = start_positions(robot, self.settings, first)
+        self.plant.SetPositions(self.context, self.start_q)
+        feet = {s: self._contact_point(s) for s in SIDES}
+        footsteps = [self._footstep(0, first, feet[first], None)]
+        self.declare_run_state(InvariantRunState(stance=first, footsteps=footsteps))
+        self._steps_wanted = config.gait.steps
+        # the first tick's references, from the state at rest (the controller's first tick reads these)
+        self.plant.SetVelocities(self.context, np.zeros(self.plant.num_velocities()))
+        start = InvariantRunState(stance=first, footsteps=list(footsteps))
+        self._begin_step(start, 0.0, first)
+        out = self._references(start, 0.0)
+        self.declare_ports(self.nq + self.plant.num_velocities(), out, config.controller.period_s, self._update)
+
+    # ---------------------------------------------------------------- the run pipeline's read-outs
+    def initial_positions(self) -> np.ndarray:
+        """The start at rest (:func:`start_positions`)."""
+        return self.start_q
+
+    @property
+    def footsteps(self) -> list:
+        """The stance foot at rest, then one per impact (the swing foot's target (x0, y0) from H when it landed)."""
+        return self.last_run_state.footsteps
+
+    @property
+    def sections(self) -> list:
+        """The :class:`Section` of every impact of the last run."""
+        return self.last_run_state.sections
+
+    @property
+    def events(self) -> list:
+        """(t_s, kind, side, footstep index) of every lift-off and touchdown of the last run."""
+        return self.last_run_state.events
+
+    @property
+    def steps_planned(self) -> int:
+        """Steps to take (``gait.steps``)."""
+        return self._steps_wanted
+
+    @property
+    def finished(self) -> bool:
+        """True once the steps are taken: the run ends there."""
+        return self.last_run_state.mode == "done"
+
+    @property
+    def duration_s(self) -> float:
+        """The longest the run may take: every step at MAX_STEP_FACTOR LIP time constants (it ends at the last step)."""
+        return self._steps_wanted * self.settings.max_step_s + 0.5
+
+    def report(self) -> dict:
+        """P as used, and the last impacts' section coordinates."""
+        s = self.settings
+        out = {
+            "invariant_pitch_rad": s.pitch_rad,
+            "invariant_x0_m": s.x0_m,
+            "invariant_y0_m": s.y0_m,
+            "invariant_knee_rad": s.knee_rad,
+            "invariant_swing_bend_rad": s.swing_bend_rad,
+            "invariant_z0_m": s.z0_m,
+        }
+        sections = self.sections
+        if len(sections) >= 2:
+            last, before = sections[-1], sections[-2]
+            out["section_last"] = dataclasses.asdict(last)
+            out["section_change_last"] = max(
+                abs(getattr(last, k) - getattr(before, k)) for k in ("alpha", "gamma", "yaw_rate", "v")
+            )
+        return out
+
+    # ---------------------------------------------------------------- kinematics
+    def _yaw(self) -> float:
+        r = self._base.EvalPoseInWorld(self.context).rotation().matrix()
+        return math.atan2(r[1, 0], r[0, 0])
+
+    def _contact_point(self, side: str) -> np.ndarray:
+        p = self._soles[side].CalcPoseInWorld(self.context).translation().copy()
+        p[2] -= self.robot.foot_radius_m
+        return p
+
+    @staticmethod
+    def _lateral(d, yaw: float) -> float:
+        return -math.sin(yaw) * d[0] + math.cos(yaw) * d[1]
+
+    def _to_y(self, d, yaw: float, stance: str) -> tuple:
+        """A world horizontal vector in Y of the stance foot (mirrored for a left stance)."""
+        c, s = math.cos(yaw), math.sin(yaw)
+        sign = 1.0 if stance == "right" else -1.0
+        return c * d[0] + s * d[1], sign * (-s * d[0] + c * d[1])
+
+    def _from_y(self, xy, yaw: float, stance: str) -> tuple:
+        c, s = math.cos(yaw), math.sin(yaw)
+        x, y = xy[0], (1.0 if stance == "right" else -1.0) * xy[1]
+        return c * x - s * y, s * x + c * y
+
+    def _footstep(self, index: int, side: str, p, t) -> Footstep:
+        pose = self._soles[side].CalcPoseInWorld(self.context).rotation().matrix()
+        return Footstep(index, side, float(p[0]), float(p[1]), math.atan2(pose[1, 0], pose[0, 0]), t, None)
+
+    # ---------------------------------------------------------------- the tick
+    def _update(self, context, discrete_state):
+        st = self.run_state(context)
+        t = context.get_time()
+        x = self.state_input.Eval(context)
+        self.plant.SetPositionsAndVelocities(self.context, x)
+        if st.mode == "walk" and not st.events:  # the first tick: the other foot lifts off from rest
+            self._begin_step(st, t, st.stance)
+            st.events.append((t, "start", st.stance, 0))
+        elif st.mode == "walk":
+            self._check_impact(st, t, x)
+            if t - st.step_start_s > self.settings.max_step_s and not st.failed_reason:
+                st.failed_reason = f"step {st.steps_taken + 1} has not landed {self.settings.max_step_s:.2f} s after it began (t = {t:.3f} s)"
+        discrete_state.get_mutable_vector(0).SetFromVector(self._references(st, t))
+
+    def _hip(self):
+        """(H's position, H's velocity, yaw, yaw rate) in the world."""
+        pose = self._base.EvalPoseInWorld(self.context)
+        velocity = self._base.EvalSpatialVelocityInWorld(self.context)
+        r = pose.rotation().matrix()
+        return pose.translation(), velocity.translational(), math.atan2(r[1, 0], r[0, 0]), velocity.rotational()[2]
+
+    def _progress(self, st, hip, yaw: float) -> float:
+        x, _ = self._to_y(hip - self._contact_point(st.stance), yaw, st.stance)
+        return (x + self.settings.x0_m) / (2.0 * self.settings.x0_m)
+
+    def _check_impact(self, st: InvariantRunState, t: float, x) -> None:
+        swing = "left" if st.stance == "right" else "right"
+        hip, vel, yaw, yaw_rate = self._hip()
+        s = self._progress(st, hip, yaw)
+        u = (s - st.s_lift) / max(1e-6, 1.0 - st.s_lift)
+        foot = self._contact_point(swing)
+        if u < EARLY_SHARE or foot[2] > self.config.planner.touchdown_height_m:
+            return
+        stance_point = self._contact_point(st.stance)
+        px, py = self._to_y(hip - stance_point, yaw, st.stance)
+        vx, vy = self._to_y(vel, yaw, st.stance)
+        sign = 1.0 if st.stance == "right" else -1.0
+        st.sections.append(
+            Section(t, st.steps_taken + 1, st.stance, math.atan2(px, py), vx * vy, sign * yaw_rate, math.hypot(vx, vy))
+        )
+        index = len(st.footsteps)
+        last = max(i for i, f in enumerate(st.footsteps) if f.side == st.stance)
+        st.footsteps[last] = dataclasses.replace(st.footsteps[last], t_liftoff_s=t)
+        target = np.array(self._from_y((self.settings.x0_m, self.settings.y0_m), yaw, st.stance)) + hip[:2]
+        st.footsteps.append(Footstep(index, swing, float(target[0]), float(target[1]), yaw, t, None))
+        st.events.append((t, "touchdown", swing, index))
+        st.events.append((t, "liftoff", st.stance, index - 1))
+        st.steps_taken += 1
+        if st.steps_taken >= self._steps_wanted:
+            st.mode = "done"
+            return
+        self._begin_step(st, t, swing)
+
+    def _begin_step(self, st: InvariantRunState, t: float, stance: str) -> None:
+        """The support exchange: ``stance`` is the new stance foot, the other leg swings from where it is."""
+        hip, _, yaw, _ = self._hip()
+        st.stance, st.step_start_s = stance, t
+        st.s_lift = min(0.9, max(0.0, self._progress(st, hip, yaw)))
+        swing = "left" if stance == "right" else "right"
+        st.lift_offset = np.array(self._to_y(self._contact_point(swing) - self._contact_point(stance), yaw, stance))
+
+    def _predicted_y(self, x: float, y: float, xdot: float, ydot: float) -> float:
+        """H's y in Y when its x reaches x0 (the impact), by the 3D LIP at z0 from the present state (eq. 1's flow).
+
+        x(t) = a e^{wt} + b e^{-wt} = x0 is a quadratic in e^{wt}; without a root (the hip would not get there) the
+        present y.
+        """
+        w = math.sqrt(GRAVITY_MPS2 / self.settings.z0_m)
+        a, b = 0.5 * (x + xdot / w), 0.5 * (x - xdot / w)
+        x0 = self.settings.x0_m
+        disc = x0 * x0 - 4.0 * a * b
+        if a <= 1e-9 or disc < 0.0:
+            return y
+        z = (x0 + math.sqrt(disc)) / (2.0 * a)
+        if z < 1.0:
+            return y
+        t = math.log(z) / w
+        return y * math.cosh(w * t) + ydot / w * math.sinh(w * t)
+
+    def _references_at_rest(self, stance: str) -> np.ndarray:
+        out = refs.empty()
+        out[refs.SLICES["task_mode"]] = refs.TASK_POSTURE
+        out[refs.SLICES["base_pitch"]] = (self.settings.pitch_rad, 0.0, 0.0)
+        for side in SIDES:
+            out[refs.SLICES[f"{side}_knee"]] = (self.settings.knee_rad, 0.0, 0.0)
+        out[refs.SLICES[f"{stance}_stance"]] = 1.0
+        return out
+
+    def _references(self, st: InvariantRunState, t: float) -> np.ndarray:
+        cfg = self.settings
+        stance = st.stance
+        swing = "left" if stance == "right" else "right"
+        hip, vel, yaw, yaw_rate = self._hip()
+        out = self._references_at_rest(stance)
+        com = self.plant.CalcCenterOfMassPositionInWorld(self.context)
+        out[refs.SLICES["com"]] = com  # not tracked in the posture mode: logged
+        out[refs.SLICES["com_vel"]] = self.plant.CalcCenterOfMassTranslationalVelocityInWorld(self.context)
+        out[refs.SLICES["base_yaw"]] = (yaw, yaw_rate, 0.0)  # theta_y free (Lemma 15): no yaw feedback
+        out[refs.SLICES["phase"]] = 1 if stance == "left" else 2
+        out[refs.SLICES["left_load_share"]] = 1.0 if stance == "left" else 0.0
+        stance_point = self._contact_point(stance)
+        out[refs.SLICES[f"{stance}_pos"]] = stance_point
+        # the swing foot: from where it lifted off to (x0, y0) beyond where H will be at impact, reached by
+        # SETTLE_SHARE of the step and then held, at rest on the ground's frame (module text)
+        s = self._progress(st, hip, yaw)
+        span = max(1e-6, 1.0 - st.s_lift)
+        u = (s - st.s_lift) / span
+        w = u / SETTLE_SHARE
+        sigma, dsigma = _smooth(w)
+        px, py = self._to_y(hip - stance_point, yaw, stance)
+        vx, vy = self._to_y(vel, yaw, stance)
+        dw_dt = vx / (2.0 * cfg.x0_m * span * SETTLE_SHARE) if 0.0 <= w <= 1.0 else 0.0
+        target = np.array([2.0 * cfg.x0_m, self._predicted_y(px, py, vx, vy) + cfg.y0_m])
+        place = st.lift_offset + sigma * (target - st.lift_offset)
+        rate = dsigma * dw_dt * (target - st.lift_offset)
+        ox, oy = self._from_y(place, yaw, stance)
+        rx, ry = self._from_y(rate, yaw, stance)
+        foot = self._contact_point(swing)
+        out[refs.SLICES[f"{swing}_pos"]] = (stance_point[0] + ox, stance_point[1] + oy, foot[2])
+        out[refs.SLICES[f"{swing}_vel"]] = (rx, ry, 0.0)
+        if st.mode == "walk":  # q_k^d + b sin^2(pi w): zero rate at both ends
+            wc = min(1.0, max(0.0, w))
+            b = cfg.swing_bend_rad
+            out[refs.SLICES[f"{swing}_knee"]] = (
+                cfg.knee_rad + b * math.sin(math.pi * wc) ** 2,
+                b * math.pi * math.sin(2.0 * math.pi * wc) * dw_dt,
+                2.0 * b * math.pi**2 * math.cos(2.0 * math.pi * wc) * dw_dt * dw_dt,
+            )
+        out[refs.SLICES[f"{swing}_yaw"]] = (yaw, yaw_rate, 0.0)
+        if st.mode == "walk":  # q_k^d + b sin^2(pi w): zero rate at both ends
+            wc = min(1.0, max(0.0, w))
+            b = cfg.swing_bend_rad
+            out[refs.SLICES[f"{swing}_knee"]] = (
+                cfg.knee_rad + b * math.sin(math.pi * wc) ** 2,
+                b * math.pi * math.sin(2.0 * math.pi * wc) * dw_dt,
+                2.0 * b * math.pi**2 * math.cos(2.0 * math.pi * wc) * dw_dt * dw_dt,
+            )
+        out[refs.SLICES["zmp"]] = stance_point[:2]
+        return out

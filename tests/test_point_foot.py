@@ -1,0 +1,134 @@
+"""The point-foot biped of Razavi et al. §III and point contact through the stack (model, QP, logger, planner)."""
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from drake_lipm.errors import ConfigError, RobotModelError
+from drake_lipm.robot.description import load_robot, make_model_plant, nominal_positions
+
+
+def _plant():
+    robot = load_robot("razavi_biped")
+    plant, model = make_model_plant(robot)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, nominal_positions(plant, model, robot))
+    return robot, plant, model, context
+
+
+def test_the_9_dof_biped_has_point_feet_three_joints_per_leg_and_most_mass_in_the_torso():
+    robot, plant, model, context = _plant()
+    assert robot.point_feet and robot.foot_radius_m == pytest.approx(0.01)
+    assert plant.num_velocities() == 12 and plant.num_actuators() == 6  # 6 floating + q1..q6
+    mass = plant.CalcTotalMass(context)
+    assert mass == pytest.approx(robot.raw["total_mass_kg"], abs=1e-9)
+    assert plant.GetBodyByName("torso").default_mass() / mass > 0.8
+    for foot in robot.feet.values():  # each foot touches the ground through one sphere, resting on it
+        assert plant.GetFrameByName(foot.sole_frame).CalcPoseInWorld(context).translation()[2] == pytest.approx(0.01)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_hip_to_foot_distance_is_eq_19_for_any_hip_angles(seed):
+    """||r_H||^2 = L1^2 + L2^2 + W^2/4 + 2 L1 L2 cos(q3) (eq. 19), whatever the hip roll and pitch."""
+    robot, plant, model, context = _plant()
+    rng = np.random.default_rng(seed)
+    segments = robot.raw["leg_segments_m"]
+    l1, l2, w = segments["thigh"], segments["shank"], segments["hip_width"]
+    for side, prefix in (("left", "l"), ("right", "r")):
+        for joint, (lo, hi) in (("hip_roll", (-0.5, 0.5)), ("hip_pitch", (-1.0, 0.8)), ("knee", (0.1, 1.5))):
+            plant.GetJointByName(f"{prefix}_{joint}").set_angle(context, rng.uniform(lo, hi))
+        knee = plant.GetJointByName(f"{prefix}_knee").get_angle(context)
+        hip = plant.GetBodyByName("torso").EvalPoseInWorld(context).translation()
+        foot = plant.GetFrameByName(robot.feet[side].sole_frame).CalcPoseInWorld(context).translation()
+        expected = l1 * l1 + l2 * l2 + w * w / 4 + 2 * l1 * l2 * math.cos(knee)
+        assert np.sum((hip - foot) ** 2) == pytest.approx(expected, rel=1e-12)
+
+
+def test_a_sidecar_with_an_unknown_foot_type_is_a_robot_model_error(tmp_path):
+    import shutil
+
+    from drake_lipm.robot.description import urdf_dir
+
+    shutil.copy(urdf_dir() / "razavi_biped.urdf", tmp_path)
+    text = (urdf_dir() / "razavi_biped.yaml").read_text().replace("type: point", "type: hoof")
+    (tmp_path / "razavi_biped.yaml").write_text(text)
+    with pytest.raises(RobotModelError, match="feet.type"):
+        load_robot(str(tmp_path / "razavi_biped.yaml"))
+
+
+def test_point_foot_qp_has_one_force_and_three_no_slip_rows_per_stance_foot_and_says_it_is_underactuated():
+    from controllers.wbc_system import WholeBodyController
+    from drake_lipm.planners import references as refs
+    from drake_lipm.planners.invariant import invariant_settings, start_positions
+    from sims.settings import RunConfig
+
+    robot, plant, model, context = _plant()
+    config = RunConfig()
+    controller = WholeBodyController(robot, config.controller)
+    q = start_positions(robot, invariant_settings(robot, config), "right")
+    x = np.concatenate([q, np.zeros(plant.num_velocities())])
+    r = refs.empty()
+    r[refs.SLICES["task_mode"]] = refs.TASK_POSTURE
+    r[refs.SLICES["right_stance"]] = 1.0
+    r[refs.SLICES["left_knee"]] = (0.6, 0.0, 0.0)
+    r[refs.SLICES["right_knee"]] = (0.6, 0.0, 0.0)
+    tau, _, forces = controller.compute(x, r)
+    problem, solution = controller.last_problem, controller.last_solution
+    assert problem.n_contacts == 1 and problem.n_eq == 6 + 3
+    assert controller.underactuated_dofs == 3 and controller.report()["underactuated_dofs"] == 3
+    f = solution.forces[0]
+    assert f[2] > 0 and math.hypot(f[0], f[1]) <= config.controller.mu * f[2] + 1e-9  # the pyramid inside the cone
+    # the solution satisfies the floating base's Newton-Euler rows (KKT primal feasibility)
+    mass_matrix = problem.a[:6, : problem.nv]
+    residual = mass_matrix @ solution.vdot - problem.a[:6, problem.nv :] @ np.ravel(solution.forces) * -1.0
+    assert np.allclose(
+        problem.a[:6] @ np.concatenate([solution.vdot, np.ravel(solution.forces)]), problem.b[:6], atol=1e-6
+    )
+    assert np.all(np.isfinite(residual)) and np.all(np.abs(tau) <= plant.GetEffortUpperLimits() + 1e-6)
+    # the stance foot is a pivot: its contact point does not accelerate
+    m = controller.model
+    jac, bias = m.stance_jacobian("right")
+    assert np.allclose(jac @ solution.vdot + bias, 0.0, atol=1e-5)
+
+
+def test_the_invariant_gait_needs_knees_and_a_reachable_placement():
+    from sims.run import run_scenario
+
+    with pytest.raises(ConfigError, match="knee"):
+        run_scenario("invariant", "meltran_v", overrides=["gait.steps=2"], quiet=True)
+    with pytest.raises(ConfigError, match="invariant_x0_m"):
+        run_scenario("invariant", "razavi_biped", overrides=["planner.invariant_x0_m=0.95"], quiet=True)
+
+
+def test_razavi_biped_walks_from_rest_on_the_invariant_gait_without_slipping(tmp_path):
+    from sims.run import run_scenario
+
+    result = run_scenario("invariant", "razavi_biped", tmp_path / "run", ["gait.steps=8"], quiet=True)
+    s = result.summary
+    assert s["status"] == "ok", s["reason"]
+    assert s["steps_completed"] == 8 and s["qp_failures"] == 0 and s["underactuated_dofs"] == 3
+    assert s["max_friction_ratio"] <= 1.0
+    with open(tmp_path / "run" / "steps.csv") as handle:
+        steps = list(csv.DictReader(handle))
+    assert len(steps) == 9  # the stance at rest and 8 steps
+    for row in steps[1:]:
+        assert float(row["slip_m"]) < 5e-3, row
+        landed = math.hypot(
+            float(row["touchdown_x_m"]) - float(row["planned_x_m"]),
+            float(row["touchdown_y_m"]) - float(row["planned_y_m"]),
+        )
+        assert landed < 0.03, row  # the swing foot lands where (x0, y0) from the hip put it
+    with open(tmp_path / "run" / "timeseries.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    assert all(r["zmp_x_m"] == "" and r["zmp_ref_y_m"] == "" for r in rows)  # a point has no CoP
+    com_z = np.array([float(r["com_z_m"]) for r in rows])
+    assert com_z.min() > 0.9 * load_robot("razavi_biped").nominal_com_height_m  # it stayed up
+    x = np.array([float(r["com_x_m"]) for r in rows])
+    assert x[-1] - x[0] > 8 * 0.05  # and went forward
+    # the section coordinates at every impact (Proposition 14): the hip ahead of the stance foot, moving forward
+    sections = result.planner.sections
+    assert len(sections) == 8
+    for section in sections[2:]:
+        assert 0.0 < section.alpha < math.pi / 2 and section.gamma > 0.0 and section.v > 0.1
