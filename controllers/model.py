@@ -56,7 +56,7 @@ class RobotModel:
         self.point_feet = robot.point_feet
         self._down = np.array([0.0, 0.0, -robot.foot_radius_m])
         self.stance_rows = 3 if robot.point_feet else 6
-        """Rows of one stance foot's no-slip condition: the contact point's velocity (point) or the sole's spatial one."""
+        """Rows of one stance foot's no-slip condition: the contact point's (point) or the sole's spatial velocity."""
         self._v = np.zeros(self.nv)
         self._base_position = np.zeros(3)
 

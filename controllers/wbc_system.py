@@ -154,7 +154,7 @@ class WholeBodyController(LeafSystem):
             self._q_lower[i] = max(self._q_lower[i], bend)
 
     def _knee_rows(self, robot: RobotDescription) -> dict:
-        """Side -> index among the actuated joints of that leg's knee (sidecar ``knee_joints``), for each leg that has one."""
+        """Side -> index among the actuated joints of that leg's knee (sidecar ``knee_joints``), where a leg has one."""
         m = self._model
         plant = m.plant
         out = {}
@@ -324,7 +324,7 @@ class WholeBodyController(LeafSystem):
         return solution.tau, solve_us, forces
 
     def _swing_rows(self, conf, v, rl: list, ta: np.ndarray, tb: np.ndarray, weights: np.ndarray) -> None:
-        """Each swing sole's rows: position and yaw along the planned trajectory, kept flat (rows weighted by ``weights``)."""
+        """Each swing sole's rows (weighted by ``weights``): position and yaw along the plan, kept flat."""
         m, cfg, nv = self._model, self._config, self._model.nv
         kp, kd = cfg.swing_kp, cfg.swing_kd
         w0, w1, w2, w3, w4, w5 = weights.tolist()
@@ -348,9 +348,7 @@ class WholeBodyController(LeafSystem):
             )
 
     def _posture_and_bounds(self, conf, stance: tuple, x, v, rl: list, ta, tb, buf, posture_gait: bool) -> tuple:
-        """The posture rows (and a posture gait's knee rows), the double support's load caps and joint bounds;
-        returns the feet's friction.
-        """
+        """The posture (and a posture gait's knee) rows, the load caps and joint bounds; returns the feet's friction."""
         m, cfg = self._model, self._config
         # posture: w (kp (q_target - q) - kd q_dot) on the actuated joints
         q_act, v_act = x[self._q_act], v[self._v_act]

@@ -109,7 +109,7 @@ class PlannerConfig:
     invariant_swing_bend_rad: typing.Optional[float] = None
     """Extra swing-knee bend at mid-step, for clearance. None: the bend that shortens the leg by gait.swing_height_m."""
     invariant_start_lean: float = 0.25
-    """At rest the hip point stands this many x0 ahead of the stance foot; it sets how hard the walk from rest begins."""
+    """At rest the hip point stands this times (x0, y0) off the stance foot: how hard the walk from rest begins."""
     touchdown_height_m: float = 0.0
     """A swinging foot lands when a sole corner is this close to (or, negative, this deep into) the ground.
 

@@ -46,6 +46,16 @@ def _parser() -> argparse.ArgumentParser:
     )
     sync.add_argument("--steps", type=int, default=30, help="Steps to walk (default 30).")
     sync.add_argument("--out", default="runs/lip_sync", help="Output directory (default runs/lip_sync).")
+    ret = sub.add_parser("poincare", help="Eigenvalues of the full closed loop's return map at a foot's touchdown.")
+    ret.add_argument("scenario", help="Scenario name (see `drake-lipm list`).")
+    ret.add_argument("--robot", default="kajita_humanoid", help="Robot name or sidecar path (default kajita_humanoid).")
+    ret.add_argument("--out", default=None, help="Output directory (default runs/poincare_SCENARIO_ROBOT).")
+    ret.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="Override a configuration key.")
+    ret.add_argument("--foot", default="left", help="The section is this foot's touchdown: left (default) or right.")
+    ret.add_argument("--perturbation", type=float, default=0.02, help="Central-difference step (default 0.02).")
+    ret.add_argument("--tolerance", type=float, default=1e-3, help="Section change that counts as a fixed point.")
+    ret.add_argument("--jobs", type=int, default=None, help="Processes for the perturbed runs (default: all cores).")
+    ret.add_argument("--quiet", action="store_true", help="No progress lines on stderr.")
     bench = sub.add_parser("bench", help="Measure the performance figures of docs/outputs.md.")
     bench.add_argument("--json", action="store_true", help="End the output with one JSON object.")
     bench.add_argument("--steps", type=int, default=10, help="Steps of the forward walk to time (default 10).")
@@ -128,6 +138,33 @@ def main(argv=None) -> int:
             print(line + (f" ({r['reason']})" if r["reason"] else ""))
             print(f"wrote {args.out}/ (lip_sync.json, plots/lip_sync.png)")
             return 0 if r["status"] == "ok" else 1
+        if args.command == "poincare":
+            import os
+
+            from drake_lipm.errors import DrakeLipmFailure
+            from sims.poincare import poincare
+
+            jobs = args.jobs if args.jobs is not None else max(1, len(os.sched_getaffinity(0)))
+            try:
+                r = poincare(
+                    args.scenario, args.robot, args.out, args.set, args.foot, args.perturbation, args.tolerance,
+                    jobs, args.quiet,
+                )  # fmt: skip
+            except DrakeLipmFailure as err:
+                print(f"drake-lipm: {err}", file=sys.stderr)
+                return 1
+            if r["status"] != "ok":
+                print(f"poincare {args.scenario} {r['robot']}: {r['status']} ({r['reason']})")
+                return 1
+            half = r["halving"]
+            print(
+                f"poincare {args.scenario} {r['robot']} ({r['planner']}): |dominant eigenvalue| "
+                f"{r['dominant_magnitude']:.4f} of {r['dimension']} ({'stable' if r['stable'] else 'unstable'}); "
+                f"restricted to (alpha, gamma, theta_y_dot, v) {r['restricted']['dominant_magnitude']:.4f}; "
+                f"halving the perturbation moves it {half['change']:.4f}"
+            )
+            print(f"wrote {r['out_dir']}/ (poincare.json, plots/poincare_sections.png)")
+            return 0
         if args.command == "bench":
             from sims.bench import main as bench_main
 

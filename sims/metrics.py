@@ -160,6 +160,14 @@ class MetricsLogger(LeafSystem):
             if com_z < self._fall_com_z:
                 self.stop_reason = self._com_fall(t, com_z)
 
+    def discard_records(self) -> None:
+        """Forget every record so far (a tool that restarts the diagram from saved Contexts keeps none)."""
+        self._raw.clear()
+        self._rows.clear()
+        self._falls.clear()
+        self._com_fell = False
+        self.stop_reason = ""
+
     def _com_fall(self, t: float, com_z: float) -> str:
         return f"CoM height {com_z:.3f} m fell below {self._fall_com_z:.3f} m at t = {t:.3f} s"
 

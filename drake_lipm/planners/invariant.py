@@ -16,13 +16,13 @@ mode (:data:`drake_lipm.planners.references.TASK_POSTURE`), for:
   clearance bend b sin^2 that is largest mid-way and gone before impact (the paper bends it in the first half
   only; a smooth bump keeps the knee's acceleration bounded). Both settle by ``SETTLE_SHARE`` of the step: a knee
   still bending at impact lands off M_P, and the stance knee straightening under load then pumps energy into the
-  walk (measured: +1.4 to +2.2 J a step, and a period-2 divergence). The step's progress is the hip's, s = (x + x0) / (2 x0) of
-  H's x in Y from lift-off, so the controllers do not depend on time or on theta_y (Corollary 19);
+  walk (measured: +1.4 to +2.2 J a step, and a period-2 divergence). The step's progress is the hip's,
+  s = (x + x0) / (2 x0) of H's x in Y from lift-off: the controllers depend on neither time nor theta_y (Cor. 19);
 * the support exchange when the swing foot's contact point reaches the ground (the switching surface z_F = 0,
   ``planner.touchdown_height_m``) after half the step, not at a time: the stance and swing legs swap there.
 
 The walk starts at rest (scenario ``invariant``) on one foot, the other lifted, H offset from the stance foot by
-``planner.invariant_start_lean`` (x0, y0), the torso at theta_p^d (:func:`start_positions`, by inverse kinematics). After
+``planner.invariant_start_lean`` (x0, y0), the torso at theta_p^d (:func:`start_positions`, inverse kinematics). After
 ``gait.steps`` steps the run ends (walking; this gait has no stop). A step that has not landed after
 ``MAX_STEP_FACTOR`` times the LIP's time constant fails the run.
 
@@ -108,7 +108,7 @@ def _knee_legs(robot: RobotDescription):
 
 
 def invariant_settings(robot: RobotDescription, config: PlanningConfig) -> InvariantSettings:
-    """P for this robot: the ``planner.invariant_*`` keys, each null one derived from the robot; ConfigError if unreachable."""
+    """P for this robot: the ``planner.invariant_*`` keys, nulls derived from the robot; ConfigError if out of reach."""
     p = config.planner
     nominal_knee, thigh, shank, hip_height = _knee_legs(robot)
     knee = p.invariant_knee_rad if p.invariant_knee_rad is not None else nominal_knee
@@ -391,7 +391,10 @@ class InvariantPlanner(Planner):
         elif st.mode == "walk":
             self._check_impact(st, t, x)
             if t - st.step_start_s > self.settings.max_step_s and not st.failed_reason:
-                st.failed_reason = f"step {st.steps_taken + 1} has not landed {self.settings.max_step_s:.2f} s after it began (t = {t:.3f} s)"
+                late = self.settings.max_step_s
+                st.failed_reason = (
+                    f"step {st.steps_taken + 1} has not landed {late:.2f} s after it began (t = {t:.3f} s)"
+                )
         discrete_state.get_mutable_vector(0).SetFromVector(self._references(st, t))
 
     def _hip(self):

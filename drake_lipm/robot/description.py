@@ -275,7 +275,7 @@ def _add_actuators(plant, model, robot: RobotDescription, efforts: dict) -> None
 
 BIPED_VELOCITIES = {"sole": (18,), "point": (12, 18)}
 """Velocities per foot type: a floating base (6) and two legs of 6 joints on soles; on point feet legs of 3
-(hip roll, hip pitch, knee: Razavi et al.'s biped) or of 6. The class of robot the planners and the controller are for."""
+(hip roll, hip pitch, knee: Razavi et al.'s biped) or of 6."""
 _MODEL_PLANTS: dict = {}
 """id(robot description) -> (plant, model): one model plant per description, while the description lives."""
 
