@@ -100,8 +100,8 @@ class PlannerConfig:
     invariant_pitch_rad: float = 0.01
     """Razavi's theta_p^d (``planner.kind=invariant``): the torso's pitch, positive leaning forward, in (0, 0.5] rad."""
     invariant_x0_m: typing.Optional[float] = None
-    """Razavi's x0: the swing foot lands x0 ahead of the hip point (in the yaw frame). None: a share of the leg's
-    hip height (0.1, drake_lipm.planners.invariant.X0_PER_LEG_LENGTH)."""
+    """Razavi's x0: the swing foot lands x0 ahead of the hip point (in the yaw frame). None: 0.87 y0 (below y0, as
+    the 3D LIP's self-synchronization needs, eq. 9)."""
     invariant_y0_m: typing.Optional[float] = None
     """Razavi's y0: the swing foot lands y0 to the side of the hip point. None: half the robot's nominal step width."""
     invariant_knee_rad: typing.Optional[float] = None

@@ -55,6 +55,9 @@ def _parser() -> argparse.ArgumentParser:
     ret.add_argument("--perturbation", type=float, default=0.02, help="Central-difference step (default 0.02).")
     ret.add_argument("--tolerance", type=float, default=1e-3, help="Section change that counts as a fixed point.")
     ret.add_argument("--jobs", type=int, default=None, help="Processes for the perturbed runs (default: all cores).")
+    ret.add_argument(
+        "--rate-hz", type=float, default=4000.0, help="Controller and plant rate of the analysis (default 4000)."
+    )
     ret.add_argument("--quiet", action="store_true", help="No progress lines on stderr.")
     bench = sub.add_parser("bench", help="Measure the performance figures of docs/outputs.md.")
     bench.add_argument("--json", action="store_true", help="End the output with one JSON object.")
@@ -148,7 +151,7 @@ def main(argv=None) -> int:
             try:
                 r = poincare(
                     args.scenario, args.robot, args.out, args.set, args.foot, args.perturbation, args.tolerance,
-                    jobs, args.quiet,
+                    jobs, args.quiet, args.rate_hz,
                 )  # fmt: skip
             except DrakeLipmFailure as err:
                 print(f"drake-lipm: {err}", file=sys.stderr)

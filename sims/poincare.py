@@ -20,7 +20,9 @@ far from any contact event, and the state is read as long after the touchdown tw
 conjugate to the touchdown's return map (it has the same eigenvalues). The perturbation is large (0.02 by
 default) because the map of a loop sampled at 1 kHz is not smooth below about 5e-4: where an impact moves by a
 tick, the exchange of the supports does too (measured: difference quotients that change sign between 1e-3
-and 5e-4, while over 0.1 s without an impact they agree to 1e-2 from 4e-3 down to 2.5e-4).
+and 5e-4, while over 0.1 s without an impact they agree to 1e-2 from 4e-3 down to 2.5e-4). For the same
+reason the analysis runs the controller and the plant at ``--rate-hz`` (4 kHz by default): across one impact
+the quotients of a joint's perturbation then agree within 10 % from 4e-3 down to 2.5e-4.
 
 Outputs in ``--out``: ``poincare.json`` (eigenvalues with magnitude and angle of the full-state map and of the
 map restricted to Razavi's (alpha, gamma, theta_y_dot, v), the point and how far it is from a fixed point, the
@@ -49,6 +51,9 @@ AIRBORNE_M = 0.005
 HALVING_LIMIT = 0.01
 """The dominant eigenvalue may move by less than this when the perturbation is halved."""
 RESTRICTED = ("alpha", "gamma", "yaw_rate", "v")
+DEFAULT_RATE_HZ = 4000.0
+"""The controller's and the plant's rate for the analysis: the map of a sampled hybrid loop has steps where an
+impact moves across a tick, 4 times smaller at 4 kHz than at 1 kHz (module text)."""
 
 
 def _yaw_rotation(yaw: float) -> np.ndarray:
@@ -166,6 +171,11 @@ class SectionGeometry:
             pinned = before @ after.inverse() @ base_now
         self.plant.SetFreeBodyPose(self.context, self._base, pinned)
         out[: self.nq] = self.plant.GetPositions(self.context)
+        # the same velocity in the (possibly turned) yaw frame, so that only coordinate ``index`` moves
+        local = self._local_velocity(x)
+        r = _yaw_rotation(self.yaw(out))
+        local[:3], local[3:6] = r @ local[:3], r @ local[3:6]
+        out[self.nq :] = local
         return out
 
     def restricted(self, x: np.ndarray, stance: str) -> np.ndarray:
@@ -337,8 +347,13 @@ def poincare(
     tolerance: float = 1e-3,
     jobs: int = 1,
     quiet: bool = False,
+    rate_hz: float | None = DEFAULT_RATE_HZ,
 ) -> dict:
-    """Compute the return map at the touchdown of ``foot`` and write ``poincare.json`` and the section plot."""
+    """Compute the return map at the touchdown of ``foot`` and write ``poincare.json`` and the section plot.
+
+    ``rate_hz`` runs the controller and the plant at that rate (``controller.period_s`` and ``sim.time_step_s``,
+    unless an override sets them); None keeps the scenario's.
+    """
     if foot not in ("left", "right"):
         raise ConfigError(f"invalid value {foot!r} for --foot: must be left or right")
     if not 1e-6 <= perturbation <= 0.1:
@@ -347,8 +362,16 @@ def poincare(
         raise ConfigError(f"invalid value {tolerance!r} for --tolerance: must be > 0")
     if not 1 <= jobs <= 64:
         raise ConfigError(f"invalid value {jobs!r} for --jobs: must be in [1, 64]")
+    if rate_hz is not None and not 100.0 <= rate_hz <= 20000.0:
+        raise ConfigError(f"invalid value {rate_hz!r} for --rate-hz: must be in [100, 20000]")
+    overrides = list(overrides)
+    if rate_hz is not None:
+        given = {text.split("=", 1)[0].strip() for text in overrides}
+        for key in ("controller.period_s", "sim.time_step_s"):
+            if key not in given:
+                overrides.insert(0, f"{key}={1.0 / rate_hz!r}")
     wall_start = time.perf_counter()
-    walker = Walker(scenario, robot_name, list(overrides), foot)
+    walker = Walker(scenario, robot_name, overrides, foot)
     robot = walker.robot
     out_dir = Path(out_dir) if out_dir is not None else Path("runs") / f"poincare_{scenario}_{robot.name}"
     check_out_dir(out_dir, "poincare.json", "poincare output")
@@ -430,6 +453,8 @@ def poincare(
             "coordinates": f"{geometry.n_config} configuration + {basis.shape[1]} velocity (module text)",
             "sections_from_rest": [dict(zip(RESTRICTED, map(float, s))) for s in sections],
             "jobs": jobs,
+            "rate_hz": 1.0 / walker.dt,
+            "overrides": overrides,
             "wall_time_s": time.perf_counter() - wall_start,
         }
     )

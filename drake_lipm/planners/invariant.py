@@ -46,8 +46,9 @@ from drake_lipm.planners.base import Planner, RunState
 from drake_lipm.robot.description import RobotDescription, make_model_plant, nominal_positions
 
 SIDES = ("left", "right")
-X0_PER_LEG_LENGTH = 0.1
-"""Default x0 over the leg's hip-to-ground length: half-steps of 0.1 leg lengths (0.087 m on the 9-DOF biped)."""
+X0_PER_Y0 = 0.87
+"""Default x0 over y0: below 1, as the 3D LIP's self-synchronization needs (eq. 9: |lambda| < 1 iff y0 > x0, which
+:mod:`drake_lipm.lipm.invariance` tests), close to it for the longest steps (0.087 m on the 9-DOF biped)."""
 MAX_STEP_FACTOR = 6.0
 """A step that has not landed after this many LIP time constants sqrt(z0 / g) fails the run."""
 SETTLE_SHARE = 0.8
@@ -112,8 +113,8 @@ def invariant_settings(robot: RobotDescription, config: PlanningConfig) -> Invar
     p = config.planner
     nominal_knee, thigh, shank, hip_height = _knee_legs(robot)
     knee = p.invariant_knee_rad if p.invariant_knee_rad is not None else nominal_knee
-    x0 = p.invariant_x0_m if p.invariant_x0_m is not None else X0_PER_LEG_LENGTH * hip_height
     y0 = p.invariant_y0_m if p.invariant_y0_m is not None else 0.5 * robot.nominal_step_width_m
+    x0 = p.invariant_x0_m if p.invariant_x0_m is not None else X0_PER_Y0 * y0
 
     def leg(q):
         return math.sqrt(thigh * thigh + shank * shank + 2.0 * thigh * shank * math.cos(q))
