@@ -6,7 +6,8 @@ J e_i = (P(x* + delta e_i) - P(x*)) / delta. Its eigenvalues decide the stabilit
 (all inside the unit circle: asymptotically stable).
 
 A map restricted to a few coordinates r = h(x) (Razavi et al.'s (alpha, gamma, theta_y_dot, v), Definition 21)
-follows from the same samples (forward or central differences: central ones cancel the second-order term): with dR the changes of r at the section and dR' those at the next crossing, the
+follows from the same samples (forward or central differences; central ones cancel the second-order term):
+with dR the changes of r at the section and dR' those at the next crossing, the
 least-squares J_r = dR' dR^+ is the restricted map's Jacobian when the next r depends on the present r alone
 (the invariance of M_P, Corollary 19); its residual says how far that holds.
 """

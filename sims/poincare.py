@@ -179,7 +179,7 @@ class SectionGeometry:
         return out
 
     def restricted(self, x: np.ndarray, stance: str) -> np.ndarray:
-        """(alpha, gamma, theta_y_dot, v) of Proposition 14: the hip (the base's origin) in the stance foot's frame Y."""
+        """(alpha, gamma, theta_y_dot, v) of Proposition 14: the hip (the base's origin) in the stance foot's Y."""
         self._set(x)
         hip = self._base.EvalPoseInWorld(self.context).translation()
         vel = self._base.EvalSpatialVelocityInWorld(self.context)
@@ -275,7 +275,7 @@ class Walker:
         return None
 
     def state_at_time(self, t_s: float) -> np.ndarray:
-        """Advance to the first tick at or after ``t_s`` and interpolate the state at ``t_s`` from the two last ticks."""
+        """Advance to the first tick at or after ``t_s``; the state at ``t_s`` interpolated from the two last ticks."""
         x_prev, t_prev = self.state(), self.tick * self.dt
         while self.tick * self.dt < t_s - 1e-12:
             x_prev, t_prev = self.state(), self.tick * self.dt
@@ -394,7 +394,8 @@ def poincare(
         changes.append(float(np.max(np.abs(coordinates[-1] - coordinates[-2]))) if len(coordinates) > 1 else math.inf)
         if not quiet:
             print(
-                f"[poincare {scenario} {robot.name}] section {len(crossings)} at t = {crossing.tick * walker.dt:.3f} s, "
+                f"[poincare {scenario} {robot.name}] section {len(crossings)} at t = {crossing.tick * walker.dt:.3f} s,"
+                " "
                 f"change {changes[-1]:.2e}",
                 file=sys.stderr,
             )
