@@ -129,7 +129,7 @@ def test_a_hand_written_sidecar_for_a_robot_with_an_arm_is_refused_with_one_clea
         '<child link="arm"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="10" velocity="5"/></joint>\n'
     )
     urdf.write_text(urdf.read_text().replace("</robot>", arm + "</robot>"))
-    with pytest.raises(RobotModelError, match="two 6-DOF legs.*19"):
+    with pytest.raises(RobotModelError, match="sole feet with two 6-DOF legs.*this model has 19"):
         make_model_plant(load_robot(str(sidecar)))
     from test_cli import cli
 
