@@ -53,7 +53,7 @@ from drake_lipm.errors import ConfigError
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
 from drake_lipm.planners import references as refs
 from drake_lipm.planners.references import INDEX as R
-from drake_lipm.robot.description import RobotDescription
+from drake_lipm.robot.description import RobotDescription, knee_of_each_leg
 
 SIDES = ("left", "right")
 N_DIAG = 3
@@ -156,15 +156,10 @@ class WholeBodyController(LeafSystem):
     def _knee_rows(self, robot: RobotDescription) -> dict:
         """Side -> index among the actuated joints of that leg's knee (sidecar ``knee_joints``), where a leg has one."""
         m = self._model
-        plant = m.plant
-        out = {}
-        for name in robot.knee_joints:
-            joint = plant.GetJointByName(name, m.model)
-            below = {int(b) for b in plant.GetBodiesKinematicallyAffectedBy([joint.index()])}
-            for side, foot in robot.feet.items():
-                if int(plant.GetBodyByName(foot.body, m.model).index()) in below:
-                    out[side] = int(np.nonzero(m.actuated_rows == joint.velocity_start())[0][0])
-        return out
+        return {
+            side: int(np.nonzero(m.actuated_rows == joint.velocity_start())[0][0])
+            for side, joint in knee_of_each_leg(m.plant, m.model, robot).items()
+        }
 
     @property
     def underactuated_dofs(self) -> int:

@@ -43,7 +43,7 @@ from drake_lipm.lipm.dynamics import GRAVITY_MPS2
 from drake_lipm.lipm.footsteps import Footstep
 from drake_lipm.planners import references as refs
 from drake_lipm.planners.base import Planner, RunState
-from drake_lipm.robot.description import RobotDescription, make_model_plant, nominal_positions
+from drake_lipm.robot.description import RobotDescription, knee_of_each_leg, make_model_plant, nominal_positions
 
 SIDES = ("left", "right")
 X0_PER_Y0 = 0.87
@@ -89,18 +89,12 @@ def _knee_legs(robot: RobotDescription):
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, nominal_positions(plant, model, robot))
     thighs, shanks = [], []
-    for name in robot.knee_joints:
-        knee = plant.GetJointByName(name, model)
+    for side, knee in knee_of_each_leg(plant, model, robot).items():
         p_knee = knee.frame_on_child().CalcPoseInWorld(context).translation()
-        hip = next(
-            plant.get_joint(i)
-            for i in plant.GetJointIndices(model)
-            if plant.get_joint(i).child_body() == knee.parent_body()
-        )
+        joints = [plant.get_joint(i) for i in plant.GetJointIndices(model)]
+        hip = next(j for j in joints if j.child_body() == knee.parent_body())
         p_hip = hip.frame_on_child().CalcPoseInWorld(context).translation()
-        below = {int(b) for b in plant.GetBodiesKinematicallyAffectedBy([knee.index()])}
-        foot = next(f for f in robot.feet.values() if int(plant.GetBodyByName(f.body, model).index()) in below)
-        p_foot = plant.GetFrameByName(foot.sole_frame, model).CalcPoseInWorld(context).translation()
+        p_foot = plant.GetFrameByName(robot.feet[side].sole_frame, model).CalcPoseInWorld(context).translation()
         thighs.append(float(np.linalg.norm(p_knee - p_hip)))
         shanks.append(float(np.linalg.norm(p_foot - p_knee)))
     knee = float(np.mean([robot.nominal_posture[n] for n in robot.knee_joints]))
@@ -188,11 +182,9 @@ def start_positions(robot: RobotDescription, settings: InvariantSettings, stance
     ik.AddOrientationConstraint(world, tilt, base.body_frame(), RotationMatrix(), 0.0)
     ik.AddPositionConstraint(base.body_frame(), np.zeros(3), world, hip, hip + np.array([0.0, 0.0, 10.0]))
     prog, q = ik.get_mutable_prog(), ik.q()
-    for name in robot.knee_joints:
-        joint = plant.GetJointByName(name, model)
-        below = {int(b) for b in plant.GetBodiesKinematicallyAffectedBy([joint.index()])}
-        if int(plant.GetBodyByName(robot.feet[stance].body, model).index()) in below:
-            prog.AddBoundingBoxConstraint(settings.knee_rad, settings.knee_rad, q[joint.position_start()])
+    knee = knee_of_each_leg(plant, model, robot).get(stance)
+    if knee is not None:
+        prog.AddBoundingBoxConstraint(settings.knee_rad, settings.knee_rad, q[knee.position_start()])
     plant.SetFreeBodyPose(
         context, base, RigidTransform(tilt, base.EvalPoseInWorld(context).translation() + hip - p_stance * [1, 1, 0])
     )
@@ -275,13 +267,6 @@ class InvariantPlanner(Planner):
         self.nq = self.plant.num_positions()
         self._base = self.plant.GetBodyByName(robot.base_body, self.model)
         self._soles = {s: self.plant.GetFrameByName(f.sole_frame, self.model) for s, f in robot.feet.items()}
-        self._knee_q = {}
-        for name in robot.knee_joints:
-            joint = self.plant.GetJointByName(name, self.model)
-            below = {int(b) for b in self.plant.GetBodiesKinematicallyAffectedBy([joint.index()])}
-            for side, foot in robot.feet.items():
-                if int(self.plant.GetBodyByName(foot.body, self.model).index()) in below:
-                    self._knee_q[side] = joint.position_start()
         first = "right"  # the first stance foot: the left lifts off first, as in the paper's Fig. 5
         self.start_q = start_positions(robot, self.settings, first)
         self.plant.SetPositions(self.context, self.start_q)
@@ -513,13 +498,5 @@ class InvariantPlanner(Planner):
                 2.0 * b * math.pi**2 * math.cos(2.0 * math.pi * wc) * dw_dt * dw_dt,
             )
         out[refs.SLICES[f"{swing}_yaw"]] = (yaw, yaw_rate, 0.0)
-        if st.mode == "walk":  # q_k^d + b sin^2(pi w): zero rate at both ends
-            wc = min(1.0, max(0.0, w))
-            b = cfg.swing_bend_rad
-            out[refs.SLICES[f"{swing}_knee"]] = (
-                cfg.knee_rad + b * math.sin(math.pi * wc) ** 2,
-                b * math.pi * math.sin(2.0 * math.pi * wc) * dw_dt,
-                2.0 * b * math.pi**2 * math.cos(2.0 * math.pi * wc) * dw_dt * dw_dt,
-            )
         out[refs.SLICES["zmp"]] = stance_point[:2]
         return out

@@ -308,6 +308,18 @@ def make_model_plant(robot: RobotDescription):
     return plant, model
 
 
+def knee_of_each_leg(plant, model, robot: RobotDescription) -> dict:
+    """Side -> the knee joint (sidecar ``knee_joints``) whose motion moves that side's foot, for each leg with one."""
+    out = {}
+    for name in robot.knee_joints:
+        joint = plant.GetJointByName(name, model)
+        below = {int(b) for b in plant.GetBodiesKinematicallyAffectedBy([joint.index()])}
+        for side, foot in robot.feet.items():
+            if int(plant.GetBodyByName(foot.body, model).index()) in below:
+                out[side] = joint
+    return out
+
+
 def nominal_positions(plant, model, robot: RobotDescription, xy_yaw=(0.0, 0.0, 0.0)) -> np.ndarray:
     """Generalized positions of the nominal posture with both soles flat on z = 0 (point feet: touching it).
 
