@@ -258,12 +258,13 @@ class WholeBodyController(LeafSystem):
         h_over_g = max(rl[R.com_z], 1e-3) / GRAVITY_MPS2
         zx, zy = rl[R.zmp_x] - fx * h_over_g, rl[R.zmp_y] - fy * h_over_g
         kz, km = self._k_zmp, self._k_momentum
-        conf.force_map[:, 3] = (-kz * zx, -kz * zy, km * cz, -km * cy, -km * cz, km * cx, km * cy, -km * cx)
-        np.matmul(conf.force_map, corners, out=conf.force_block)
-        conf.task_a_flat[conf.force_index] = conf.force_block.reshape(-1)
-        if posture_gait:
-            conf.task_a_flat[conf.force_index] = 0.0  # no ZMP and momentum rows
+        if posture_gait:  # no ZMP and momentum rows
+            conf.task_a_flat[conf.force_index] = 0.0
             kz = km = 0.0
+        else:
+            conf.force_map[:, 3] = (-kz * zx, -kz * zy, km * cz, -km * cy, -km * cz, km * cx, km * cy, -km * cx)
+            np.matmul(conf.force_map, corners, out=conf.force_block)
+            conf.task_a_flat[conf.force_index] = conf.force_block.reshape(-1)
         kl = cfg.momentum_kd
         # pelvis orientation (its angular Jacobian is [I 0] with zero bias)
         # (roll 0, pitch theta about the heading's lateral axis a = (-sin yaw, cos yaw, 0): the error is the
@@ -355,11 +356,8 @@ class WholeBodyController(LeafSystem):
         for side, i in self._knee.items():
             ta[conf.posture_row + i, m.actuated_rows[i]] = w_knee
             if posture_gait:
-                angle, rate, acc = (
-                    rl[self._knee_index[side]],
-                    rl[self._knee_index[side] + 1],
-                    rl[self._knee_index[side] + 2],
-                )
+                k = self._knee_index[side]
+                angle, rate, acc = rl[k], rl[k + 1], rl[k + 2]
                 tb[conf.posture_row + i] = w_knee * (
                     acc + cfg.knee_kp * (angle - float(q_act[i])) + cfg.knee_kd * (rate - float(v_act[i]))
                 )

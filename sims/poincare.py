@@ -43,6 +43,7 @@ import numpy as np
 
 from drake_lipm import stability
 from drake_lipm.errors import ConfigError, DrakeLipmFailure
+from drake_lipm.lipm.invariance import restricted_coordinates
 from drake_lipm.robot.description import RobotDescription, load_robot, make_model_plant
 from sims.outputs import check_out_dir, write_directory, write_json
 
@@ -184,13 +185,8 @@ class SectionGeometry:
         hip = self._base.EvalPoseInWorld(self.context).translation()
         vel = self._base.EvalSpatialVelocityInWorld(self.context)
         foot = self._soles[stance].CalcPoseInWorld(self.context).translation()
-        yaw = self.yaw(x)
-        c, s = math.cos(yaw), math.sin(yaw)
-        sign = 1.0 if stance == "right" else -1.0  # Y mirrored for a left stance foot (Remark 22)
-        d, v = hip - foot, vel.translational()
-        px, py = c * d[0] + s * d[1], sign * (-s * d[0] + c * d[1])
-        vx, vy = c * v[0] + s * v[1], sign * (-s * v[0] + c * v[1])
-        return np.array([math.atan2(px, py), vx * vy, sign * vel.rotational()[2], math.hypot(vx, vy)])
+        yaw_rate = vel.rotational()[2]
+        return np.array(restricted_coordinates(hip - foot, vel.translational(), self.yaw(x), yaw_rate, stance))
 
 
 @dataclasses.dataclass

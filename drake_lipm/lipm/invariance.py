@@ -200,3 +200,31 @@ def walk(gait: InvariantGait, start, steps: int) -> WalkHistory:
         history.sections.append(section_coordinates(pre))
         state = reset(gait, pre)
     return history
+
+
+def to_frame_y(vector_xy, yaw_rad: float, stance: str) -> tuple:
+    """A world horizontal vector in the frame Y of §III-A (rotated by the torso's yaw, mirrored for a left stance).
+
+    Mirrored (y -> -y) for a left stance foot (Remark 22), so that the robot's midline is at +y for either one.
+    """
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    sign = 1.0 if stance == "right" else -1.0
+    return c * vector_xy[0] + s * vector_xy[1], sign * (-s * vector_xy[0] + c * vector_xy[1])
+
+
+def from_frame_y(vector_xy, yaw_rad: float, stance: str) -> tuple:
+    """The world horizontal vector of a vector given in Y (the inverse of :func:`to_frame_y`)."""
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    x, y = vector_xy[0], (1.0 if stance == "right" else -1.0) * vector_xy[1]
+    return c * x - s * y, s * x + c * y
+
+
+def restricted_coordinates(hip_from_stance_xy, hip_velocity_xy, yaw_rad: float, yaw_rate_radps: float, stance: str):
+    """(alpha, gamma, theta_y_dot, v) of Proposition 14 from the hip's world offset from the stance foot and velocity.
+
+    alpha = atan(x / y) and gamma = v_x v_y, v = |(v_x, v_y)| in Y; theta_y_dot mirrored with Y.
+    """
+    px, py = to_frame_y(hip_from_stance_xy, yaw_rad, stance)
+    vx, vy = to_frame_y(hip_velocity_xy, yaw_rad, stance)
+    sign = 1.0 if stance == "right" else -1.0
+    return math.atan2(px, py), vx * vy, sign * yaw_rate_radps, math.hypot(vx, vy)

@@ -41,6 +41,7 @@ from drake_lipm.config import PlanningConfig
 from drake_lipm.errors import ConfigError
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
 from drake_lipm.lipm.footsteps import Footstep
+from drake_lipm.lipm.invariance import from_frame_y, restricted_coordinates, to_frame_y
 from drake_lipm.planners import references as refs
 from drake_lipm.planners.base import Planner, RunState
 from drake_lipm.robot.description import RobotDescription, knee_of_each_leg, make_model_plant, nominal_positions
@@ -346,21 +347,6 @@ class InvariantPlanner(Planner):
         p[2] -= self.robot.foot_radius_m
         return p
 
-    @staticmethod
-    def _lateral(d, yaw: float) -> float:
-        return -math.sin(yaw) * d[0] + math.cos(yaw) * d[1]
-
-    def _to_y(self, d, yaw: float, stance: str) -> tuple:
-        """A world horizontal vector in Y of the stance foot (mirrored for a left stance)."""
-        c, s = math.cos(yaw), math.sin(yaw)
-        sign = 1.0 if stance == "right" else -1.0
-        return c * d[0] + s * d[1], sign * (-s * d[0] + c * d[1])
-
-    def _from_y(self, xy, yaw: float, stance: str) -> tuple:
-        c, s = math.cos(yaw), math.sin(yaw)
-        x, y = xy[0], (1.0 if stance == "right" else -1.0) * xy[1]
-        return c * x - s * y, s * x + c * y
-
     def _footstep(self, index: int, side: str, p, t) -> Footstep:
         pose = self._soles[side].CalcPoseInWorld(self.context).rotation().matrix()
         return Footstep(index, side, float(p[0]), float(p[1]), math.atan2(pose[1, 0], pose[0, 0]), t, None)
@@ -391,7 +377,7 @@ class InvariantPlanner(Planner):
         return pose.translation(), velocity.translational(), math.atan2(r[1, 0], r[0, 0]), velocity.rotational()[2]
 
     def _progress(self, st, hip, yaw: float) -> float:
-        x, _ = self._to_y(hip - self._contact_point(st.stance), yaw, st.stance)
+        x, _ = to_frame_y(hip - self._contact_point(st.stance), yaw, st.stance)
         return (x + self.settings.x0_m) / (2.0 * self.settings.x0_m)
 
     def _check_impact(self, st: InvariantRunState, t: float, x) -> None:
@@ -402,17 +388,12 @@ class InvariantPlanner(Planner):
         foot = self._contact_point(swing)
         if u < EARLY_SHARE or foot[2] > self.config.planner.touchdown_height_m:
             return
-        stance_point = self._contact_point(st.stance)
-        px, py = self._to_y(hip - stance_point, yaw, st.stance)
-        vx, vy = self._to_y(vel, yaw, st.stance)
-        sign = 1.0 if st.stance == "right" else -1.0
-        st.sections.append(
-            Section(t, st.steps_taken + 1, st.stance, math.atan2(px, py), vx * vy, sign * yaw_rate, math.hypot(vx, vy))
-        )
+        coordinates = restricted_coordinates(hip - self._contact_point(st.stance), vel, yaw, yaw_rate, st.stance)
+        st.sections.append(Section(t, st.steps_taken + 1, st.stance, *coordinates))
         index = len(st.footsteps)
         last = max(i for i, f in enumerate(st.footsteps) if f.side == st.stance)
         st.footsteps[last] = dataclasses.replace(st.footsteps[last], t_liftoff_s=t)
-        target = np.array(self._from_y((self.settings.x0_m, self.settings.y0_m), yaw, st.stance)) + hip[:2]
+        target = np.array(from_frame_y((self.settings.x0_m, self.settings.y0_m), yaw, st.stance)) + hip[:2]
         st.footsteps.append(Footstep(index, swing, float(target[0]), float(target[1]), yaw, t, None))
         st.events.append((t, "touchdown", swing, index))
         st.events.append((t, "liftoff", st.stance, index - 1))
@@ -428,7 +409,7 @@ class InvariantPlanner(Planner):
         st.stance, st.step_start_s = stance, t
         st.s_lift = min(0.9, max(0.0, self._progress(st, hip, yaw)))
         swing = "left" if stance == "right" else "right"
-        st.lift_offset = np.array(self._to_y(self._contact_point(swing) - self._contact_point(stance), yaw, stance))
+        st.lift_offset = np.array(to_frame_y(self._contact_point(swing) - self._contact_point(stance), yaw, stance))
 
     def _predicted_y(self, x: float, y: float, xdot: float, ydot: float) -> float:
         """H's y in Y when its x reaches x0 (the impact), by the 3D LIP at z0 from the present state (eq. 1's flow).
@@ -478,14 +459,14 @@ class InvariantPlanner(Planner):
         u = (s - st.s_lift) / span
         w = u / SETTLE_SHARE
         sigma, dsigma = _smooth(w)
-        px, py = self._to_y(hip - stance_point, yaw, stance)
-        vx, vy = self._to_y(vel, yaw, stance)
+        px, py = to_frame_y(hip - stance_point, yaw, stance)
+        vx, vy = to_frame_y(vel, yaw, stance)
         dw_dt = vx / (2.0 * cfg.x0_m * span * SETTLE_SHARE) if 0.0 <= w <= 1.0 else 0.0
         target = np.array([2.0 * cfg.x0_m, self._predicted_y(px, py, vx, vy) + cfg.y0_m])
         place = st.lift_offset + sigma * (target - st.lift_offset)
         rate = dsigma * dw_dt * (target - st.lift_offset)
-        ox, oy = self._from_y(place, yaw, stance)
-        rx, ry = self._from_y(rate, yaw, stance)
+        ox, oy = from_frame_y(place, yaw, stance)
+        rx, ry = from_frame_y(rate, yaw, stance)
         foot = self._contact_point(swing)
         out[refs.SLICES[f"{swing}_pos"]] = (stance_point[0] + ox, stance_point[1] + oy, foot[2])
         out[refs.SLICES[f"{swing}_vel"]] = (rx, ry, 0.0)
