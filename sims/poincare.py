@@ -372,7 +372,8 @@ def poincare(
     out_dir = Path(out_dir) if out_dir is not None else Path("runs") / f"poincare_{scenario}_{robot.name}"
     check_out_dir(out_dir, "poincare.json", "poincare output")
     planner = walker.sim.planner
-    last_section = max(0, planner.steps_planned // 2 - 2)  # two steps of the plan after the point
+    # the k-th touchdown of a foot comes at about step 2k: two steps of the plan must follow the point
+    last_section = max(0, planner.steps_planned // 2 - 1)
     max_ticks = _ticks_per_step(walker)
     sections, changes, crossings, coordinates = [], [], [], []
     geometry = walker.geometry
@@ -398,7 +399,10 @@ def poincare(
         if changes[-1] < tolerance:
             break
     if len(crossings) < 2:
-        reason = walker.failed() or "the walk did not cross the section twice"
+        reason = walker.failed() or (
+            f"the walk crossed the section {len(crossings)} time(s) with two steps left after it; a return map "
+            f"needs two ({planner.steps_planned} steps planned: more steps, gait.steps, give more)"
+        )
         raise DrakeLipmFailure(f"poincare: {reason}")
     point = crossings[-1]
     # perturb half a step after the touchdown, far from any contact event, and compare with the state as long
