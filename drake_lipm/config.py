@@ -108,6 +108,10 @@ class PlannerConfig:
     """Razavi's q_k^d: both knees' angle at impact. None: the robot's nominal knee angle."""
     invariant_swing_bend_rad: typing.Optional[float] = None
     """Extra swing-knee bend at mid-step, for clearance. None: the bend that shortens the leg by gait.swing_height_m."""
+    invariant_energy_gain: float = 0.5
+    """Share of the sagittal orbital energy's error the invariant gait removes each step, by leaning the torso
+    (in [0, 1]; 0 is the paper's fixed P, neutrally stable in the energy). The target is the energy of the 3D LIP's
+    synchronized step of duration gait.single_support_s."""
     invariant_start_lean: float = 0.25
     """At rest the hip point stands this times (x0, y0) off the stance foot: how hard the walk from rest begins."""
     touchdown_height_m: float = 0.0
@@ -342,6 +346,7 @@ def _validate_planner(config: PlanningConfig, require) -> None:
         p.invariant_swing_bend_rad is None or 0.0 <= p.invariant_swing_bend_rad <= 1.5,
         "must be in [0, 1.5] rad",
     )
+    require("planner.invariant_energy_gain", 0.0 <= p.invariant_energy_gain <= 1.0, "must be in [0, 1]")
     require("planner.invariant_start_lean", 0.0 <= p.invariant_start_lean <= 1.0, "must be in [0, 1] (times x0)")
     require(
         "planner.momentum_model",

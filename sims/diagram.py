@@ -7,7 +7,15 @@ import logging
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, HalfSpace, ProximityProperties, Role, RoleAssign
+from pydrake.geometry import (
+    CollisionFilterDeclaration,
+    GeometrySet,
+    HalfSpace,
+    ProximityProperties,
+    Role,
+    RoleAssign,
+    Sphere,
+)
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import (
@@ -62,14 +70,34 @@ def add_sim_plant(builder, robot: RobotDescription, config: RunConfig):
     plant.RegisterCollisionGeometry(
         plant.world_body(), RigidTransform(), HalfSpace(), "ground", CoulombFriction(mu, mu)
     )
+    spheres = set()
+    if robot.adds_foot_spheres:  # point contacts at the sole centres (sim.foot_contact=point)
+        for side, foot in robot.feet.items():
+            body = plant.GetBodyByName(foot.body, model)
+            spheres.add(
+                plant.RegisterCollisionGeometry(
+                    body,
+                    RigidTransform(list(foot.sole_offset_m)),
+                    Sphere(robot.foot_radius_m),
+                    f"{side}_point_contact",
+                    CoulombFriction(mu, mu),
+                )
+            )
     plant.Finalize()
     inspector = scene_graph.model_inspector()
+    if robot.adds_foot_spheres:  # the feet touch the ground only through their spheres
+        for foot in robot.feet.values():
+            for geometry in plant.GetCollisionGeometriesForBody(plant.GetBodyByName(foot.body, model)):
+                if geometry not in spheres:
+                    scene_graph.RemoveRole(plant.get_source_id(), geometry, Role.kProximity)
     robot_geometries = []
     for body_index in plant.GetBodyIndices(model):
         robot_geometries += plant.GetCollisionGeometriesForBody(plant.get_body(body_index))
     foot_bodies = {plant.GetBodyByName(f.body, model).index() for f in robot.feet.values()}
     for body_index in foot_bodies:
         for geometry in plant.GetCollisionGeometriesForBody(plant.get_body(body_index)):
+            if inspector.GetProximityProperties(geometry) is None:  # a replaced foot geometry
+                continue
             props = ProximityProperties(inspector.GetProximityProperties(geometry))
             props.UpdateProperty("material", "coulomb_friction", CoulombFriction(mu, mu))
             scene_graph.AssignRole(plant.get_source_id(), geometry, props, RoleAssign.kReplace)

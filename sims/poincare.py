@@ -46,6 +46,7 @@ from drake_lipm.errors import ConfigError, DrakeLipmFailure
 from drake_lipm.lipm.invariance import restricted_coordinates
 from drake_lipm.robot.description import RobotDescription, load_robot, make_model_plant
 from sims.outputs import check_out_dir, write_directory, write_json
+from sims.settings import robot_for_run
 
 AIRBORNE_M = 0.005
 """A foot must have been this high above the ground since its last touchdown for a new one to count."""
@@ -220,8 +221,8 @@ class Walker:
         from sims.run import _make_controller, _make_logger
         from sims.scenarios import load_scenario, resolve_config
 
-        self.robot = load_robot(robot_name)
-        self.config = resolve_config(load_scenario(scenario), self.robot.name, list(overrides))
+        self.config = resolve_config(load_scenario(scenario), load_robot(robot_name).name, list(overrides))
+        self.robot = robot_for_run(load_robot(robot_name), self.config)
         robot, config = self.robot, self.config
         self.sim = build_simulation(robot, config, _make_controller(robot, config), _make_logger(robot, config))
         self.dt = config.controller.period_s

@@ -34,7 +34,7 @@ from sims.outputs import (
     write_stepping_plots,
 )
 from sims.scenarios import load_scenario, resolve_config
-from sims.settings import RunConfig
+from sims.settings import RunConfig, robot_for_run
 from sims.steps import step_rows as make_step_rows
 from sims.steps import walking_interval
 
@@ -313,6 +313,7 @@ def run_scenario(
     robot = load_robot(robot_name)  # a name, or a sidecar's path: from here on the sidecar's robot name
     requested = resolve_config(scenario, robot.name, list(overrides))
     config = steps_within_duration(requested)
+    robot = robot_for_run(robot, config)
     out_dir = Path(out_dir) if out_dir is not None else Path("runs") / f"{scenario_name}_{robot.name}"
     check_out_dir(out_dir, "summary.json", "run")
     sim = build_simulation(robot, config, _make_controller(robot, config), _make_logger(robot, config))

@@ -31,6 +31,11 @@ class SimConfig:
     """Drake's point-contact penetration allowance, which sets the contact stiffness."""
     progress_interval_s: float = 1.0
     """Simulated time between two progress lines on stderr."""
+    foot_contact: str = "model"
+    """``model`` (the sidecar's feet) or ``point``: a sole robot on one contact sphere at each sole centre, walked
+    by the point-foot controller (no CoP, no ankle torque on the ground)."""
+    point_foot_radius_m: float = 0.01
+    """The contact spheres' radius under ``sim.foot_contact=point``."""
 
 
 @dataclasses.dataclass
@@ -59,7 +64,10 @@ class RunConfig(PlanningConfig):
     push: PushConfig = dataclasses.field(default_factory=PushConfig)
 
 
-RUN_CHOICES = {"sim.contact_approximation": ("lagged", "sap", "similar", "tamsi")}
+RUN_CHOICES = {
+    "sim.contact_approximation": ("lagged", "sap", "similar", "tamsi"),
+    "sim.foot_contact": ("model", "point"),
+}
 
 
 def validate_config(config: RunConfig) -> None:
@@ -74,6 +82,7 @@ def validate_config(config: RunConfig) -> None:
     require("sim.duration_s", s.duration_s is None or s.duration_s > 0.0, "must be > 0 s")
     require("sim.penetration_allowance_m", s.penetration_allowance_m > 0.0, "must be > 0 m")
     require("sim.progress_interval_s", s.progress_interval_s > 0.0, "must be > 0 s")
+    require("sim.point_foot_radius_m", 0.001 <= s.point_foot_radius_m <= 0.05, "must be in [0.001, 0.05] m")
     require("push.force_N", u.force_N >= 0.0, "must be >= 0 N (set the direction with push.direction_rad)")
     require(
         "push.force_per_weight",
@@ -87,3 +96,12 @@ def validate_config(config: RunConfig) -> None:
     )
     require("push.start_s", u.start_s >= 0.0, "must be >= 0 s")
     require("push.duration_s", u.duration_s >= 0.0, "must be >= 0 s")
+
+
+def robot_for_run(robot, config: RunConfig):
+    """The robot as this run simulates it: on point contacts under ``sim.foot_contact=point``."""
+    from drake_lipm.robot.description import as_point_feet
+
+    if config.sim.foot_contact == "point":
+        return as_point_feet(robot, config.sim.point_foot_radius_m)
+    return robot

@@ -121,6 +121,61 @@ def test_the_synchronized_step_is_one_periodic_and_its_half_periods_agree():
     np.testing.assert_allclose(inv.reset(gait, pre), start, atol=1e-12)
 
 
+def _oracle_sagittal_step(omega, x0, d, x, xdot):
+    """One sagittal LIP step of the mass by integration: from x until the leg point H = x - d reaches x0."""
+
+    def rhs(_, s):
+        return [s[1], omega * omega * s[0]]
+
+    def end(_, s):
+        return s[0] - d - x0
+
+    end.terminal, end.direction = True, 1.0
+    sol = solve_ivp(rhs, (0.0, 10.0), [x, xdot], events=end, rtol=1e-12, atol=1e-14, method="DOP853")
+    assert sol.t_events[0].size == 1
+    return sol.y_events[0][0], sol.t_events[0][0]
+
+
+@pytest.mark.parametrize("x0, z0, period_s", [(0.087, 0.85, 0.4), (0.10, 0.80, 0.6), (0.05, 0.5, 0.3)])
+def test_the_target_energy_is_the_integrated_synchronized_step_of_that_duration(x0, z0, period_s):
+    omega = math.sqrt(9.81 / z0)
+    e = inv.synchronized_sagittal_energy(x0, omega, period_s)
+    xdot = math.sqrt(2.0 * e + omega * omega * x0 * x0)
+    (x_end, xdot_end), duration = _oracle_sagittal_step(omega, x0, 0.0, -x0, xdot)
+    assert duration == pytest.approx(period_s, rel=1e-7)
+    assert xdot_end == pytest.approx(xdot, rel=1e-7)  # symmetric: it ends as it began
+
+
+@pytest.mark.parametrize("gain", [0.25, 0.5, 0.9])
+def test_the_energy_feedback_turns_the_neutral_eigenvalue_1_into_1_minus_the_gain(gain):
+    """Integrated steps with the mass a lean d(n) ahead of H: the error of E_x shrinks by 1 - gain each step."""
+    x0, omega = 0.087, math.sqrt(9.81 / 0.85)
+    target = inv.synchronized_sagittal_energy(x0, omega, 0.4)
+    x, xdot = -x0, math.sqrt(2.0 * 1.6 * target + omega * omega * x0 * x0)  # 60 % too much energy
+    errors = []
+    for _ in range(6):
+        e = 0.5 * xdot * xdot - 0.5 * omega * omega * x * x
+        errors.append(e - target)
+        d = inv.energy_feedback_offset(e, target, x0, omega, gain)
+        (x, xdot), _ = _oracle_sagittal_step(omega, x0, d, x, xdot)
+        x -= 2.0 * x0  # the next foot 2 x0 ahead of the last (x0 beyond H at impact)
+    ratios = np.array(errors[1:]) / np.array(errors[:-1])
+    np.testing.assert_allclose(ratios, 1.0 - gain, rtol=1e-6)
+    e = 0.5 * xdot * xdot - 0.5 * omega * omega * x * x
+    assert abs(e - target) < abs(errors[0]) * (1.0 - gain) ** 6 * 1.001
+
+
+def test_zero_gain_keeps_the_energy_and_a_lean_d_adds_2_omega2_x0_d():
+    x0, omega = 0.1, 3.5
+    assert inv.energy_feedback_offset(0.3, 0.1, x0, omega, 0.0) == 0.0
+    d = 0.004
+    x, xdot = -x0 + d, 0.6
+    e0 = 0.5 * xdot * xdot - 0.5 * omega * omega * x * x
+    (x, xdot), _ = _oracle_sagittal_step(omega, x0, d, x, xdot)
+    e1 = 0.5 * xdot * xdot - 0.5 * omega * omega * (x - 2.0 * x0) ** 2
+    assert e1 - e0 == pytest.approx(inv.energy_per_offset(x0, omega) * d, rel=1e-7)
+
+
 def test_bad_gaits_and_unreachable_steps_are_errors():
     with pytest.raises(ValueError, match="x0 > 0"):
         inv.InvariantGait(0.0, 0.1, 0.8)

@@ -132,3 +132,47 @@ def test_razavi_biped_walks_from_rest_on_the_invariant_gait_without_slipping(tmp
     assert len(sections) == 8
     for section in sections[2:]:
         assert 0.0 < section.alpha < math.pi / 2 and section.gamma > 0.0 and section.v > 0.1
+    # the energy feedback: from rest (E_x < 0 at the first impact) the sagittal orbital energy of the CoM reaches
+    # the synchronized LIP step's of gait.single_support_s within 5 % by step 8 (measured: 0.6 %)
+    target = result.planner.settings.energy_target_jpkg
+    errors = [abs(section.energy_jpkg - target) for section in sections[1:]]
+    assert errors[-1] < 0.05 * target and errors[-1] < 0.2 * errors[0], errors
+    assert all(abs(section.pitch_rad - 0.01) <= 0.2 + 1e-12 for section in sections)
+
+
+def test_sim_foot_contact_point_puts_a_sole_robot_on_one_sphere_at_each_sole_centre():
+    """The contact of a converted humanoid, measured in the simulated plant: one point per foot, at the sole centre."""
+    from pydrake.systems.framework import DiagramBuilder
+
+    from drake_lipm.robot.description import as_point_feet
+    from sims.diagram import add_sim_plant
+    from sims.scenarios import load_scenario, resolve_config
+    from sims.settings import robot_for_run
+
+    sole_robot = load_robot("kajita_humanoid")
+    config = resolve_config(load_scenario("invariant"), sole_robot.name, ["sim.foot_contact=point"])
+    robot = robot_for_run(sole_robot, config)
+    assert robot.point_feet and robot.adds_foot_spheres and robot.foot_radius_m == config.sim.point_foot_radius_m
+    assert as_point_feet(robot, 0.02) is robot  # already points
+    builder = DiagramBuilder()
+    plant, scene_graph, model = add_sim_plant(builder, robot, config)
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    q = nominal_positions(plant, model, robot)
+    q[6] -= 0.002  # 2 mm into the ground: every contact that exists is active
+    plant.SetPositions(plant_context, model, q)
+    pairs = plant.get_geometry_query_input_port().Eval(plant_context).ComputePointPairPenetration()
+    assert len(pairs) == 2  # the soles' own geometry no longer touches
+    centres = []
+    for side, foot in sole_robot.feet.items():  # the sole centres of the model with soles
+        model_plant, model_model = make_model_plant(sole_robot)
+        c = model_plant.CreateDefaultContext()
+        model_plant.SetPositions(c, nominal_positions(model_plant, model_model, sole_robot))
+        centres.append(model_plant.GetFrameByName(foot.sole_frame).CalcPoseInWorld(c).translation()[:2])
+    for pair in pairs:
+        assert pair.depth == pytest.approx(0.002, abs=1e-9)
+        p = 0.5 * (pair.p_WCa + pair.p_WCb)[:2]
+        assert min(np.linalg.norm(p - c) for c in centres) < 1e-3
+    with pytest.raises(ConfigError, match="sim.foot_contact"):
+        resolve_config(load_scenario("invariant"), sole_robot.name, ["sim.foot_contact=corners"])

@@ -158,6 +158,37 @@ def map_eigenvalues(gait: InvariantGait, k0: float) -> tuple:
     return (0.0, -lam, 1.0), (-lam, 0.0)
 
 
+def synchronized_sagittal_energy(x0_m: float, omega: float, period_s: float) -> float:
+    """E_x = x_dot^2 / 2 - omega^2 x^2 / 2 (J/kg, conserved in a step) of the invariant step that lasts ``period_s``.
+
+    The synchronized step is symmetric about mid-step (x = 0 there, Proposition 8): x(t) = (x_dot_mid / omega)
+    sinh(omega (t - T/2)) reaches x0 at t = T, so E_x = x_dot_mid^2 / 2 = omega^2 x0^2 / (2 sinh^2(omega T / 2)).
+    """
+    if not (x0_m > 0.0 and omega > 0.0 and period_s > 0.0):
+        raise ValueError("the synchronized step's energy needs x0 > 0, omega > 0 and a duration > 0")
+    return 0.5 * (omega * x0_m / math.sinh(0.5 * omega * period_s)) ** 2
+
+
+def energy_per_offset(x0_m: float, omega: float) -> float:
+    """dE_x / dd (J/kg per m) of one step whose mass runs d ahead of H.
+
+    A step from x = -x0 + d to x0 + d (the mass d ahead of the point the legs place around, as a torso's lean
+    puts it) gains omega^2 ((x0 + d)^2 - (x0 - d)^2) / 2 = 2 omega^2 x0 d of E_x.
+    """
+    return 2.0 * omega * omega * x0_m
+
+
+def energy_feedback_offset(e_x: float, e_target: float, x0_m: float, omega: float, gain: float) -> float:
+    """The mass's offset d (m) for the next step that removes ``gain`` of the sagittal energy error.
+
+    With every step from -x0 + d to x0 + d, E_x(n+1) = E_x(n) + 2 omega^2 x0 d(n) (:func:`energy_per_offset`), so
+    d(n) = -gain (E_x(n) - E*) / (2 omega^2 x0) makes E_x(n+1) - E* = (1 - gain) (E_x(n) - E*): the neutral
+    eigenvalue 1 of the energy (Corollary 12: P's eigenvalues are {0, -lambda, 1}) becomes 1 - gain, and on the
+    target's orbit d = 0 (the invariant gait itself).
+    """
+    return -gain * (e_x - e_target) / energy_per_offset(x0_m, omega)
+
+
 @dataclasses.dataclass
 class WalkHistory:
     """Step-by-step record of a walk of the hybrid 3D LIP under the invariant gait."""

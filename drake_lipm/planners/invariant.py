@@ -41,7 +41,13 @@ from drake_lipm.config import PlanningConfig
 from drake_lipm.errors import ConfigError
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
 from drake_lipm.lipm.footsteps import Footstep
-from drake_lipm.lipm.invariance import from_frame_y, restricted_coordinates, to_frame_y
+from drake_lipm.lipm.invariance import (
+    energy_feedback_offset,
+    from_frame_y,
+    restricted_coordinates,
+    synchronized_sagittal_energy,
+    to_frame_y,
+)
 from drake_lipm.planners import references as refs
 from drake_lipm.planners.base import Planner, RunState
 from drake_lipm.robot.description import RobotDescription, knee_of_each_leg, make_model_plant, nominal_positions
@@ -56,6 +62,12 @@ SETTLE_SHARE = 0.8
 """Share of the step by which the swing foot's offset and knee have reached their impact values (then held)."""
 EARLY_SHARE = 0.5
 """Share of the step after which a swing foot on the ground is an impact (the paper's switching surface)."""
+LEAN_SHARE = 0.5
+"""Share of the step over which the torso moves (smoothly) to the step's pitch."""
+MAX_LEAN_CHANGE_RAD = 0.2
+"""The energy feedback moves the torso's pitch at most this far from theta_p^d."""
+MIN_LEAN_LEVER_M = 0.005
+"""A robot whose torso's lean moves its CoM less than this per rad cannot regulate its energy by leaning."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -77,6 +89,17 @@ class InvariantSettings:
     z0_m: float
     """H's height at impact (Proposition 18, z0 = sqrt(r1^2 - x0^2 - y0^2))."""
     max_step_s: float
+    energy_gain: float = 0.0
+    """Share of the sagittal energy error removed per step (``planner.invariant_energy_gain``)."""
+    energy_target_jpkg: float = 0.0
+    """E_x* of the synchronized 3D LIP step of duration gait.single_support_s, J/kg."""
+    lean_m_per_rad: float = 0.0
+    """How far the CoM moves forward per rad of torso pitch (the base and what is welded to it), m/rad."""
+
+    @property
+    def omega(self) -> float:
+        """The 3D LIP's omega = sqrt(g / z0), 1/s."""
+        return math.sqrt(GRAVITY_MPS2 / self.z0_m)
 
 
 def _knee_legs(robot: RobotDescription):
@@ -101,6 +124,25 @@ def _knee_legs(robot: RobotDescription):
     knee = float(np.mean([robot.nominal_posture[n] for n in robot.knee_joints]))
     base = plant.GetBodyByName(robot.base_body, model).EvalPoseInWorld(context).translation()
     return knee, float(np.mean(thighs)), float(np.mean(shanks)), float(base[2])
+
+
+def _lean_lever_m(robot: RobotDescription) -> float:
+    """CoM displacement per rad of the torso's pitch about H, the legs held, m/rad.
+
+    The base and the bodies welded to it move: their mass share times their CoM's height above H.
+    """
+    plant, model = make_model_plant(robot)
+    context = plant.CreateDefaultContext()
+    base = plant.GetBodyByName(robot.base_body, model)
+    mass, moment = 0.0, 0.0
+    for body in plant.GetBodiesWeldedTo(base):
+        if body.model_instance() != model:
+            continue
+        m = body.default_mass()
+        com_in_base = base.body_frame().CalcPose(context, body.body_frame()).multiply(body.default_com())
+        mass, moment = mass + m, moment + m * float(com_in_base[2])
+    total = plant.CalcTotalMass(context, [model])
+    return moment / total if total > 0.0 else 0.0
 
 
 def invariant_settings(robot: RobotDescription, config: PlanningConfig) -> InvariantSettings:
@@ -129,6 +171,14 @@ def invariant_settings(robot: RobotDescription, config: PlanningConfig) -> Invar
         cos_q = (target * target - thigh * thigh - shank * shank) / (2.0 * thigh * shank)
         bend = math.acos(max(-1.0, min(1.0, cos_q))) - knee
     z0 = math.sqrt(z0_sq)
+    lever = _lean_lever_m(robot) if p.invariant_energy_gain > 0.0 else 0.0
+    if p.invariant_energy_gain > 0.0 and abs(lever) < MIN_LEAN_LEVER_M:
+        raise ConfigError(
+            f"invalid value {p.invariant_energy_gain!r} for planner.invariant_energy_gain: leaning {robot.name}'s "
+            f"torso moves its CoM {lever * 1000:.1f} mm per rad, too little to regulate the walk's energy (set 0)",
+            key="planner.invariant_energy_gain",
+        )
+    omega = math.sqrt(GRAVITY_MPS2 / z0)
     return InvariantSettings(
         pitch_rad=p.invariant_pitch_rad,
         x0_m=x0,
@@ -139,6 +189,9 @@ def invariant_settings(robot: RobotDescription, config: PlanningConfig) -> Invar
         start_lean_m=p.invariant_start_lean * x0,
         z0_m=z0,
         max_step_s=MAX_STEP_FACTOR * math.sqrt(z0 / GRAVITY_MPS2),
+        energy_gain=p.invariant_energy_gain,
+        energy_target_jpkg=synchronized_sagittal_energy(x0, omega, config.gait.single_support_s),
+        lean_m_per_rad=lever,
     )
 
 
@@ -176,7 +229,7 @@ def start_positions(robot: RobotDescription, settings: InvariantSettings, stance
     ik = InverseKinematics(plant, with_joint_limits=True)
     ik.AddPositionConstraint(frames[stance], np.zeros(3), world, p_stance, p_stance)
     ik.AddPositionConstraint(frames[swing], np.zeros(3), world, p_swing, p_swing)
-    if not robot.point_feet:
+    if not robot.point_feet or plant.num_velocities() == 18:  # soles, or feet on ankles: flat
         for side in (stance, swing):
             ik.AddOrientationConstraint(world, poses[side].rotation(), frames[side], RotationMatrix(), 0.0)
     tilt = RotationMatrix(RollPitchYaw(0.0, settings.pitch_rad, 0.0))
@@ -212,6 +265,10 @@ class Section:
     gamma: float
     yaw_rate: float
     v: float
+    energy_jpkg: float = float("nan")
+    """E_x of the CoM about the stance foot at the step's start (J/kg; the energy feedback's input)."""
+    pitch_rad: float = float("nan")
+    """The torso pitch the step asked for (theta_p^d plus the energy feedback's lean)."""
 
 
 @dataclasses.dataclass
@@ -228,9 +285,22 @@ class InvariantRunState(RunState):
     lift_offset: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
     """The swing foot's horizontal offset from the stance foot in Y at lift-off."""
     steps_taken: int = 0
+    pitch_rad: float = 0.0
+    """This step's torso pitch: theta_p^d plus the energy feedback's lean, reached by LEAN_SHARE of the step."""
+    pitch_from_rad: float = float("nan")
+    """The torso pitch the step began from (the last step's)."""
+    energy_jpkg: float = float("nan")
+    """E_x of the CoM about the stance foot at this step's start (in Y, J/kg)."""
+    last_tick: tuple | None = None
+    """(t, swing foot's height, H from the stance foot, H's velocity, yaw, yaw rate) at the last tick of the step."""
     sections: list = dataclasses.field(default_factory=list)
     events: list = dataclasses.field(default_factory=list)
     """(t_s, kind, side, footstep index) of every lift-off and touchdown."""
+
+
+def section_change(before: Section, after: Section) -> float:
+    """The largest change of (alpha, gamma, theta_y_dot, v) from one section to another (rad, m^2/s^2, rad/s, m/s)."""
+    return max(abs(getattr(after, k) - getattr(before, k)) for k in ("alpha", "gamma", "yaw_rate", "v"))
 
 
 def _smooth(u: float) -> tuple:
@@ -329,12 +399,14 @@ class InvariantPlanner(Planner):
             "invariant_z0_m": s.z0_m,
         }
         sections = self.sections
+        out["energy_gain"] = s.energy_gain
+        out["energy_target_jpkg"] = s.energy_target_jpkg
+        out["lean_m_per_rad"] = s.lean_m_per_rad
         if len(sections) >= 2:
-            last, before = sections[-1], sections[-2]
-            out["section_last"] = dataclasses.asdict(last)
-            out["section_change_last"] = max(
-                abs(getattr(last, k) - getattr(before, k)) for k in ("alpha", "gamma", "yaw_rate", "v")
-            )
+            out["section_last"] = dataclasses.asdict(sections[-1])
+            out["section_change_last"] = section_change(sections[-2], sections[-1])
+        if len(sections) >= 3:  # from the last impact of the same foot (the paper's Fig. 5 shows one foot's)
+            out["section_change_same_foot_last"] = section_change(sections[-3], sections[-1])
         return out
 
     # ---------------------------------------------------------------- kinematics
@@ -386,10 +458,21 @@ class InvariantPlanner(Planner):
         s = self._progress(st, hip, yaw)
         u = (s - st.s_lift) / max(1e-6, 1.0 - st.s_lift)
         foot = self._contact_point(swing)
-        if u < EARLY_SHARE or foot[2] > self.config.planner.touchdown_height_m:
+        now = (t, float(foot[2]), hip - self._contact_point(st.stance), vel, yaw, yaw_rate)
+        before, st.last_tick = st.last_tick, now
+        height = self.config.planner.touchdown_height_m
+        if u < EARLY_SHARE or foot[2] > height:
             return
-        coordinates = restricted_coordinates(hip - self._contact_point(st.stance), vel, yaw, yaw_rate, st.stance)
-        st.sections.append(Section(t, st.steps_taken + 1, st.stance, *coordinates))
+        # the crossing of z_F = height between the last tick and this one, by linear interpolation: the section
+        # is the surface's, not the tick's (at 0.5 m/s a tick moves H by 0.5 mm, alpha by about 4e-3 rad)
+        f = 1.0
+        if before is not None and before[1] > height:
+            f = (before[1] - height) / (before[1] - float(foot[2]))
+        at = [b + f * (n - b) for b, n in zip(before, now)] if before is not None else list(now)
+        coordinates = restricted_coordinates(at[2], at[3], at[4], at[5], st.stance)
+        st.sections.append(
+            Section(float(at[0]), st.steps_taken + 1, st.stance, *coordinates, st.energy_jpkg, st.pitch_rad)
+        )
         index = len(st.footsteps)
         last = max(i for i, f in enumerate(st.footsteps) if f.side == st.stance)
         st.footsteps[last] = dataclasses.replace(st.footsteps[last], t_liftoff_s=t)
@@ -406,10 +489,32 @@ class InvariantPlanner(Planner):
     def _begin_step(self, st: InvariantRunState, t: float, stance: str) -> None:
         """The support exchange: ``stance`` is the new stance foot, the other leg swings from where it is."""
         hip, _, yaw, _ = self._hip()
-        st.stance, st.step_start_s = stance, t
+        st.stance, st.step_start_s, st.last_tick = stance, t, None
         st.s_lift = min(0.9, max(0.0, self._progress(st, hip, yaw)))
         swing = "left" if stance == "right" else "right"
         st.lift_offset = np.array(to_frame_y(self._contact_point(swing) - self._contact_point(stance), yaw, stance))
+        before = st.pitch_rad if st.steps_taken > 0 else self.settings.pitch_rad
+        st.pitch_rad, st.energy_jpkg = self._step_pitch(st, yaw)
+        st.pitch_from_rad = before
+
+    def _step_pitch(self, st: InvariantRunState, yaw: float) -> tuple:
+        """(torso pitch, E_x) for the step that begins.
+
+        theta_p^d, plus from the first impact on the lean that removes ``energy_gain`` of E_x's error by the
+        step's end (:func:`energy_feedback_offset`).
+        """
+        cfg = self.settings
+        com = self.plant.CalcCenterOfMassPositionInWorld(self.context)
+        com_vel = self.plant.CalcCenterOfMassTranslationalVelocityInWorld(self.context)
+        x, _ = to_frame_y(com - self._contact_point(st.stance), yaw, st.stance)
+        xdot, _ = to_frame_y(com_vel, yaw, st.stance)
+        w = cfg.omega
+        energy = 0.5 * xdot * xdot - 0.5 * w * w * x * x
+        if cfg.energy_gain <= 0.0 or st.steps_taken == 0:
+            return cfg.pitch_rad, energy
+        offset = energy_feedback_offset(energy, cfg.energy_target_jpkg, cfg.x0_m, w, cfg.energy_gain)
+        change = min(MAX_LEAN_CHANGE_RAD, max(-MAX_LEAN_CHANGE_RAD, offset / cfg.lean_m_per_rad))
+        return cfg.pitch_rad + change, energy
 
     def _predicted_y(self, x: float, y: float, xdot: float, ydot: float) -> float:
         """H's y in Y when its x reaches x0 (the impact), by the 3D LIP at z0 from the present state (eq. 1's flow).
@@ -429,10 +534,20 @@ class InvariantPlanner(Planner):
         t = math.log(z) / w
         return y * math.cosh(w * t) + ydot / w * math.sinh(w * t)
 
-    def _references_at_rest(self, stance: str) -> np.ndarray:
+    def _pitch_reference(self, st: InvariantRunState, hip, vel, yaw: float) -> tuple:
+        """(angle, rate, acceleration) of the torso's pitch: from the last step's to this one's by LEAN_SHARE."""
+        span = max(1e-6, 1.0 - st.s_lift)
+        u = (self._progress(st, hip, yaw) - st.s_lift) / span
+        sigma, dsigma = _smooth(u / LEAN_SHARE)
+        vx, _ = to_frame_y(vel, yaw, st.stance)
+        du_dt = vx / (2.0 * self.settings.x0_m * span * LEAN_SHARE) if 0.0 <= u <= LEAN_SHARE else 0.0
+        change = st.pitch_rad - st.pitch_from_rad
+        return st.pitch_from_rad + sigma * change, dsigma * du_dt * change, 0.0
+
+    def _references_at_rest(self, stance: str, pitch_rad: float) -> np.ndarray:
         out = refs.empty()
         out[refs.SLICES["task_mode"]] = refs.TASK_POSTURE
-        out[refs.SLICES["base_pitch"]] = (self.settings.pitch_rad, 0.0, 0.0)
+        out[refs.SLICES["base_pitch"]] = (pitch_rad, 0.0, 0.0)
         for side in SIDES:
             out[refs.SLICES[f"{side}_knee"]] = (self.settings.knee_rad, 0.0, 0.0)
         out[refs.SLICES[f"{stance}_stance"]] = 1.0
@@ -443,7 +558,8 @@ class InvariantPlanner(Planner):
         stance = st.stance
         swing = "left" if stance == "right" else "right"
         hip, vel, yaw, yaw_rate = self._hip()
-        out = self._references_at_rest(stance)
+        out = self._references_at_rest(stance, st.pitch_rad)
+        out[refs.SLICES["base_pitch"]] = self._pitch_reference(st, hip, vel, yaw)
         com = self.plant.CalcCenterOfMassPositionInWorld(self.context)
         out[refs.SLICES["com"]] = com  # not tracked in the posture mode: logged
         out[refs.SLICES["com_vel"]] = self.plant.CalcCenterOfMassTranslationalVelocityInWorld(self.context)

@@ -109,6 +109,9 @@ class RobotDescription:
     """``sole`` or ``point`` (sidecar ``feet.type``; module text)."""
     foot_radius_m: float = 0.0
     """A point foot's contact-sphere radius (its contact is this far below the sole frame); 0 for soles."""
+    adds_foot_spheres: bool = False
+    """True for sole feet turned into point contacts (:func:`as_point_feet`): the simulation gives each foot a
+    contact sphere at its sole centre in place of the model's own foot geometry."""
 
     @property
     def point_feet(self) -> bool:
@@ -212,6 +215,31 @@ def load_robot(name: str) -> RobotDescription:
     if description.nominal_com_height_m <= 0 or soles_bad:
         raise RobotModelError(f"sidecar {sidecar}: heights and sole sizes must be positive")
     return description
+
+
+def as_point_feet(robot: RobotDescription, radius_m: float) -> RobotDescription:
+    """The same robot on point contacts at its sole centres: spheres of ``radius_m`` touching the sole plane.
+
+    The sole frames move up by the radius to the spheres' centres (a point foot's convention, module text); the
+    simulation replaces the feet's contact geometry (:attr:`RobotDescription.adds_foot_spheres`). A robot that
+    already has point feet is returned as it is.
+    """
+    if robot.point_feet:
+        return robot
+    if not radius_m > 0.0:
+        raise RobotModelError(f"{robot.name}: a point contact's radius must be positive, got {radius_m!r}")
+    feet = {}
+    for side, f in robot.feet.items():
+        x, y, z = f.sole_offset_m
+        feet[side] = dataclasses.replace(f, sole_offset_m=(x, y, z + radius_m))
+    return dataclasses.replace(
+        robot,
+        feet=feet,
+        contact_points_m=np.zeros((1, 3)),
+        foot_type="point",
+        foot_radius_m=float(radius_m),
+        adds_foot_spheres=True,
+    )
 
 
 def add_robot(plant, robot: RobotDescription):

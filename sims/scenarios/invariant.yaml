@@ -5,4 +5,7 @@ goal: every step taken; the section coordinates (alpha, gamma, theta_y_dot, v) c
 config:
   gait: {steps: 44}
   planner: {kind: invariant}
-  controller: {kind: wbc}
+  # 4 kHz: the impact is nearly grazing (the swing foot comes down with H, about 0.05 m/s), so at 1 kHz a tick's
+  # shift of the support exchange moves the next impact's alpha by up to 4e-3 rad, above the convergence it measures
+  controller: {kind: wbc, period_s: 0.00025}
+  sim: {time_step_s: 0.00025}
