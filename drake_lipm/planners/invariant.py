@@ -62,6 +62,9 @@ SETTLE_SHARE = 0.8
 """Share of the step by which the swing foot's offset and knee have reached their impact values (then held)."""
 EARLY_SHARE = 0.5
 """Share of the step after which a swing foot on the ground is an impact (the paper's switching surface)."""
+MAX_LEAN_STEP_RAD = 0.05
+"""The energy feedback moves the torso's pitch at most this far from one step to the next (from rest, the first
+lean of 0.14 rad in half a step made the stance foot slide: friction ratio 3.3)."""
 LEAN_SHARE = 0.5
 """Share of the step over which the torso moves (smoothly) to the step's pitch."""
 MAX_LEAN_CHANGE_RAD = 0.2
@@ -514,7 +517,9 @@ class InvariantPlanner(Planner):
             return cfg.pitch_rad, energy
         offset = energy_feedback_offset(energy, cfg.energy_target_jpkg, cfg.x0_m, w, cfg.energy_gain)
         change = min(MAX_LEAN_CHANGE_RAD, max(-MAX_LEAN_CHANGE_RAD, offset / cfg.lean_m_per_rad))
-        return cfg.pitch_rad + change, energy
+        last = st.pitch_rad
+        pitch = min(last + MAX_LEAN_STEP_RAD, max(last - MAX_LEAN_STEP_RAD, cfg.pitch_rad + change))
+        return pitch, energy
 
     def _predicted_y(self, x: float, y: float, xdot: float, ydot: float) -> float:
         """H's y in Y when its x reaches x0 (the impact), by the 3D LIP at z0 from the present state (eq. 1's flow).
