@@ -126,7 +126,7 @@ def main(argv=None) -> int:
             if s["reason"]:
                 line += f" ({s['reason']})"
             print(line)
-            print(f"wrote {result.out_dir}/ (timeseries.csv, steps.csv, summary.json, plots/)")
+            print(f"wrote {result.out_dir}/ ({result.files})")
             return result.exit_status
         if args.command == "robot":
             return _robot(args)

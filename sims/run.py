@@ -50,6 +50,8 @@ class RunResult:
     """The run's controller system (for its QP size and counters)."""
     planner: object = None
     """The run's planner system (its final footsteps and events)."""
+    files: str = "timeseries.csv, steps.csv, summary.json, plots/"
+    """What the run wrote in ``out_dir``."""
 
 
 def _make_controller(robot: RobotDescription, config: RunConfig):
@@ -310,6 +312,10 @@ def run_scenario(
     ``result.controller.input_log`` (the benchmark replays them).
     """
     scenario = load_scenario(scenario_name)
+    if scenario.runner == "plan":  # a paper's gait plan reproduced and played back (sims/plan.py)
+        from sims.plan import run_plan
+
+        return run_plan(scenario, robot_name, out_dir, overrides, quiet)
     robot = load_robot(robot_name)  # a name, or a sidecar's path: from here on the sidecar's robot name
     requested = resolve_config(scenario, robot.name, list(overrides))
     config = steps_within_duration(requested)

@@ -25,6 +25,8 @@ class Scenario:
     config: dict
     robot_config: dict
     """Per-robot overrides: robot name -> partial configuration mapping."""
+    runner: str = "walk"
+    """``walk`` (the closed-loop simulation) or ``plan`` (a paper's gait plan reproduced, sims/plan.py)."""
 
 
 def list_scenarios() -> list[str]:
@@ -44,6 +46,7 @@ def load_scenario(name: str) -> Scenario:
         goal=str(data.get("goal", "")),
         config=data.get("config") or {},
         robot_config=data.get("robots") or {},
+        runner=str(data.get("runner", "walk")),
     )
 
 

@@ -328,9 +328,11 @@ def write_meltran():
 
 if __name__ == "__main__":
     import generate_compact  # the third robot (its own file: it reuses the helpers above)
+    import generate_duong  # the small 7-DOF biped of Duong & Tran
     import generate_razavi  # the point-foot biped of Razavi et al.
 
     write_kajita()
     write_meltran()
     generate_compact.write_compact()
     generate_razavi.write_razavi()
+    generate_duong.write_duong()

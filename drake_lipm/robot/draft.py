@@ -329,8 +329,8 @@ def check_sidecar(robot) -> list:
     """Lines describing ``robot`` (a RobotDescription); RobotModelError naming the first inconsistency.
 
     Checked: the nominal posture within the joint limits, its CoM within ``CHECK_COM_TOLERANCE_M`` of
-    ``nominal_com_height_m``, both soles flat on z = 0, the contact points inside the sole rectangle, and the
-    knees bent in the nominal posture.
+    ``nominal_com_height_m``, both soles flat on z = 0 (point feet: their spheres touching it), the contact points
+    inside the sole rectangle, and the knees bent in the nominal posture.
     """
     from drake_lipm.robot.description import make_model_plant, nominal_positions
 
@@ -346,15 +346,25 @@ def check_sidecar(robot) -> list:
             f"{robot.name}: nominal_com_height_m is {robot.nominal_com_height_m:.4f} m but the nominal posture puts "
             f"the CoM at {com[2]:.4f} m"
         )
-    lines.append(
-        f"soles {robot.sole_length_m:.3f} x {robot.sole_width_m:.3f} m, {len(robot.contact_points_m)} contact "
-        f"points, step width {robot.nominal_step_width_m:.3f} m"
-    )
-    half = np.array([robot.sole_length_m, robot.sole_width_m]) / 2 + 1e-9
-    if np.any(np.abs(robot.contact_points_m[:, :2]) > half):
-        raise RobotModelError(f"{robot.name}: a contact point lies outside the sole rectangle")
+    if robot.point_feet:
+        lines.append(f"point feet of {robot.foot_radius_m:.4f} m radius, step width {robot.nominal_step_width_m:.3f} m")
+    else:
+        lines.append(
+            f"soles {robot.sole_length_m:.3f} x {robot.sole_width_m:.3f} m, {len(robot.contact_points_m)} contact "
+            f"points, step width {robot.nominal_step_width_m:.3f} m"
+        )
+        half = np.array([robot.sole_length_m, robot.sole_width_m]) / 2 + 1e-9
+        if np.any(np.abs(robot.contact_points_m[:, :2]) > half):
+            raise RobotModelError(f"{robot.name}: a contact point lies outside the sole rectangle")
     for side, foot in robot.feet.items():
         X = plant.GetFrameByName(foot.sole_frame, model).CalcPoseInWorld(context)
+        if robot.point_feet:  # a sphere touches the ground whatever its orientation
+            if abs(X.translation()[2] - robot.foot_radius_m) > 1e-3:
+                raise RobotModelError(
+                    f"{robot.name}: the {side} point foot does not touch the ground in the nominal posture "
+                    f"(its sphere's bottom at {X.translation()[2] - robot.foot_radius_m:.4f} m)"
+                )
+            continue
         tilt = float(np.degrees(np.arccos(np.clip(X.rotation().matrix()[2, 2], -1.0, 1.0))))
         if tilt > 0.5 or abs(X.translation()[2]) > 1e-3:
             raise RobotModelError(
