@@ -53,6 +53,7 @@ PLAYBACK_COLUMNS = (
     "right_tip_z_m",
     "left_tip_z_m",
 )
+SIDES = ("right", "left")
 JOINTS = ("r_hip_roll", "r_hip_pitch", "r_knee", "l_hip_roll", "l_hip_pitch", "l_knee")
 
 
@@ -126,7 +127,7 @@ def model_kinematics(robot: RobotDescription, solved: list) -> list:
 
 
 def true_com_ik(robot: RobotDescription, phase: str, targets, q_guess: np.ndarray, free_height: bool) -> tuple:
-    """pydrake InverseKinematics with the paper's constraints on the model's own CoM (product frame).
+    """Pydrake's InverseKinematics with the paper's constraints on the model's own CoM (product frame).
 
     Constraints: the stance (right) tip at the origin, the swing tip at (x_e, y_e) (the paper's x and height),
     the model's CoM at (x_G, -z_G, y_G) (its height left free when ``free_height``), the body upright
@@ -192,17 +193,11 @@ def playback(robot: RobotDescription, config, solved: list, plan: duong.GaitPlan
     rates = np.gradient(track, times, axis=0)
     q_index = [plant.GetJointByName(n, model).position_start() for n in JOINTS]
     v_index = [plant.num_positions() + plant.GetJointByName(n, model).velocity_start() for n in JOINTS]
-    actuators = [
-        plant.GetJointActuatorByName(n, model) if plant.HasJointActuatorNamed(n, model) else None for n in JOINTS
-    ]
-    if any(a is None for a in actuators):  # URDF transmissions name the actuators after the joints' motors
-        by_joint = {plant.get_joint_actuator(i).joint().name(): i for i in plant.GetJointActuatorIndices(model)}
-        order = [int(by_joint[n]) for n in JOINTS]
-    else:
-        order = [int(a.index()) for a in actuators]
-    limits = np.array([plant.get_joint_actuator(plant.GetJointActuatorIndices(model)[0]).effort_limit()] * 6)
-    for k, i in enumerate(order):
-        limits[k] = plant.get_joint_actuator(plant.GetJointActuatorIndices(model)[i]).effort_limit()
+    actuators = {}
+    for i in plant.GetJointActuatorIndices(model):
+        actuators[plant.get_joint_actuator(i).joint().name()] = plant.get_joint_actuator(i)
+    order = [int(actuators[n].input_start()) for n in JOINTS]  # each joint's entry in the actuation vector
+    limits = np.array([actuators[n].effort_limit() for n in JOINTS])
     kp, kd = config.controller.joint_kp, config.controller.joint_kd
     n_act = plant.num_actuators()
 

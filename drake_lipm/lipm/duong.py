@@ -122,8 +122,10 @@ def printed_plan() -> GaitPlan:
 def derived_plan(
     y_g_m: float = 0.34, step_m: float = 0.09, single_s: float = 2.0, x_c_m: float | None = None, z_c_m=None
 ) -> GaitPlan:
-    """The plan from the text's conditions (module text): x_G from -x_c to x_c and z_G from -z_c back to -z_c
-    over T_s (defaults x_c = L_s / 3 and z_c = 0.033 m, which give the printed C1..C4), then D's velocity on a straight line to x_G = L_s - x_c.
+    """The plan from the text's conditions (module text).
+
+    x_G from -x_c to x_c and z_G from -z_c back to -z_c over T_s (defaults x_c = L_s / 3 and z_c = 0.033 m, which
+    give the printed C1..C4), then D's velocity on a straight line to x_G = L_s - x_c.
 
     The swing tip keeps the printed polynomials scaled to L_s and T_s: x_e from -L_s to L_s with zero speed at
     both ends, y_e the printed quartic's shape (a 0.02 m clearance at mid-phase for T_s = 2 s).
@@ -150,9 +152,12 @@ def derived_plan(
 
 
 def consistency(plan: GaitPlan, l6_m: float = TABLE1["l6"]) -> dict:
-    """The plan's own continuity (m, m/s): at D (single -> double) and at E (double -> the next single phase,
-    whose CoM starts at (-x_c, +z_c) from the new stance tip, mirrored, L_s ahead and l6 to the side), and the
-    swing tip's start and end (on the footholds -L_s and +L_s, at rest, on the ground)."""
+    """The plan's own continuity (m, m/s).
+
+    At D (single -> double) and at E (double -> the next single phase, whose CoM starts at (-x_c, +z_c) from the
+    new stance tip, mirrored, L_s ahead and l6 to the side), and the swing tip's start and end (on the footholds
+    -L_s and +L_s, at rest, on the ground).
+    """
     x_end, z_end, xd_end, zd_end = (float(v) for v in plan.com_single(plan.single_s))
     a0, a1, b0, b1 = plan.line
     x0, z0, xd0, zd0 = (float(v) for v in plan.com_single(0.0))
@@ -173,9 +178,12 @@ def consistency(plan: GaitPlan, l6_m: float = TABLE1["l6"]) -> dict:
 
 
 # ------------------------------------------------------------------------------------------- the printed kinematics
-def printed_constraints(angles, phase: str = "single") -> np.ndarray:
-    """The left-hand sides of eq. 22 (x_G, y_G, z_G) and eqs. 23-24 (x_e, y_e) (eq. 26 in the double phase is
-    the same expression), as printed, for (theta_1, theta_2, theta_4, theta_5, theta_r) in rad."""
+def printed_constraints(angles) -> np.ndarray:
+    """The left-hand sides of eq. 22 (x_G, y_G, z_G) and eqs. 23-24 (x_e, y_e), as printed.
+
+    Eq. 26 in the double phase is the same expression. The angles are (theta_1, theta_2, theta_4, theta_5,
+    theta_r) in rad.
+    """
     t1, t2, t4, t5, tr = (float(a) for a in angles)
     p = TABLE1
     cr, sr = math.cos(tr), math.sin(tr)
@@ -193,8 +201,11 @@ def printed_constraints(angles, phase: str = "single") -> np.ndarray:
 
 
 def solve_printed(targets, guess, tolerance: float = 1e-12, max_iterations: int = 50) -> tuple:
-    """(angles, residual): Newton on the five printed equations (the paper's Simulink solve) for ``targets`` =
-    (x_G, y_G, z_G, x_e, y_e); residual is the largest |lhs - target|, m. ValueError if Newton does not converge."""
+    """(angles, residual): Newton on the five printed equations (the paper's Simulink solve).
+
+    ``targets`` = (x_G, y_G, z_G, x_e, y_e); residual is the largest |lhs - target|, m. ValueError if Newton
+    does not converge.
+    """
     x = np.asarray(guess, dtype=float).copy()
     targets = np.asarray(targets, dtype=float)
     for _ in range(max_iterations):
@@ -215,8 +226,9 @@ def solve_printed(targets, guess, tolerance: float = 1e-12, max_iterations: int 
 
 
 def joint_positions(angles) -> dict:
-    """The product's joint angles (rad) of the paper's (theta_1, theta_2, theta_4, theta_5, theta_r), theta_3 = 0,
-    theta_l = theta_r, the right leg in stance.
+    """The product's joint angles (rad) of the paper's (theta_1, theta_2, theta_4, theta_5, theta_r).
+
+    With theta_3 = 0, theta_l = theta_r and the right leg in stance.
 
     The angles are absolute, from the vertical: the stance thigh (knee to hip) at theta_2, its shank (tip to
     knee) at theta_1, the swing thigh (hip to knee) at theta_4 and its shank at theta_5 (both near pi: they
