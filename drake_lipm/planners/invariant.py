@@ -62,6 +62,9 @@ SETTLE_SHARE = 0.8
 """Share of the step by which the swing foot's offset and knee have reached their impact values (then held)."""
 EARLY_SHARE = 0.5
 """Share of the step after which a swing foot on the ground is an impact (the paper's switching surface)."""
+AIRBORNE_SHARE = 0.25
+"""A swing foot must have risen this share of ``gait.swing_height_m`` before its contact is an impact (a robot
+on the ground with both feet took a "step" every tick without it)."""
 MAX_LEAN_STEP_RAD = 0.05
 """The energy feedback moves the torso's pitch at most this far from one step to the next (from rest, the first
 lean of 0.14 rad in half a step made the stance foot slide: friction ratio 3.3)."""
@@ -294,6 +297,8 @@ class InvariantRunState(RunState):
     """The torso pitch the step began from (the last step's)."""
     energy_jpkg: float = float("nan")
     """E_x of the CoM about the stance foot at this step's start (in Y, J/kg)."""
+    airborne: bool = False
+    """Whether the swing foot has been off the ground (AIRBORNE_SHARE of the swing height) in this step."""
     last_tick: tuple | None = None
     """(t, swing foot's height, H from the stance foot, H's velocity, yaw, yaw rate) at the last tick of the step."""
     sections: list = dataclasses.field(default_factory=list)
@@ -464,7 +469,8 @@ class InvariantPlanner(Planner):
         now = (t, float(foot[2]), hip - self._contact_point(st.stance), vel, yaw, yaw_rate)
         before, st.last_tick = st.last_tick, now
         height = self.config.planner.touchdown_height_m
-        if u < EARLY_SHARE or foot[2] > height:
+        st.airborne = st.airborne or foot[2] > height + AIRBORNE_SHARE * self.settings.swing_height_m
+        if u < EARLY_SHARE or foot[2] > height or not st.airborne:
             return
         # the crossing of z_F = height between the last tick and this one, by linear interpolation: the section
         # is the surface's, not the tick's (at 0.5 m/s a tick moves H by 0.5 mm, alpha by about 4e-3 rad)
@@ -492,7 +498,7 @@ class InvariantPlanner(Planner):
     def _begin_step(self, st: InvariantRunState, t: float, stance: str) -> None:
         """The support exchange: ``stance`` is the new stance foot, the other leg swings from where it is."""
         hip, _, yaw, _ = self._hip()
-        st.stance, st.step_start_s, st.last_tick = stance, t, None
+        st.stance, st.step_start_s, st.last_tick, st.airborne = stance, t, None, False
         st.s_lift = min(0.9, max(0.0, self._progress(st, hip, yaw)))
         swing = "left" if stance == "right" else "right"
         st.lift_offset = np.array(to_frame_y(self._contact_point(swing) - self._contact_point(stance), yaw, stance))

@@ -11,3 +11,10 @@ robots:
   meltran_v:
     gait: {steps: 6, step_length_m: 0.15, single_support_s: 0.55, lateral_alpha: 0.59}
     planner: {kind: energy}
+  # Duong & Tran's 7-DOF biped: point tips, so the point-foot gait (Razavi's invariant gait), the paper's step
+  # length L_s = 0.09 m (x0 = L_s / 2), at 4 kHz like scenario invariant
+  duong_biped:
+    gait: {steps: 20, single_support_s: 0.4}
+    planner: {kind: invariant, invariant_x0_m: 0.045}
+    controller: {period_s: 0.00025}
+    sim: {time_step_s: 0.00025}
