@@ -62,6 +62,27 @@ def _joint(name, kind, parent, child, xyz, axis, lower, upper, effort, velocity,
     )
 
 
+def _three_joint_leg(side, parent, roll_xyz, pitch_xyz, thigh, shank, limits, velocity):
+    """Joints of a leg of hip roll, hip pitch and knee with its foot welded ``shank`` below the knee.
+
+    The links are ``{side}_hip``, ``{side}_thigh``, ``{side}_shank`` and ``{side}_foot``; ``limits`` maps each
+    joint to (lower, upper, effort).
+    """
+    chain = [
+        ("hip_roll", parent, f"{side}_hip", roll_xyz, (1, 0, 0)),
+        ("hip_pitch", f"{side}_hip", f"{side}_thigh", pitch_xyz, (0, 1, 0)),
+        ("knee", f"{side}_thigh", f"{side}_shank", (0, 0, -thigh), (0, 1, 0)),
+    ]
+    out = ""
+    for jname, parent_link, child, xyz, axis in chain:
+        lo, hi, effort = limits[jname]
+        out += _joint(f"{side}_{jname}", "revolute", parent_link, child, xyz, axis, lo, hi, effort, velocity)
+    return out + (
+        f'  <joint name="{side}_ankle" type="fixed">\n    <parent link="{side}_shank"/>\n'
+        f'    <child link="{side}_foot"/>\n    <origin xyz="0 0 {-shank:.6g}"/>\n  </joint>\n'
+    )
+
+
 def _foot_collisions(length, width, sole_z, radius, mu):
     """Four corner spheres whose lowest points lie in the sole plane."""
     out = ""

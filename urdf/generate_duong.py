@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 
-from generate import HERE, _box_inertia, _header, _inertial, _joint, _rod_inertia
+from generate import HERE, _box_inertia, _header, _inertial, _rod_inertia, _three_joint_leg
 
 D = dict(
     l1=0.175,  # stance shank (tip to knee)
@@ -100,18 +100,7 @@ def write_duong():
             "      </drake:proximity_properties>\n"
             "    </collision>\n  </link>\n"
         )
-        chain = [
-            ("hip_roll", "body", f"{side}_hip", (0, sgn * D["l6"] / 2, 0), (1, 0, 0)),
-            ("hip_pitch", f"{side}_hip", f"{side}_thigh", (0, 0, 0), (0, 1, 0)),
-            ("knee", f"{side}_thigh", f"{side}_shank", (0, 0, -D["l2"]), (0, 1, 0)),
-        ]
-        for jname, parent, child, xyz, axis in chain:
-            lo, hi, effort = D_LIMITS[jname]
-            out += _joint(f"{side}_{jname}", "revolute", parent, child, xyz, axis, lo, hi, effort, 10.0)
-        out += (
-            f'  <joint name="{side}_ankle" type="fixed">\n    <parent link="{side}_shank"/>\n'
-            f'    <child link="{side}_foot"/>\n    <origin xyz="0 0 {-D["l1"]:.6g}"/>\n  </joint>\n'
-        )
+        out += _three_joint_leg(side, "body", (0, sgn * D["l6"] / 2, 0), (0, 0, 0), D["l2"], D["l1"], D_LIMITS, 10.0)
     out += "</robot>\n"
     (HERE / "duong_biped.urdf").write_text(out)
     knee = D["knee"]

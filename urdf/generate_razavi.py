@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 
-from generate import HERE, _box_collision, _box_inertia, _header, _joint, _link, _rod_inertia
+from generate import HERE, _box_collision, _box_inertia, _header, _link, _rod_inertia, _three_joint_leg
 
 R = dict(
     thigh=0.45,  # L1
@@ -90,17 +90,8 @@ def write_razavi():
             f"{side}_shank", R["m_shank"], (0, 0, -R["shank"] / 2), _rod_inertia(R["m_shank"], R["shank"], 0.025)
         )
         out += _point_foot(f"{side}_foot", R["m_foot"], R["foot_radius"], R["mu"])
-        chain = [
-            ("hip_roll", "torso", f"{side}_hip", (0, 0, 0), (1, 0, 0)),
-            ("hip_pitch", f"{side}_hip", f"{side}_thigh", (0, sgn * R["hip_width"] / 2, 0), (0, 1, 0)),
-            ("knee", f"{side}_thigh", f"{side}_shank", (0, 0, -R["thigh"]), (0, 1, 0)),
-        ]
-        for jname, parent, child, xyz, axis in chain:
-            lo, hi, effort = R_LIMITS[jname]
-            out += _joint(f"{side}_{jname}", "revolute", parent, child, xyz, axis, lo, hi, effort, 15.0)
-        out += (
-            f'  <joint name="{side}_ankle" type="fixed">\n    <parent link="{side}_shank"/>\n'
-            f'    <child link="{side}_foot"/>\n    <origin xyz="0 0 {-R["shank"]:.6g}"/>\n  </joint>\n'
+        out += _three_joint_leg(
+            side, "torso", (0, 0, 0), (0, sgn * R["hip_width"] / 2, 0), R["thigh"], R["shank"], R_LIMITS, 15.0
         )
     out += "</robot>\n"
     (HERE / "razavi_biped.urdf").write_text(out)
