@@ -50,6 +50,8 @@ class Planner(LeafSystem):
     """The ``planner.kind`` this class is registered under."""
     initial_stances = 2
     """Footsteps at the head of :attr:`footsteps` that are stances at the start, not steps (both feet standing)."""
+    foot_types = ("sole",)
+    """The sidecar foot types (``feet.type``) this planner can walk: a ZMP planner needs soles to put its ZMP in."""
 
     def __init__(self, robot: RobotDescription, config: PlanningConfig):
         super().__init__()

@@ -321,6 +321,7 @@ class InvariantPlanner(Planner):
     """Razavi et al.'s M_P-invariant gait (see the module text)."""
 
     kind = "invariant"
+    foot_types = ("sole", "point")
     initial_stances = 1
     """The walk starts on one foot: footstep 0 is its stance, every later one a step."""
 
