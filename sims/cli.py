@@ -59,6 +59,25 @@ def _parser() -> argparse.ArgumentParser:
         "--rate-hz", type=float, default=4000.0, help="Controller and plant rate of the analysis (default 4000)."
     )
     ret.add_argument("--quiet", action="store_true", help="No progress lines on stderr.")
+    sw = sub.add_parser("sweep", help="Run a scenario over a grid of configuration values (locally or on Dask).")
+    sw.add_argument("scenario", help="Scenario name (see `drake-lipm list`).")
+    sw.add_argument("--robot", default="kajita_humanoid", help="Robot name or sidecar path (default kajita_humanoid).")
+    sw.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="KEY=START:STOP:STEP|KEY=v1,v2,...",
+        help="One axis of the grid (repeat for a product), e.g. ground.mu=0.2:0.5:0.1.",
+    )
+    sw.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="Override a key in every run.")
+    sw.add_argument(
+        "--jobs", type=int, default=None, help="Worker processes of the local cluster (default: all cores)."
+    )
+    sw.add_argument(
+        "--scheduler", default=None, help="Address of a Dask scheduler to run on instead (tcp://host:8786)."
+    )
+    sw.add_argument("--out", required=True, help="The sweep's folder (sweep.csv, plots/, runs/); rerun to resume.")
+    sw.add_argument("--quiet", action="store_true", help="No progress on stderr.")
     bench = sub.add_parser("bench", help="Measure the performance figures of docs/outputs.md.")
     bench.add_argument("--json", action="store_true", help="End the output with one JSON object.")
     bench.add_argument("--steps", type=int, default=10, help="Steps of the forward walk to time (default 10).")
@@ -167,6 +186,20 @@ def main(argv=None) -> int:
                 f"halving the perturbation moves it {half['change']:.4f}"
             )
             print(f"wrote {r['out_dir']}/ (poincare.json, plots/poincare_sections.png)")
+            return 0
+        if args.command == "sweep":
+            import os
+
+            from sims.sweep import sweep
+
+            jobs = args.jobs if args.jobs is not None else max(1, len(os.sched_getaffinity(0)))
+            r = sweep(args.scenario, args.robot, args.grid, args.out, args.set, jobs, args.scheduler, args.quiet)
+            statuses = [row["status"] for row in r["rows"]]
+            print(
+                f"sweep {args.scenario}: {len(statuses)} runs ({r['ran']} run now, {r['resumed']} resumed), "
+                f"{statuses.count('ok')} ok, {len(statuses) - statuses.count('ok')} not ok"
+            )
+            print(f"wrote {r['out_dir']}/ (sweep.csv, plots/sweep.png, runs/)")
             return 0
         if args.command == "bench":
             from sims.bench import main as bench_main
