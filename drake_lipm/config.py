@@ -238,7 +238,7 @@ CHOICES = {
     "gait.exchange": (None, "timed", "energy"),
     "planner.solver": ("daqp", "quadprog", "osqp"),
     "planner.momentum_model": (None, "kinematic", "nominal"),
-    "controller.kind": ("wbc", "pd"),
+    "controller.kind": ("wbc", "pd", "ikpd"),
     "controller.solver": ("daqp", "proxqp", "quadprog", "osqp"),
 }
 

@@ -65,6 +65,10 @@ def _make_controller(robot: RobotDescription, config: RunConfig):
 
             c = config.controller
             system = JointPdController(robot, c.joint_kp, c.joint_kd, c.period_s)
+        elif config.controller.kind == "ikpd":  # Kajita 2001 section 5: the pattern through IK to joint servos
+            from controllers.ikpd import IkPdController
+
+            system = IkPdController(robot, config.controller)
         else:
             from controllers.wbc_system import WholeBodyController
 

@@ -1,0 +1,42 @@
+"""controller.kind=ikpd (Kajita 2001 section 5): its inverse kinematics against the model's forward kinematics."""
+
+import numpy as np
+import pytest
+
+from controllers.ikpd import LegIk
+from controllers.model import RobotModel
+from drake_lipm.errors import ConfigError
+from drake_lipm.robot.description import load_robot
+
+
+@pytest.mark.parametrize("robot_name, seed", [("kajita_humanoid", 0), ("kajita_humanoid", 1), ("compact_humanoid", 2)])
+def test_the_ik_puts_com_base_and_soles_where_forward_kinematics_of_a_posture_had_them(robot_name, seed):
+    model = RobotModel(load_robot(robot_name))
+    plant, context = model.plant, model.plant.CreateDefaultContext()
+    rng = np.random.default_rng(seed)
+    q = model.q_nominal.copy()
+    q[model.actuated_q] += rng.uniform(-0.15, 0.15, len(model.actuated_q))  # a reachable posture
+    plant.SetPositions(context, q)
+    base = plant.GetBodyByName(model.robot.base_body, model.model)
+    com = plant.CalcCenterOfMassPositionInWorld(context)
+    rotation = base.EvalPoseInWorld(context).rotation().matrix()
+    soles = {}
+    for side, frame in model.soles.items():
+        pose = frame.CalcPoseInWorld(context)
+        soles[side] = (pose.translation().copy(), pose.rotation().matrix().copy())
+    ik = LegIk(model)
+    for _ in range(5):  # each call takes at most a few Newton steps, as a control tick does
+        solution = ik.solve(com, rotation, soles)
+    plant.SetPositions(context, solution)
+    assert np.linalg.norm(plant.CalcCenterOfMassPositionInWorld(context) - com) < 1e-6
+    assert np.abs(base.EvalPoseInWorld(context).rotation().matrix() - rotation).max() < 1e-6
+    for side, (position, orientation) in soles.items():
+        pose = model.soles[side].CalcPoseInWorld(context)
+        assert np.linalg.norm(pose.translation() - position) < 1e-6
+        assert np.abs(pose.rotation().matrix() - orientation).max() < 1e-6
+    assert ik.residual_m < 1e-6
+
+
+def test_ikpd_needs_two_6_dof_legs_on_soles():
+    with pytest.raises(ConfigError, match="ikpd"):
+        LegIk(RobotModel(load_robot("razavi_biped")))
