@@ -1,8 +1,10 @@
 """``drake-lipm sweep SCENARIO --grid KEY=...``: many runs of one scenario over a grid, on a Dask cluster.
 
 The grid is the product of the ``--grid`` axes, each ``KEY=START:STOP:STEP`` (STOP included when it falls on a
-step) or ``KEY=v1,v2,...``. Every grid point is validated (the whole configuration resolved, as a run would)
-before anything starts: one bad value is a :class:`~drake_lipm.errors.ConfigError` and nothing is written.
+step) or ``KEY=v1,v2,...``; ``KEY1+KEY2=...`` ties two keys to the same values (``ground.mu+controller.mu``:
+the controller told the ground's friction). Every grid point is validated (the whole configuration resolved, as
+a run would) before anything starts: one bad value is a :class:`~drake_lipm.errors.ConfigError` and nothing is
+written.
 
 The runs go to a Dask ``distributed`` cluster: a ``LocalCluster`` of ``jobs`` worker processes (one thread
 each) by default, or the scheduler at ``scheduler`` (``dask scheduler`` and ``dask worker`` on the machines, the
@@ -75,12 +77,17 @@ def grid_points(grids: list) -> tuple:
 
 
 def _run_name(index: int, keys: list, point: tuple) -> str:
-    parts = [f"{k.split('.')[-1]}={v}" for k, v in zip(keys, point)]
+    parts = [f"{k.split('+')[0].split('.')[-1]}={v}" for k, v in zip(keys, point)]
     return re.sub(r"[^A-Za-z0-9_.=+-]", "_", f"{index:04d}_" + "_".join(parts))
 
 
 def _overrides(keys: list, point: tuple, sets: list) -> list:
-    return list(sets) + [f"{k}={json.dumps(v) if isinstance(v, str) else v}" for k, v in zip(keys, point)]
+    """``--set`` overrides of one grid point; an axis ``A+B`` gives both keys its value."""
+    out = list(sets)
+    for axis, value in zip(keys, point):
+        for key in axis.split("+"):
+            out.append(f"{key}={json.dumps(value) if isinstance(value, str) else value}")
+    return out
 
 
 def run_one(scenario: str, robot: str, run_dir: str, overrides: list) -> dict:

@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from drake_lipm.errors import ConfigError
-from sims.sweep import grid_points, parse_grid, sweep
+from sims.sweep import _overrides, grid_points, parse_grid, sweep
 
 SETS = ["gait.steps=1"]
 GRID = ["push.force_N=0,1500", "gait.step_length_m=0.15"]
@@ -16,6 +16,11 @@ GRID = ["push.force_N=0,1500", "gait.step_length_m=0.15"]
 def test_grid_axes_parse_ranges_and_lists_and_reject_bad_ones():
     assert parse_grid("ground.mu=0.2:0.5:0.1") == ("ground.mu", [0.2, 0.3, 0.4, 0.5])
     assert parse_grid("planner.kind=placement,mpc") == ("planner.kind", ["placement", "mpc"])
+    assert _overrides(["ground.mu+controller.mu"], (0.3,), ["gait.steps=1"]) == [
+        "gait.steps=1",
+        "ground.mu=0.3",
+        "controller.mu=0.3",
+    ]
     keys, points = grid_points(["ground.mu=0.2,0.3", "gait.steps=1:3:1"])
     assert keys == ["ground.mu", "gait.steps"] and len(points) == 6
     for bad in ("ground.mu", "ground.mu=0.5:0.2:0.1", "ground.mu=0.1:0.5:0", "ground.mu=a:b:c"):
