@@ -78,6 +78,8 @@ def _parser() -> argparse.ArgumentParser:
     )
     sw.add_argument("--out", required=True, help="The sweep's folder (sweep.csv, plots/, runs/); rerun to resume.")
     sw.add_argument("--quiet", action="store_true", help="No progress on stderr.")
+    slip = sub.add_parser("slip-report", help="Write a run's slip.md and plots/slip_top.png (each run does it too).")
+    slip.add_argument("run_dir", help="A run's folder (it has timeseries.csv and steps.csv).")
     bench = sub.add_parser("bench", help="Measure the performance figures of docs/outputs.md.")
     bench.add_argument("--json", action="store_true", help="End the output with one JSON object.")
     bench.add_argument("--steps", type=int, default=10, help="Steps of the forward walk to time (default 10).")
@@ -200,6 +202,12 @@ def main(argv=None) -> int:
                 f"{statuses.count('ok')} ok, {len(statuses) - statuses.count('ok')} not ok"
             )
             print(f"wrote {r['out_dir']}/ (sweep.csv, plots/sweep.png, runs/)")
+            return 0
+        if args.command == "slip-report":
+            from sims.slip_report import write_slip_report
+
+            r = write_slip_report(args.run_dir)
+            print(f"slip-report: {len(r['stances'])} stances; wrote {args.run_dir}/ (slip.md, plots/slip_top.png)")
             return 0
         if args.command == "bench":
             from sims.bench import main as bench_main

@@ -42,6 +42,7 @@ TIMESERIES_COLUMNS = (
     ]
     + [FOOT_PREFIX[s] + c for s in SIDES for c in FOOT_COLUMNS]
     + ["phase", "qp_status", "qp_solve_us", "tick_us", "cmd_vx_mps", "cmd_vy_mps", "energy_y", "energy_ref_y"]
+    + [FOOT_PREFIX[s] + c for s in SIDES for c in ("slip_vx_mps", "slip_vy_mps")]
 )
 PHASE_NAMES = ("ds", "ss_left", "ss_right")
 FALL_CHECK_TICKS = 10  # the loop checks the CoM height for an early stop every this many ticks (10 ms)
@@ -188,8 +189,12 @@ class MetricsLogger(LeafSystem):
         return min(self._falls)[1] if self._falls else ""
 
     def _contact_sums(self, t, results):
-        """Per foot [fn, fx, fy, max slip speed, contact] of the forces on the foot, and the measured ZMP."""
-        per_foot = {s: [0.0, 0.0, 0.0, 0.0, 0.0] for s in SIDES}
+        """Per foot [fn, fx, fy, max slip speed, contact, slip vx, slip vy] of the forces, and the measured ZMP.
+
+        The slip velocity is the contacts' own: each contact point's slip speed along the direction its friction
+        force opposes, averaged with the normal forces as weights (the foot's sliding, from the contact results).
+        """
+        per_foot = {s: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0] for s in SIDES}
         zmp_x = zmp_y = zmp_den = 0.0
         foot_body = self._foot_body
         for i in range(results.num_point_pair_contacts()):
@@ -211,6 +216,10 @@ class MetricsLogger(LeafSystem):
             entry[2] += fy
             entry[3] = max(entry[3], info.slip_speed())
             entry[4] = 1.0
+            ft = math.hypot(fx, fy)
+            if ft > 1e-9 and fz > 0.0:  # friction on the foot opposes the foot's slip
+                entry[5] -= fz * info.slip_speed() * fx / ft
+                entry[6] -= fz * info.slip_speed() * fy / ft
             px, py, _ = info.contact_point().tolist()
             zmp_x += fz * px
             zmp_y += fz * py
@@ -249,9 +258,12 @@ class MetricsLogger(LeafSystem):
         poses = {}
         for side in SIDES:
             pose = poses[side] = self._soles[side].CalcPoseInWorld(ctx).GetAsMatrix34()
-            fn, fx, fy, slip, contact = per_foot[side]
+            fn, fx, fy, slip, contact = per_foot[side][:5]
             ft = math.hypot(fx, fy)
             ratio = ft / (self._mu * fn) if fn >= LOAD_FRACTION * self._weight_N else 0.0
             row += [*pose[:, 3].tolist(), yaw_of(pose), int(contact), fn, ft, slip, ratio]
         row += [PHASE_NAMES[int(ref[4])], *qp, *cmd, *self._lateral_energy(ref, share, poses, cx, cy, vcom)]
+        for side in SIDES:
+            fn, vx, vy = per_foot[side][0], per_foot[side][5], per_foot[side][6]
+            row += [vx / fn, vy / fn] if fn > 1e-6 else [0.0, 0.0]
         return row

@@ -35,6 +35,7 @@ from sims.outputs import (
 )
 from sims.scenarios import load_scenario, resolve_config
 from sims.settings import RunConfig, robot_for_run
+from sims.slip_report import write_slip_report
 from sims.steps import step_rows as make_step_rows
 from sims.steps import walking_interval
 
@@ -50,7 +51,7 @@ class RunResult:
     """The run's controller system (for its QP size and counters)."""
     planner: object = None
     """The run's planner system (its final footsteps and events)."""
-    files: str = "timeseries.csv, steps.csv, summary.json, plots/"
+    files: str = "timeseries.csv, steps.csv, summary.json, slip.md, plots/"
     """What the run wrote in ``out_dir``."""
 
 
@@ -294,6 +295,7 @@ def _write_run(out_dir: Path, rows, steps, summary: dict, robot, stepping_plots:
         write_csv(tmp / "timeseries.csv", TIMESERIES_COLUMNS, rows)
         write_csv(tmp / "steps.csv", STEPS_COLUMNS, [[r[c] for c in STEPS_COLUMNS] for r in steps])
         write_plots(tmp, list(TIMESERIES_COLUMNS), rows, steps, robot)
+        write_slip_report(tmp, out_dir.name)  # slip.md and plots/slip_top.png
         if stepping_plots:
             write_stepping_plots(tmp, list(TIMESERIES_COLUMNS), rows)
         write_json(tmp / "summary.json", summary)
