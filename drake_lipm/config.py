@@ -79,6 +79,9 @@ class PlannerConfig:
     """Standing time in double support after the last step."""
     replan_footsteps: bool = True
     """Correct each next foothold by eq. 42 from the measured CoM state at lift-off."""
+    follow_measured_feet: typing.Optional[bool] = None
+    """At each lift-off move the pattern's stance and swing footsteps to where the feet really are (placement and
+    MPC). None: yes, except under ``controller.kind=ikpd``, whose pattern is open loop as in Kajita 2001 §5."""
     compensate_momentum: bool = True
     """Shift the LIPM's ZMP by the legs' model-predicted angular-momentum rate (drake_lipm.robot.momentum)."""
     momentum_model: typing.Optional[str] = None

@@ -40,3 +40,24 @@ def test_the_ik_puts_com_base_and_soles_where_forward_kinematics_of_a_posture_ha
 def test_ikpd_needs_two_6_dof_legs_on_soles():
     with pytest.raises(ConfigError, match="ikpd"):
         LegIk(RobotModel(load_robot("razavi_biped")))
+
+
+def test_the_baseline_walks_a_short_distance_on_its_open_loop_pattern(tmp_path):
+    """Kajita 2001 section 5: pattern, IK, joint servos. Two steps forward: it stays up and goes forward; its feet
+    slip (no force or slip control), which is what the study measures."""
+    from sims.run import run_scenario
+
+    result = run_scenario(
+        "forward", "kajita_humanoid", tmp_path / "run", ["controller.kind=ikpd", "gait.steps=2"], quiet=True
+    )
+    s = result.summary
+    assert s["status"] == "ok", s["reason"]
+    assert s["steps_completed"] == s["steps_planned"]
+    assert s["ik_residual_max_m"] < 0.02  # the open-loop pattern stays within the legs' reach
+    import csv
+
+    with open(tmp_path / "run" / "timeseries.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    com_x = [float(r["com_x_m"]) for r in rows]
+    com_z = [float(r["com_z_m"]) for r in rows]
+    assert com_x[-1] - com_x[0] > 0.25 and min(com_z) > 0.9 * com_z[0]

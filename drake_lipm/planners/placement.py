@@ -102,7 +102,9 @@ class PlacementPlanner(PatternReadouts, Planner):
         self.queries.set_state(self.state_input.Eval(context))
         # the bound method is made per tick: kept on the system it would hold the system alive (drake_lipm.lifetime)
         correct = self._correct_foothold if self.config.planner.replan_footsteps else None
-        _, row = walk.tick(t, self.queries, self.gait, self.config.planner.touchdown_height_m, correct)
+        follow = self.config.planner.follow_measured_feet
+        follow = self.config.controller.kind != "ikpd" if follow is None else follow
+        _, row = walk.tick(t, self.queries, self.gait, self.config.planner.touchdown_height_m, correct, follow)
         discrete_state.get_mutable_vector(0).SetFromVector(row)
 
     def _correct_foothold(self, fs: list, j: int, ps: np.ndarray, k: int):

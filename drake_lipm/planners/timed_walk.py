@@ -42,23 +42,31 @@ class TimedWalk(RunState):
         """(t_s, kind, side, footstep index) for every lift-off and touchdown seen."""
         return self.swings.events
 
-    def tick(self, t: float, queries: ModelQueries, gait: GaitParameters, threshold_m: float, correct=None):
+    def tick(
+        self, t: float, queries: ModelQueries, gait: GaitParameters, threshold_m: float, correct=None, follow=True
+    ):
         """(sample index, references row) at ``t``; a planned lift-off first calls :meth:`lift_off`."""
         pat = self.pattern
         k = pat.index(t)
         if self.next_support <= pat.n_steps and t + 1e-9 >= pat.support_start_s(self.next_support):
-            self.lift_off(t, k, queries, gait, correct)
+            self.lift_off(t, k, queries, gait, correct, follow)
             k = pat.index(t)
         planned = {side: bool(pat.feet[side]["stance"][k]) for side in SIDES}
         override = self.swings.overrides(t, planned, queries.lowest_corner_m, threshold_m, gait.single_support_s)
         return k, self.table.row(pat, k, override)
 
-    def lift_off(self, t: float, k: int, queries: ModelQueries, gait: GaitParameters, correct=None) -> None:
+    def lift_off(self, t: float, k: int, queries: ModelQueries, gait: GaitParameters, correct=None, follow=True):
         """Start of single support j (see the module text).
 
         ``correct(footsteps, j, stance_pose, k)``, when given, returns the next footstep (index j + 1) corrected
-        from the measured state; it is not called for the closing step.
+        from the measured state; it is not called for the closing step. With ``follow`` False the footsteps stay
+        as planned (an open-loop pattern): only the swing's contact tracking starts.
         """
+        if not follow:
+            self.next_support += 1
+            self.swings.lift_off(t, self.pattern.footsteps[self.next_support - 2].side, self.next_support - 2,
+                                 self.next_support)  # fmt: skip
+            return
         queries.set_velocities()
         j = self.next_support
         self.next_support += 1
