@@ -251,6 +251,9 @@ def _plot(folder: Path, keys: list, points: list, rows: list) -> None:
         if bad:
             ax.scatter(*zip(*bad), c="tab:red", marker="x", s=60, label="fell or failed")
         ax.set(xlabel=keys[0], ylabel="max slip per stance (mm)", title="sweep: max slip and status")
+        finite = [v for v in slip if v == v and v > 0.0]
+        if finite and max(finite) > 100.0 * min(finite):  # decades apart: a log scale shows both ends
+            ax.set_yscale("log")
         ax.grid(True, alpha=0.3)
         ax.legend()
     else:
