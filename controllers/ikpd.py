@@ -9,9 +9,12 @@ Each tick this system does the same with the planner's references:
   (18 equations for the 18 velocities of a floating robot with two 6-DOF legs), by damped Newton steps from
   the last tick's solution (at most :data:`NEWTON_STEPS` a tick; one is usually enough, the pattern moving
   little in a tick);
-* stiff joint PD on the actuated joints toward the solution: tau = K_p (q_ik - q) + K_d (q_ik_dot - q_dot),
-  q_ik_dot the solution's rate over the tick, clipped to the torque limits (``controller.joint_kp``,
-  ``controller.joint_kd``).
+* stiff joint servos on the actuated joints toward the solution: tau = K_p (q_ik - q) + K_d (q_ik_dot - q_dot),
+  q_ik_dot the solution's rate over the tick, clipped to the torque limits (``controller.servo_kp``,
+  ``controller.servo_kd``). The servos are the plant's own PD actuators (``desired_state`` output port to the
+  plant's desired-state input), which the discrete solver integrates implicitly: a geared position servo's
+  stiffness stays stable at the plant's step, where an explicit PD of the same gains would not. The
+  ``torque`` output (a feed-forward) is zero.
 
 The solution never sees the measured state: the pattern alone sets it, as in the paper.
 """
@@ -120,9 +123,8 @@ class IkPdController(LeafSystem):
         self.ik = LegIk(self.model, config.knee_min_rad)
         self._config = config
         m = self.model
-        self._q_index, self._v_index = m.actuated_q, m.nq + m.actuated_rows
-        self._kp, self._kd = config.joint_kp, config.joint_kd
-        self._limits = m.tau_limit
+        self._q_index = m.actuated_q
+        self._kp, self._kd = config.servo_kp, config.servo_kd
         self._dt = config.period_s
         self.failed_reason = ""
         self.ik_residual_max_m = 0.0
@@ -130,8 +132,11 @@ class IkPdController(LeafSystem):
         self._refs = self.DeclareVectorInputPort("references", refs.SIZE)
         self._tau = self.DeclareDiscreteState(len(m.actuated_rows))
         self._last_q = self.DeclareDiscreteState(m.q_nominal[self._q_index].copy())
+        start = np.concatenate([m.q_nominal[self._q_index], np.zeros(len(m.actuated_rows))])
+        self._desired = self.DeclareDiscreteState(start)
         self.DeclarePeriodicDiscreteUpdateEvent(config.period_s, 0.0, self._update)
         self.DeclareStateOutputPort("torque", self._tau)
+        self.DeclareStateOutputPort("desired_state", self._desired)
 
     def get_state_input_port(self):
         """The plant state input."""
@@ -149,7 +154,6 @@ class IkPdController(LeafSystem):
         from pydrake.math import RollPitchYaw, RotationMatrix
 
         r = self._refs.Eval(context)
-        x = self._state.Eval(context)
         s = refs.SLICES
         base = RollPitchYaw(0.0, float(r[s["base_pitch"]][0]), float(r[s["base_yaw"]][0])).ToRotationMatrix()
         soles = {}
@@ -167,5 +171,4 @@ class IkPdController(LeafSystem):
         last = discrete_state.get_mutable_vector(1)
         rate = (target - last.get_value()) / self._dt
         last.SetFromVector(target)
-        tau = self._kp * (target - x[self._q_index]) + self._kd * (rate - x[self._v_index])
-        discrete_state.get_mutable_vector(0).SetFromVector(np.clip(tau, -self._limits, self._limits))
+        discrete_state.get_mutable_vector(2).SetFromVector(np.concatenate([target, rate]))

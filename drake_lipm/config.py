@@ -142,6 +142,11 @@ class ControllerConfig:
     """PD controller: stiffness per joint, N m/rad (or N/m for a prismatic joint)."""
     joint_kd: float = 8.0
     """PD controller: damping per joint, N m s/rad (or N s/m)."""
+    servo_kp: float = 20000.0
+    """``ikpd``: the joint servos' stiffness, N m/rad (the humanoid's stance knee, about 150 N m, deflects 7.5 mrad,
+    its CoM about 2 mm)."""
+    servo_kd: float = 200.0
+    """``ikpd``: the joint servos' damping, N m s/rad (about critical on a leg's 1 kg m^2)."""
     com_kp: float = 100.0
     """WBC: CoM position feedback added to the LIPM acceleration, 1/s^2."""
     com_kd: float = 20.0
@@ -365,6 +370,8 @@ def _validate_controller(config: PlanningConfig, require) -> None:
     require("controller.max_failed_ticks", c.max_failed_ticks >= 0, "must be >= 0")
     require("controller.joint_kp", c.joint_kp >= 0.0, "must be >= 0")
     require("controller.joint_kd", c.joint_kd >= 0.0, "must be >= 0")
+    require("controller.servo_kp", c.servo_kp >= 0.0, "must be >= 0")
+    require("controller.servo_kd", c.servo_kd >= 0.0, "must be >= 0")
     require("controller.knee_min_rad", c.knee_min_rad >= 0.0, "must be >= 0 rad")
     for name in ("com_kp", "com_kd", "base_kp", "base_kd", "swing_kp", "swing_kd", "posture_kp", "posture_kd"):
         require("controller." + name, getattr(c, name) >= 0.0, "must be >= 0")

@@ -70,6 +70,13 @@ def add_sim_plant(builder, robot: RobotDescription, config: RunConfig):
     plant.RegisterCollisionGeometry(
         plant.world_body(), RigidTransform(), HalfSpace(), "ground", CoulombFriction(mu, mu)
     )
+    if config.controller.kind == "ikpd":  # the joints' servos: the plant's own PD, implicit in its step
+        from pydrake.multibody.tree import PdControllerGains
+
+        for index in plant.GetJointActuatorIndices():  # (by model instance only after Finalize)
+            if plant.get_joint_actuator(index).model_instance() == model:
+                gains = PdControllerGains(p=config.controller.servo_kp, d=config.controller.servo_kd)
+                plant.get_mutable_joint_actuator(index).set_controller_gains(gains)
     spheres = set()
     if robot.adds_foot_spheres:  # point contacts at the sole centres (sim.foot_contact=point)
         for side, foot in robot.feet.items():

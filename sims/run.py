@@ -80,6 +80,8 @@ def _make_controller(robot: RobotDescription, config: RunConfig):
         if controller.HasInputPort("references"):
             builder.Connect(planner.get_references_output_port(), controller.GetInputPort("references"))
         builder.Connect(controller.get_torque_output_port(), plant.get_actuation_input_port(model))
+        if controller.HasOutputPort("desired_state"):  # servo set points for the plant's PD actuators
+            builder.Connect(controller.GetOutputPort("desired_state"), plant.get_desired_state_input_port(model))
         return controller, planner
 
     return make
