@@ -18,6 +18,10 @@ mode (:data:`drake_lipm.planners.references.TASK_POSTURE`), for:
   still bending at impact lands off M_P, and the stance knee straightening under load then pumps energy into the
   walk (measured: +1.4 to +2.2 J a step, and a period-2 divergence). The step's progress is the hip's,
   s = (x + x0) / (2 x0) of H's x in Y from lift-off: the controllers depend on neither time nor theta_y (Cor. 19);
+* the energy (not in the paper, whose P is fixed; ``planner.invariant_energy_gain``): at each impact the torso's
+  pitch for the next step is theta_p^d plus the lean that removes a share of the error of the CoM's sagittal
+  orbital energy E_x (:func:`drake_lipm.lipm.invariance.energy_feedback_offset`, the target the synchronized LIP
+  step of ``gait.single_support_s``), reached by ``LEAN_SHARE`` of the step; on the target orbit the lean is 0;
 * the support exchange when the swing foot's contact point reaches the ground (the switching surface z_F = 0,
   ``planner.touchdown_height_m``) after half the step, not at a time: the stance and swing legs swap there.
 
