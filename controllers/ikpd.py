@@ -34,7 +34,7 @@ NEWTON_TOLERANCE = 1e-6
 """Newton stops once every error is below this (m or rad): usually after one step, the pattern moving little."""
 DAMPING = 1e-6
 """Levenberg damping of the Newton steps, (m or rad)^2: near a straight knee the step stays bounded."""
-IK_FAIL_M = 0.2
+IK_FAIL_M = 0.05
 """A tick whose IK leaves more than this residual fails the run (the pattern out of the legs' reach)."""
 
 
