@@ -33,6 +33,29 @@ REALTIME_RUNS = 5
 untimed, records the controller's inputs for the replay."""
 
 
+def machine() -> dict:
+    """The machine the figures were measured on: cores this process may use, and the CPU's model name."""
+    import os
+    import platform
+
+    model = platform.processor() or ""
+    try:
+        with open("/proc/cpuinfo") as info:
+            model = next((line.split(":", 1)[1].strip() for line in info if line.startswith("model name")), model)
+    except OSError:
+        pass
+    return {"nproc": len(os.sched_getaffinity(0)), "cpu_model": model, "python": platform.python_version()}
+
+
+def _phase_medians(values, phases) -> dict:
+    """Median of ``values`` in double support (``ds``) and in single support (``ss``)."""
+    values, phases = np.asarray(values, dtype=float), np.asarray(phases)
+    out = {}
+    for name, mask in (("ds", phases == 0), ("ss", phases != 0)):
+        out[name] = float(np.median(values[mask])) if mask.any() else None
+    return out
+
+
 def rss_mb() -> float:
     """This process's resident memory now (MB), from /proc (0 where there is none)."""
     try:
@@ -43,13 +66,18 @@ def rss_mb() -> float:
 
 
 def replay_ticks(robot_name: str, config, inputs: list) -> tuple:
-    """(tick_us, solve_us) arrays of a fresh controller fed the recorded ``inputs`` one after the other."""
+    """(tick_us, solve_us, phase) arrays of a fresh controller fed the recorded ``inputs`` one after the other.
+
+    ``phase`` is the references' (0 double support, 1 or 2 single support on the left or right foot).
+    """
     from controllers.wbc_qp import QpFailure
     from controllers.wbc_system import WholeBodyController
+    from drake_lipm.planners import references as refs
     from drake_lipm.robot.description import load_robot
 
     controller = WholeBodyController(load_robot(robot_name), config.controller)
-    ticks, solves = [], []
+    ticks, solves, phases = [], [], []
+    phase = refs.INDEX.phase
     for x, r, t in inputs:
         start = time.perf_counter()
         try:
@@ -58,7 +86,8 @@ def replay_ticks(robot_name: str, config, inputs: list) -> tuple:
             continue
         ticks.append((time.perf_counter() - start) * 1e6)
         solves.append(solve_us)
-    return np.array(ticks), np.array(solves)
+        phases.append(int(round(r[phase])))
+    return np.array(ticks), np.array(solves), np.array(phases)
 
 
 def measure_mpc(steps: int = 10) -> dict:
@@ -104,7 +133,7 @@ def measure(steps: int = 10) -> dict:
     from sims.scenarios import load_scenario, resolve_config
 
     overrides = [f"gait.steps={steps}"]
-    factors, rss, in_sim_solve, in_sim_tick = [], [], [], []
+    factors, rss, in_sim_solve, in_sim_tick, in_sim_phase = [], [], [], [], []
     # the timed walks record nothing: a walk run after one whose recorded inputs (7000 states and
     # references) are kept alive ran about 9 % slower here (a more scattered heap), so the walk
     # that records the controller's inputs for the replay comes last and is not timed
@@ -119,6 +148,13 @@ def measure(steps: int = 10) -> dict:
                 quiet=True,
                 record_controller_inputs=record,
             )
+            if not record:  # the in-loop ticks by phase, from the walk's own timeseries
+                import csv
+
+                with open(Path(tmp) / "bench" / "timeseries.csv") as handle:
+                    rows = [(r["tick_us"], r["phase"]) for r in csv.DictReader(handle) if r["tick_us"]]
+                ticks_run = [float(v) for v, _ in rows]
+                in_sim_phase.append(_phase_medians(ticks_run, [0 if p == "ds" else 1 for _, p in rows]))
         if record:  # keep only what the replay needs
             s, inputs, problem = out.summary, out.controller.input_log, out.controller.last_problem
         else:
@@ -129,7 +165,8 @@ def measure(steps: int = 10) -> dict:
         gc.collect()
         rss.append(rss_mb())
     config = resolve_config(load_scenario("forward"), "kajita_humanoid", overrides)
-    ticks, solves = replay_ticks("kajita_humanoid", config, inputs)
+    ticks, solves, phases = replay_ticks("kajita_humanoid", config, inputs)
+    by_phase = _phase_medians(ticks, phases)
     mpc = measure_mpc(steps)
     return {
         "mpc_solve_us_median": mpc.pop("mpc_solve_us_median"),
@@ -139,6 +176,11 @@ def measure(steps: int = 10) -> dict:
         "wbc_tick_us_p90": float(np.percentile(ticks, 90)),
         "wbc_qp_solve_in_sim_us_median": float(np.median(in_sim_solve)),
         "wbc_tick_in_sim_us_median": float(np.median(in_sim_tick)),
+        "wbc_tick_us_median_ds": by_phase["ds"],
+        "wbc_tick_us_median_ss": by_phase["ss"],
+        "wbc_tick_in_sim_us_median_ds": float(np.median([p["ds"] for p in in_sim_phase])),
+        "wbc_tick_in_sim_us_median_ss": float(np.median([p["ss"] for p in in_sim_phase])),
+        "machine": machine(),
         "realtime_factor": float(np.median(factors)),
         "realtime_factor_runs": [round(f, 3) for f in factors],
         "realtime_scenario": f"forward (kajita_humanoid, {steps} steps, 1 kHz whole-body QP)",

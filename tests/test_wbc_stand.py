@@ -53,3 +53,6 @@ def test_bench_prints_the_documented_figures_as_json():
     assert figures["n_var"] == 42 and figures["n_eq"] == 18 and figures["n_in"] == 5 * 8 + 24 + 2 + 24
     assert figures["qp_failures"] == 0 and figures["status"] == "ok"
     assert figures["wbc_tick_us_median"] > figures["wbc_qp_solve_us_median"] > 0
+    for phase in ("ds", "ss"):  # the ticks by phase, replayed and in the loop
+        assert figures[f"wbc_tick_us_median_{phase}"] > 0 and figures[f"wbc_tick_in_sim_us_median_{phase}"] > 0
+    assert figures["machine"]["nproc"] >= 1 and isinstance(figures["machine"]["cpu_model"], str)
