@@ -126,7 +126,7 @@ def model_kinematics(robot: RobotDescription, solved: list) -> list:
     return out
 
 
-def true_com_ik(robot: RobotDescription, phase: str, targets, q_guess: np.ndarray, free_height: bool) -> tuple:
+def true_com_ik(robot: RobotDescription, targets, q_guess: np.ndarray, free_height: bool) -> tuple:
     """Pydrake's InverseKinematics with the paper's constraints on the model's own CoM (product frame).
 
     Constraints: the stance (right) tip at the origin, the swing tip at (x_e, y_e) (the paper's x and height),
@@ -165,18 +165,25 @@ def true_com_ik(robot: RobotDescription, phase: str, targets, q_guess: np.ndarra
     return result.is_success(), q_out, plant.CalcCenterOfMassPositionInWorld(plant_context)
 
 
-def _joint_track(solved: list, plan: duong.GaitPlan) -> tuple:
-    """(times, joint angles (n, 6) in JOINTS order): two cycles, the second on the left leg (mirrored)."""
-    times, rows = [], []
+def _two_cycles(solved: list, plan: duong.GaitPlan) -> tuple:
+    """(times, joint angles (n, 6) in JOINTS order, plan CoM x, plan CoM y) over the playback's two cycles.
+
+    The second cycle is on the left leg (mirrored): its tip plan.step_m ahead and l6 to the left. The CoM is in the
+    product frame.
+    """
+    times, rows, xs, ys = [], [], [], []
     cycle = plan.single_s + plan.double_s
     for k in range(2):
-        for phase, t, _, angles, _ in solved:
+        for phase, t, targets, angles, _ in solved:
             joints = duong.joint_positions(angles)
+            x_g, _, z_g = targets[:3]
             if k == 1:
                 joints = _mirror(joints)
             times.append(k * cycle + (t if phase == "single" else plan.single_s + t))
             rows.append([joints[n] for n in JOINTS])
-    return np.array(times), np.array(rows)
+            xs.append(x_g if k == 0 else plan.step_m + x_g)
+            ys.append(-z_g if k == 0 else duong.TABLE1["l6"] + z_g)
+    return np.array(times), np.array(rows), np.array(xs), np.array(ys)
 
 
 def playback(robot: RobotDescription, config, solved: list, plan: duong.GaitPlan) -> dict:
@@ -189,7 +196,7 @@ def playback(robot: RobotDescription, config, solved: list, plan: duong.GaitPlan
 
     builder = DiagramBuilder()
     plant, _, model = add_sim_plant(builder, robot, config)
-    times, track = _joint_track(solved, plan)
+    times, track, plan_x, plan_y = _two_cycles(solved, plan)
     rates = np.gradient(track, times, axis=0)
     q_index = [plant.GetJointByName(n, model).position_start() for n in JOINTS]
     v_index = [plant.num_positions() + plant.GetJointByName(n, model).velocity_start() for n in JOINTS]
@@ -238,14 +245,13 @@ def playback(robot: RobotDescription, config, solved: list, plan: duong.GaitPlan
     base = plant.GetBodyByName(robot.base_body, model)
     tips = {s: plant.GetFrameByName(f.sole_frame, model) for s, f in robot.feet.items()}
     rows, fell, start_height = [], "", None
-    plan_com = _plan_com_track(solved, plan)
     t_end = times[-1]
     t = 0.0
     while t < t_end - 1e-9:
         com = plant.CalcCenterOfMassPositionInWorld(plant_context)
         rpy = RollPitchYaw(base.EvalPoseInWorld(plant_context).rotation()).vector()
         start_height = com[2] if start_height is None else start_height
-        px, py = (float(np.interp(t, plan_com[0], plan_com[c])) for c in (1, 2))
+        px, py = float(np.interp(t, times, plan_x)), float(np.interp(t, times, plan_y))
         heights = [
             tips[s].CalcPoseInWorld(plant_context).translation()[2] - robot.foot_radius_m for s in ("right", "left")
         ]
@@ -258,23 +264,6 @@ def playback(robot: RobotDescription, config, solved: list, plan: duong.GaitPlan
         t += LOG_S
         simulator.AdvanceTo(t)
     return {"rows": rows, "fell": fell, "duration_s": t_end, "kp": kp, "kd": kd}
-
-
-def _plan_com_track(solved: list, plan: duong.GaitPlan) -> tuple:
-    """(times, x, y) of the plan's CoM in the product frame over the two cycles of the playback."""
-    times, xs, ys = [], [], []
-    cycle = plan.single_s + plan.double_s
-    for k in range(2):
-        for phase, t, targets, _, _ in solved:
-            times.append(k * cycle + (t if phase == "single" else plan.single_s + t))
-            x_g, _, z_g = targets[:3]
-            if k == 0:
-                xs.append(x_g)
-                ys.append(-z_g)
-            else:  # on the left tip, plan.step_m ahead and l6 to the left, mirrored
-                xs.append(plan.step_m + x_g)
-                ys.append(duong.TABLE1["l6"] + z_g)
-    return np.array(times), np.array(xs), np.array(ys)
 
 
 def _divergence(rows: list, mu: float) -> dict:
@@ -303,7 +292,7 @@ def run_plan(scenario, robot_name: str, out_dir, overrides, quiet: bool):
     out_dir = Path(out_dir) if out_dir is not None else Path("runs") / f"plan_{robot.name}"
     check_out_dir(out_dir, "summary.json", "run")
     start = time.perf_counter()
-    printed = duong.printed_plan()
+    printed, derived = duong.printed_plan(), duong.derived_plan()
     solved = solve_cycle(cycle_samples(printed))
     kinematics = model_kinematics(robot, solved)
     plant, model = make_model_plant(robot)
@@ -312,9 +301,9 @@ def run_plan(scenario, robot_name: str, out_dir, overrides, quiet: bool):
         if i % 10:  # every 0.1 s: each solve is a nonlinear program
             continue
         guess = _configuration(plant, model, robot, duong.joint_positions(angles))
-        ok_full, _, _ = true_com_ik(robot, phase, targets, guess, free_height=False)
+        ok_full, _, _ = true_com_ik(robot, targets, guess, free_height=False)
         full_feasible += int(ok_full)
-        ok, _, com = true_com_ik(robot, phase, targets, guess, free_height=True)
+        ok, _, com = true_com_ik(robot, targets, guess, free_height=True)
         residual = math.hypot(com[0] - targets[0], com[1] + targets[2]) if ok else float("nan")
         ik_rows[i] = (float(com[2]) if ok else float("nan"), residual)
     if not quiet:
@@ -331,9 +320,9 @@ def run_plan(scenario, robot_name: str, out_dir, overrides, quiet: bool):
         "status": "ok",
         "reason": "",
         "plan": {"C": list(printed.c), "line": list(printed.line), "T_D_s": printed.double_s, "mu": printed.mu},
-        "derived_plan": {"C": list(duong.derived_plan().c), "line": list(duong.derived_plan().line)},
+        "derived_plan": {"C": list(derived.c), "line": list(derived.line)},
         "consistency_printed": duong.consistency(printed),
-        "consistency_derived": duong.consistency(duong.derived_plan()),
+        "consistency_derived": duong.consistency(derived),
         "printed_residual_max_m": max(r[4] for r in solved),
         "model_com_below_plan_m": float(np.mean([printed.y_g_m - c[2] for _, c in kinematics])),
         "ik_full_feasible": f"{full_feasible} of {len(ik_rows)}",

@@ -179,9 +179,9 @@ def sweep(
     runs = out_dir / "runs"
     runs.mkdir(parents=True, exist_ok=True)
     rows, pending = [None] * len(points), []
+    run_dirs = [runs / _run_name(i, keys, point) for i, point in enumerate(points)]
     progress = _Progress(len(points), quiet)
-    for i, point in enumerate(points):
-        run_dir = runs / _run_name(i, keys, point)
+    for i, (point, run_dir) in enumerate(zip(points, run_dirs)):
         summary = run_dir / "summary.json"
         if summary.exists():  # resumed: this run is done
             rows[i] = _row_figures(json.loads(summary.read_text()))
@@ -191,8 +191,7 @@ def sweep(
     if pending:
         _run_on_cluster(scenario, robot, keys, sets, pending, rows, progress, jobs, scheduler)
     table = []
-    for i, (point, row) in enumerate(zip(points, rows)):
-        run_dir = runs / _run_name(i, keys, point)
+    for i, (point, row, run_dir) in enumerate(zip(points, rows, run_dirs)):
         table.append(
             [i, *point, row["status"], row["reason"], str(run_dir.relative_to(out_dir))] + [row.get(k) for k in FIGURES]
         )
