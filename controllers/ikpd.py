@@ -25,6 +25,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from controllers.model import RobotModel
+from drake_lipm.busy import BusyTime
 from drake_lipm.errors import ConfigError
 from drake_lipm.planners import references as refs
 from drake_lipm.robot.description import RobotDescription
@@ -134,7 +135,9 @@ class IkPdController(LeafSystem):
         self._last_q = self.DeclareDiscreteState(m.q_nominal[self._q_index].copy())
         start = np.concatenate([m.q_nominal[self._q_index], np.zeros(len(m.actuated_rows))])
         self._desired = self.DeclareDiscreteState(start)
-        self.DeclarePeriodicDiscreteUpdateEvent(config.period_s, 0.0, self._update)
+        self.busy = BusyTime()
+        """Wall time spent in the control update (the loop's breakdown)."""
+        self.DeclarePeriodicDiscreteUpdateEvent(config.period_s, 0.0, self.busy.timed(self._update))
         self.DeclareStateOutputPort("torque", self._tau)
         self.DeclareStateOutputPort("desired_state", self._desired)
 

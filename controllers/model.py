@@ -10,7 +10,10 @@ free once M(q) and C(q, v) v are known (docs/drake-notes.md; checked against Dra
   law for the whole robot: m c_dd = sum of external forces);
 * the generalized gravity force is tau_g = J_com^T m g = g_z M[5, :];
 * rows 0-5 of M v are the robot's spatial momentum about the base origin in the world frame, so the
-  angular momentum about the CoM is L_Bo - (c - p_Bo) x P.
+  angular momentum about the CoM is L_Bo - (c - p_Bo) x P;
+* the block M[0:3, 3:6] is m [c - p_Bo]x (the whole robot's spatial inertia about Bo), so the CoM is
+  p_Bo + (M[2, 4], M[0, 5], M[1, 3]) / m;
+* the base's rotation is that of its (normalized) quaternion q[0:4].
 
 A point foot (sidecar ``feet.type: point``) touches the ground at the lowest point of its sphere, ``radius_m``
 straight below the sole frame (the sphere's centre) whatever the foot's orientation: :meth:`corner_positions`
@@ -59,10 +62,12 @@ class RobotModel:
         """Rows of one stance foot's no-slip condition: the contact point's (point) or the sole's spatial velocity."""
         self._v = np.zeros(self.nv)
         self._base_position = np.zeros(3)
+        self._quaternion = np.array([1.0, 0.0, 0.0, 0.0])
 
     def set_state(self, x: np.ndarray) -> None:
         """Set q and v (the plant's state vector layout)."""
         self.plant.SetPositionsAndVelocities(self.context, x)
+        self._quaternion = x[:4]
         self._base_position = x[4:7]
         self._v = x[self.nq :]
 
@@ -78,15 +83,25 @@ class RobotModel:
 
         The first is an array, the other three are tuples of floats (a control tick reads them as floats).
         """
-        com = self.plant.CalcCenterOfMassPositionInWorld(self.context)
         lx, ly, lz, px, py, pz = (mass_matrix[:6] @ self._v).tolist()
-        cx, cy, cz = com.tolist()
         bx, by, bz = self._base_position.tolist()
-        ax, ay, az = cx - bx, cy - by, cz - bz
-        l_com = (lx - (ay * pz - az * py), ly - (az * px - ax * pz), lz - (ax * py - ay * px))
         inv_m = 1.0 / self.mass_kg
+        ax, ay, az = mass_matrix[2, 4] * inv_m, mass_matrix[0, 5] * inv_m, mass_matrix[1, 3] * inv_m
+        cx, cy, cz = bx + ax, by + ay, bz + az
+        com = np.array((cx, cy, cz))
+        l_com = (lx - (ay * pz - az * py), ly - (az * px - ax * pz), lz - (ax * py - ay * px))
         bias = cv[3:6].tolist()
         return com, (bias[0] * inv_m, bias[1] * inv_m, bias[2] * inv_m), (px * inv_m, py * inv_m, pz * inv_m), l_com
+
+    def base_rotation(self) -> tuple:
+        """The base's rotation matrix as three rows of floats, from the state's quaternion (module text)."""
+        w, x, y, z = self._quaternion.tolist()
+        s = 2.0 / (w * w + x * x + y * y + z * z)
+        return (
+            (1.0 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)),
+            (s * (x * y + w * z), 1.0 - s * (x * x + z * z), s * (y * z - w * x)),
+            (s * (x * z - w * y), s * (y * z + w * x), 1.0 - s * (x * x + y * y)),
+        )
 
     def _contact_points(self, side: str) -> np.ndarray:
         """(3, n_c) the foot's contact points in its sole frame: the corners, or a point foot's lowest point."""

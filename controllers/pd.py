@@ -11,6 +11,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from controllers.model import RobotModel
+from drake_lipm.busy import BusyTime
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
 from drake_lipm.robot.description import RobotDescription
 
@@ -45,7 +46,9 @@ class JointPdController(LeafSystem):
         self._limits = model.tau_limit
         self._state = self.DeclareVectorInputPort("state", model.nq + model.nv)
         self._tau_state = self.DeclareDiscreteState(len(model.actuated_rows))
-        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+        self.busy = BusyTime()
+        """Wall time spent in the control update (the loop's breakdown)."""
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self.busy.timed(self._update))
         self.DeclareStateOutputPort("torque", self._tau_state)
 
     def get_state_input_port(self):

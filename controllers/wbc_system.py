@@ -48,6 +48,7 @@ from controllers.model import RobotModel
 from controllers.qp_solvers import make_solver
 from controllers.wbc_configuration import ROW_COM, ROW_SWING, SupportConfiguration, yaw_orientation_error
 from controllers.wbc_qp import NO_BOUND, QpFailure, index_slice, solution_from_x
+from drake_lipm.busy import BusyTime
 from drake_lipm.config import ControllerConfig
 from drake_lipm.errors import ConfigError
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
@@ -93,7 +94,6 @@ class WholeBodyController(LeafSystem):
         self._q_lower = np.maximum(m.plant.GetPositionLowerLimits()[m.actuated_q], -1e3)
         self._q_upper = np.minimum(m.plant.GetPositionUpperLimits()[m.actuated_q], 1e3)
         self._keep_knees_bent(robot)
-        self._base_body = m.plant.GetBodyByName(robot.base_body, m.model)
         self._state = self.DeclareVectorInputPort("state", m.nq + m.nv)
         self._refs = self.DeclareVectorInputPort("references", refs.SIZE)
         n_u = len(m.actuated_rows)
@@ -102,7 +102,9 @@ class WholeBodyController(LeafSystem):
         # two state groups exposed as state output ports: no Python callback when the plant reads the torque
         self._torque_state = self.DeclareDiscreteState(n_u)
         self._diag_state = self.DeclareDiscreteState(self._n_diag)
-        self.DeclarePeriodicDiscreteUpdateEvent(config.period_s, 0.0, self._update)
+        self.busy = BusyTime()
+        """Wall time spent in the control update (the loop's breakdown)."""
+        self.DeclarePeriodicDiscreteUpdateEvent(config.period_s, 0.0, self.busy.timed(self._update))
         self.DeclareStateOutputPort("torque", self._torque_state)
         self.DeclareStateOutputPort("diagnostics", self._diag_state)
         self._solver = make_solver(config.solver)
@@ -270,8 +272,7 @@ class WholeBodyController(LeafSystem):
         # (roll 0, pitch theta about the heading's lateral axis a = (-sin yaw, cos yaw, 0): the error is the
         # yaw-only one plus theta a, the target rate and acceleration theta_d a and theta_dd a)
         yaw = rl[R.base_yaw]
-        base_pose = self._base_body.EvalPoseInWorld(m.context).GetAsMatrix34().tolist()
-        ex, ey, ez = yaw_orientation_error(yaw, base_pose)
+        ex, ey, ez = yaw_orientation_error(yaw, m.base_rotation())
         wx, wy, wz = x[m.nq : m.nq + 3].tolist()
         kpb, kdb, wb, wt = cfg.base_kp, cfg.base_kd, w["base"], w["base_tilt"]
         ax, ay = -math.sin(yaw), math.cos(yaw)

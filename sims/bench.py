@@ -65,10 +65,12 @@ def rss_mb() -> float:
         return 0.0
 
 
-def replay_ticks(robot_name: str, config, inputs: list) -> tuple:
+def replay_ticks(robot_name: str, config, inputs: list, with_torques: bool = False) -> tuple:
     """(tick_us, solve_us, phase) arrays of a fresh controller fed the recorded ``inputs`` one after the other.
 
-    ``phase`` is the references' (0 double support, 1 or 2 single support on the left or right foot).
+    ``phase`` is the references' (0 double support, 1 or 2 single support on the left or right foot). With
+    ``with_torques`` a fourth item is the torque the plant stepped with at each recorded tick (the one computed a
+    tick earlier: the loop's one-tick delay).
     """
     from controllers.wbc_qp import QpFailure
     from controllers.wbc_system import WholeBodyController
@@ -78,16 +80,69 @@ def replay_ticks(robot_name: str, config, inputs: list) -> tuple:
     controller = WholeBodyController(load_robot(robot_name), config.controller)
     ticks, solves, phases = [], [], []
     phase = refs.INDEX.phase
+    tau = np.zeros(len(controller.model.actuated_rows))
+    sent = []  # the torque the plant steps with at each recorded tick: the one computed a tick earlier
     for x, r, t in inputs:
+        sent.append(tau)
         start = time.perf_counter()
         try:
-            _, solve_us, _ = controller.compute(x, r, t)
+            tau, solve_us, _ = controller.compute(x, r, t)
         except QpFailure:
             continue
         ticks.append((time.perf_counter() - start) * 1e6)
+        tau = tau.copy()
         solves.append(solve_us)
         phases.append(int(round(r[phase])))
+    if with_torques:
+        return np.array(ticks), np.array(solves), np.array(phases), sent
     return np.array(ticks), np.array(solves), np.array(phases)
+
+
+PLANT_APPROXIMATIONS = ("lagged", "similar", "sap", "tamsi")
+"""The discrete contact approximations :func:`measure_plant` times (``sim.contact_approximation``)."""
+
+
+def measure_plant(robot_name: str, config, inputs, torques, approximations=PLANT_APPROXIMATIONS) -> dict:
+    """The plant's own step, µs per simulated ms, for each contact approximation: median over a recorded walk.
+
+    Each recorded tick's plant state and the torque the controller sent for it (computed one tick earlier,
+    as in the loop) are set on a plant of ``config``'s with the approximation replaced, alone in its diagram
+    with its scene graph, and one simulator step of it (geometry query, contact problem, solve, and the
+    simulator's own dispatch of that one system) is timed.
+    """
+    import dataclasses
+
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+
+    from drake_lipm.robot.description import load_robot
+    from sims.diagram import add_sim_plant
+
+    robot = load_robot(robot_name)
+    steps_per_ms = 1e-3 / config.sim.time_step_s
+    out = {}
+    for name in approximations:
+        run_config = dataclasses.replace(config, sim=dataclasses.replace(config.sim, contact_approximation=name))
+        builder = DiagramBuilder()
+        plant, _, model = add_sim_plant(builder, robot, run_config)
+        diagram = builder.Build()
+        simulator = Simulator(diagram)
+        context = simulator.get_mutable_context()
+        plant_context = plant.GetMyMutableContextFromRoot(context)
+        actuation = plant.get_actuation_input_port(model)
+        actuation.FixValue(plant_context, np.zeros(actuation.size()))
+        simulator.Initialize()
+        value = actuation.FixValue(plant_context, np.zeros(actuation.size()))
+        times = []
+        dt = config.sim.time_step_s
+        for k, ((x, _, _), tau) in enumerate(zip(inputs, torques)):
+            plant.SetPositionsAndVelocities(plant_context, x)
+            value.GetMutableData().set_value(tau)
+            start = time.perf_counter()
+            simulator.AdvanceTo((k + 1) * dt)  # one step from the recorded state (the clock runs on its own)
+            times.append(time.perf_counter() - start)
+        out[name] = float(np.median(times)) * 1e6 * steps_per_ms
+    return out
 
 
 def measure_mpc(steps: int = 10) -> dict:
@@ -127,13 +182,91 @@ def measure_mpc(steps: int = 10) -> dict:
     }
 
 
+SCALING_STEPS = (10, 40, 160)
+"""Walk lengths of :func:`measure_scaling` (the forward walk, each in a fresh process)."""
+
+_SCALING_CHILD = """
+import json, resource, sys, tempfile, time
+from pathlib import Path
+from sims.run import run_scenario
+start = time.perf_counter()
+with tempfile.TemporaryDirectory() as tmp:
+    out = run_scenario("forward", "kajita_humanoid", Path(tmp) / "r", ["gait.steps=%d"], quiet=True)
+    s = out.summary
+print(json.dumps({"wall_time_s": s["wall_time_s"], "sim_time_s": s["sim_time_s"], "status": s["status"],
+                  "process_s": time.perf_counter() - start,
+                  "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}))
+"""
+
+
+def measure_scaling(steps=SCALING_STEPS) -> dict:
+    """Walks of ``steps`` steps forward, each in a fresh process: loop wall time, its growth, and peak memory.
+
+    ``scaling_wall_per_step_s`` is the simulation loop's wall time over the steps walked; ``scaling_linearity``
+    is the largest of those over the smallest, minus one (0 for exactly linear). ``scaling_peak_rss_growth_mb``
+    is the longest walk's peak resident memory minus the shortest's (the whole run: loop, derived columns,
+    files).
+    """
+    import subprocess
+
+    runs = {}
+    for n in steps:
+        done = subprocess.run(
+            [sys.executable, "-c", _SCALING_CHILD % n], capture_output=True, text=True, check=True, cwd=Path.cwd()
+        )
+        runs[n] = json.loads(done.stdout.strip().splitlines()[-1])
+    per_step = {n: r["wall_time_s"] / n for n, r in runs.items()}
+    return {
+        "scaling_steps": list(steps),
+        "scaling_wall_s": [round(runs[n]["wall_time_s"], 2) for n in steps],
+        "scaling_process_s": [round(runs[n]["process_s"], 2) for n in steps],
+        "scaling_wall_per_step_s": [round(per_step[n], 4) for n in steps],
+        "scaling_linearity": max(per_step.values()) / min(per_step.values()) - 1.0,
+        "scaling_peak_rss_mb": [round(runs[n]["peak_rss_mb"], 1) for n in steps],
+        "scaling_peak_rss_growth_mb": runs[steps[-1]]["peak_rss_mb"] - runs[steps[0]]["peak_rss_mb"],
+        "scaling_status": [runs[n]["status"] for n in steps],
+    }
+
+
+THROUGHPUT_RUNS = 20
+"""Runs of :func:`measure_throughput`'s sweep."""
+
+
+def measure_throughput(runs: int = THROUGHPUT_RUNS) -> dict:
+    """A ``runs``-run sweep (2-step forward walks over ``ground.mu``) with ``--jobs 1`` and then ``--jobs 2``.
+
+    ``sweep_jobs2_over_jobs1`` is the second's wall time over the first's (0.5 would be perfect on two cores).
+    """
+    from sims.sweep import sweep
+
+    grid = [f"ground.mu=0.5:{0.5 + 0.01 * (runs - 0.5):.3f}:0.01"]
+    walls = {}
+    for jobs in (1, 2):
+        with tempfile.TemporaryDirectory() as tmp:
+            start = time.perf_counter()
+            result = sweep("forward", "kajita_humanoid", grid, Path(tmp) / "s", ["gait.steps=2"], jobs=jobs, quiet=True)
+            walls[jobs] = time.perf_counter() - start
+            assert result["ran"] == runs, result["ran"]
+    return {
+        "sweep_runs": runs,
+        "sweep_jobs1_s": walls[1],
+        "sweep_jobs2_s": walls[2],
+        "sweep_jobs2_over_jobs1": walls[2] / walls[1],
+    }
+
+
+def _median_parts(parts: list) -> dict:
+    """Median of each key over the timed walks' ``loop_us_per_ms``."""
+    return {key: float(np.median([p[key] for p in parts])) for key in parts[0]}
+
+
 def measure(steps: int = 10) -> dict:
     """Walk the humanoid ``steps`` steps forward and return the figures of outputs.md."""
     from sims.run import run_scenario
     from sims.scenarios import load_scenario, resolve_config
 
     overrides = [f"gait.steps={steps}"]
-    factors, rss, in_sim_solve, in_sim_tick, in_sim_phase = [], [], [], [], []
+    factors, rss, in_sim_solve, in_sim_tick, in_sim_phase, loop_parts = [], [], [], [], [], []
     # the timed walks record nothing: a walk run after one whose recorded inputs (7000 states and
     # references) are kept alive ran about 9 % slower here (a more scattered heap), so the walk
     # that records the controller's inputs for the replay comes last and is not timed
@@ -159,15 +292,22 @@ def measure(steps: int = 10) -> dict:
             s, inputs, problem = out.summary, out.controller.input_log, out.controller.last_problem
         else:
             factors.append(out.summary["realtime_factor"])
+            loop_parts.append(out.summary["loop_us_per_ms"])
             in_sim_solve.append(out.summary["qp_solve_us_median"])
             in_sim_tick.append(out.summary["tick_us_median"])
         del out
         gc.collect()
         rss.append(rss_mb())
     config = resolve_config(load_scenario("forward"), "kajita_humanoid", overrides)
-    ticks, solves, phases = replay_ticks("kajita_humanoid", config, inputs)
+    ticks, solves, phases, torques = replay_ticks("kajita_humanoid", config, inputs, with_torques=True)
     by_phase = _phase_medians(ticks, phases)
+    plant = measure_plant("kajita_humanoid", config, inputs, torques)
     mpc = measure_mpc(steps)
+    loop = _median_parts(loop_parts)
+    wall = loop.pop("wall")
+    loop.pop("plant_and_framework")
+    loop = {"plant": plant[config.sim.contact_approximation], **loop}
+    loop["other"] = wall - sum(loop.values())
     return {
         "mpc_solve_us_median": mpc.pop("mpc_solve_us_median"),
         "mpc_tick_us_median": mpc.pop("mpc_tick_us_median"),
@@ -181,6 +321,11 @@ def measure(steps: int = 10) -> dict:
         "wbc_tick_in_sim_us_median_ds": float(np.median([p["ds"] for p in in_sim_phase])),
         "wbc_tick_in_sim_us_median_ss": float(np.median([p["ss"] for p in in_sim_phase])),
         "machine": machine(),
+        "loop_us_per_ms": loop,
+        "loop_wall_us_per_ms": wall,
+        "wall_over_plant": wall / loop["plant"],
+        "plant_us_per_ms": plant,
+        "contact_approximation": config.sim.contact_approximation,
         "realtime_factor": float(np.median(factors)),
         "realtime_factor_runs": [round(f, 3) for f in factors],
         "realtime_scenario": f"forward (kajita_humanoid, {steps} steps, 1 kHz whole-body QP)",
@@ -199,13 +344,22 @@ def measure(steps: int = 10) -> dict:
     }
 
 
-def main(as_json: bool = False, steps: int = 10) -> int:
+def main(as_json: bool = False, steps: int = 10, scaling: bool = True, throughput: bool = False) -> int:
     """Print the table (and, with ``as_json``, one JSON object as the last line)."""
     print(f"measuring: the humanoid walking {steps} steps forward under the whole-body QP ...", file=sys.stderr)
     figures = measure(steps)
+    if scaling:
+        lengths = ", ".join(map(str, SCALING_STEPS))
+        print(f"measuring: walks of {lengths} steps, each in a new process ...", file=sys.stderr)
+        figures.update(measure_scaling())
+    if throughput:
+        print(f"measuring: a {THROUGHPUT_RUNS}-run sweep with --jobs 1, then --jobs 2 ...", file=sys.stderr)
+        figures.update(measure_throughput())
     for key, value in figures.items():
         if isinstance(value, float):  # two decimals below 10 (a realtime factor of 1.46 must not read 1.5)
             value = f"{value:.2f}" if abs(value) < 10 else f"{value:.1f}"
+        elif isinstance(value, dict):
+            value = ", ".join(f"{k} {v:.1f}" if isinstance(v, float) else f"{k} {v}" for k, v in value.items())
         print(f"{key:30s} {value}")
     if as_json:
         print(json.dumps(figures))

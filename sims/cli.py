@@ -83,6 +83,12 @@ def _parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="Measure the performance figures of docs/outputs.md.")
     bench.add_argument("--json", action="store_true", help="End the output with one JSON object.")
     bench.add_argument("--steps", type=int, default=10, help="Steps of the forward walk to time (default 10).")
+    bench.add_argument(
+        "--no-scaling", action="store_true", help="Skip the walks of 10, 40 and 160 steps (about 3 minutes)."
+    )
+    bench.add_argument(
+        "--throughput", action="store_true", help="Also time a 20-run sweep with --jobs 1 and --jobs 2 (minutes)."
+    )
     return parser
 
 
@@ -212,7 +218,7 @@ def main(argv=None) -> int:
         if args.command == "bench":
             from sims.bench import main as bench_main
 
-            return bench_main(args.json, args.steps)
+            return bench_main(args.json, args.steps, not args.no_scaling, args.throughput)
     except DrakeLipmError as err:
         print(f"drake-lipm: error: {err}", file=sys.stderr)
         return 2

@@ -17,6 +17,7 @@ from pydrake.multibody.plant import ContactResults
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import LeafSystem
 
+from drake_lipm.busy import BusyTime
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
 from drake_lipm.lipm.planar import yaw_of
 from drake_lipm.planners import references as refs
@@ -86,7 +87,9 @@ class MetricsLogger(LeafSystem):
         self._contacts = self.DeclareAbstractInputPort("contact_results", AbstractValue.Make(ContactResults()))
         self._references = self.DeclareVectorInputPort("references", refs.SIZE)
         self._diagnostics = self.DeclareVectorInputPort("diagnostics", diagnostics_size)
-        self.DeclarePeriodicPublishEvent(period_s, 0.0, self._record)
+        self.busy = BusyTime()
+        """Wall time spent recording (the loop's breakdown)."""
+        self.DeclarePeriodicPublishEvent(period_s, 0.0, self.busy.timed(self._record))
         self._foot_body = {}
         for foot in robot.feet.values():
             self._foot_body[int(sim_plant.GetBodyByName(foot.body).index())] = foot.side

@@ -189,6 +189,21 @@ def _column(rows, columns, name):
     return np.array([np.nan if r[i] == "" else float(r[i]) for r in rows])
 
 
+def loop_us_per_ms(sim, wall_s: float, sim_time_s: float) -> dict:
+    """Where a simulated millisecond's wall time went: each Python system's callbacks, and the rest.
+
+    ``plant_and_framework`` is the wall time not spent in the controller, planner or logger callbacks: the
+    plant's step and Drake's event dispatch (``drake-lipm bench`` splits it by timing the plant alone).
+    """
+    if sim_time_s <= 0:
+        return {}
+    parts = {name: getattr(sim, name).busy.us_per_ms(sim_time_s) for name in ("controller", "planner", "logger")}
+    total = wall_s * 1e3 / sim_time_s
+    parts["plant_and_framework"] = total - sum(parts.values())
+    parts["wall"] = total
+    return parts
+
+
 def summarize(
     scenario: str,
     robot: RobotDescription,
@@ -351,6 +366,7 @@ def run_scenario(
         planner.planned_final_yaw_rad, planner.steps_planned, completed, planner.initial_stances,
     )  # fmt: skip
     summary["metrics_derive_s"] = derive_s  # after the loop: not in wall_time_s
+    summary["loop_us_per_ms"] = loop_us_per_ms(sim, wall, sim_time)
     if demand is not None:
         summary["planned_max_com_acc_mps2"] = planner.planned_max_com_acc_mps2
         summary["plan_friction_demand"] = demand

@@ -154,6 +154,12 @@ def test_floating_base_identities_match_drakes_own_queries(robot_name):
         assert np.allclose(v_com, plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx), atol=1e-12)
         h = plant.CalcSpatialMomentumInWorldAboutPoint(ctx, com)
         assert np.allclose(momentum, h.rotational(), atol=1e-10)
+        assert np.allclose(com, plant.CalcCenterOfMassPositionInWorld(ctx), atol=1e-12)
+        base = plant.GetBodyByName(model.robot.base_body, model.model)
+        assert np.allclose(model.base_rotation(), base.EvalPoseInWorld(ctx).rotation().matrix(), atol=1e-12)
+        x[:4] *= 1.3  # a quaternion off the unit sphere (an integrator's drift) means the same rotation
+        model.set_state(x)
+        assert np.allclose(model.base_rotation(), base.EvalPoseInWorld(ctx).rotation().matrix(), atol=1e-12)
 
 
 def test_refilled_buffers_give_the_same_problem_as_fresh_ones(model):

@@ -28,7 +28,7 @@ def test_humanoid_stands_under_the_whole_body_qp_with_every_qp_solved(tmp_path):
 
 def test_bench_prints_the_documented_figures_as_json():
     out = subprocess.run(
-        [sys.executable, "-m", "sims", "bench", "--json", "--steps", "2"],
+        [sys.executable, "-m", "sims", "bench", "--json", "--steps", "2", "--no-scaling"],
         capture_output=True,
         text=True,
         cwd=REPO,
@@ -56,3 +56,23 @@ def test_bench_prints_the_documented_figures_as_json():
     for phase in ("ds", "ss"):  # the ticks by phase, replayed and in the loop
         assert figures[f"wbc_tick_us_median_{phase}"] > 0 and figures[f"wbc_tick_in_sim_us_median_{phase}"] > 0
     assert figures["machine"]["nproc"] >= 1 and isinstance(figures["machine"]["cpu_model"], str)
+    # the loop's breakdown adds up to its wall time; the plant is timed under every approximation
+    loop = figures["loop_us_per_ms"]
+    assert set(loop) == {"plant", "controller", "planner", "logger", "other"}
+    assert abs(sum(loop.values()) - figures["loop_wall_us_per_ms"]) < 1e-6 * figures["loop_wall_us_per_ms"]
+    assert all(loop[k] > 0 for k in ("plant", "controller", "planner", "logger"))
+    assert set(figures["plant_us_per_ms"]) == {"lagged", "similar", "sap", "tamsi"}
+    assert loop["plant"] == figures["plant_us_per_ms"][figures["contact_approximation"]]
+    assert "scaling_linearity" not in figures  # --no-scaling
+
+
+def test_bench_scaling_runs_each_walk_in_a_fresh_process_and_reports_its_growth():
+    from sims.bench import measure_scaling
+
+    figures = measure_scaling(steps=(1, 2))
+    assert figures["scaling_status"] == ["ok", "ok"]
+    walls, rss = figures["scaling_wall_s"], figures["scaling_peak_rss_mb"]
+    assert 0 < walls[0] < walls[1] and min(rss) > 50  # a longer walk takes longer; a pydrake process is > 50 MB
+    assert abs(figures["scaling_peak_rss_growth_mb"] - (rss[1] - rss[0])) < 0.11
+    per_step = figures["scaling_wall_per_step_s"]
+    assert abs(figures["scaling_linearity"] - (max(per_step) / min(per_step) - 1)) < 0.01

@@ -24,6 +24,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
+from drake_lipm.busy import BusyTime
 from drake_lipm.config import PlanningConfig
 from drake_lipm.lifetime import weak_callback
 from drake_lipm.robot.description import RobotDescription
@@ -68,6 +69,8 @@ class Planner(LeafSystem):
         :class:`~drake_lipm.lipm.mpc_problem.MpcSettings`, the energy planner's ideal stepping)."""
         self._run_state_index = None
         self._last_run_state = None
+        self.busy = BusyTime()
+        """Wall time spent in the periodic update (the loop's breakdown)."""
 
     @classmethod
     def check_config(cls, config: PlanningConfig) -> None:
@@ -85,7 +88,7 @@ class Planner(LeafSystem):
         self.state_input = self.DeclareVectorInputPort("state", n_state)
         """The ``state`` input port (kept for the 1 kHz update: no lookup by name)."""
         self._references_state = self.DeclareDiscreteState(np.asarray(initial_references, dtype=float))
-        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, update)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self.busy.timed(update))
         self.DeclareStateOutputPort("references", self._references_state)
         self.DeclareAbstractOutputPort("footsteps", lambda: AbstractValue.Make([]), weak_callback(self._calc_footsteps))
 
