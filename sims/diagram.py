@@ -29,7 +29,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from drake_lipm.lifetime import release_diagram, weak_callback
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
 from drake_lipm.robot.description import RobotDescription, add_robot
-from sims.settings import PushConfig, RunConfig
+from sims.settings import PushConfig, RunConfig, contact_approximation
 
 
 @dataclasses.dataclass
@@ -61,7 +61,7 @@ def add_sim_plant(builder, robot: RobotDescription, config: RunConfig):
     plant_config = MultibodyPlantConfig(
         time_step=config.sim.time_step_s,
         contact_model="point",
-        discrete_contact_approximation=config.sim.contact_approximation,
+        discrete_contact_approximation=contact_approximation(config),
         penetration_allowance=config.sim.penetration_allowance_m,
     )
     plant, scene_graph = AddMultibodyPlant(plant_config, builder)

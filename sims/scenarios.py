@@ -10,7 +10,7 @@ from pydrake.common.yaml import yaml_load_typed
 
 from drake_lipm.config import field_names, normalize_config
 from drake_lipm.errors import ConfigError, UnknownScenarioError
-from sims.settings import RunConfig, validate_config
+from sims.settings import RunConfig, contact_approximation, validate_config
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
@@ -99,7 +99,9 @@ def resolve_config(scenario: Scenario, robot_name: str, overrides: list[str]) ->
         config = _apply(config, _nest(key, value), f"--set {text}")
     config = normalize_config(config)
     validate_config(config)
-    return config
+    # the default contact approximation depends on the controller: the run's files name the one used
+    sim = dataclasses.replace(config.sim, contact_approximation=contact_approximation(config))
+    return dataclasses.replace(config, sim=sim)
 
 
 def _field_type(key: str) -> str:

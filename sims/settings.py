@@ -25,8 +25,11 @@ class SimConfig:
     """Discrete step of the plant."""
     duration_s: typing.Optional[float] = None
     """Simulated time; None lets the scenario derive it (for example from the footstep plan)."""
-    contact_approximation: str = "lagged"
-    """Drake's discrete contact approximation: ``lagged``, ``sap``, ``similar`` or ``tamsi``."""
+    contact_approximation: typing.Optional[str] = None
+    """Drake's discrete contact approximation: ``tamsi``, ``lagged``, ``sap`` or ``similar``. Null (the default)
+    chooses ``tamsi``, or ``lagged`` under ``controller.kind=ikpd``, whose implicit joint servos only the SAP-family
+    approximations integrate (:func:`contact_approximation`; the measurements behind the choice are in
+    docs/performance.md)."""
     penetration_allowance_m: float = 0.0005
     """Drake's point-contact penetration allowance, which sets the contact stiffness."""
     progress_interval_s: float = 1.0
@@ -65,9 +68,22 @@ class RunConfig(PlanningConfig):
 
 
 RUN_CHOICES = {
-    "sim.contact_approximation": ("lagged", "sap", "similar", "tamsi"),
+    "sim.contact_approximation": ("tamsi", "lagged", "sap", "similar", None),
     "sim.foot_contact": ("model", "point"),
 }
+
+
+def contact_approximation(config: RunConfig) -> str:
+    """The discrete contact approximation the plant uses: ``sim.contact_approximation``, or its default.
+
+    The default is TAMSI: on the humanoid's walks it steps in half of Lagged's time, with the same slip (within
+    0.1 mm a stance on forward, circle and push; docs/performance.md). Under ``controller.kind=ikpd`` it is
+    Lagged, because the plant's implicit PD servos (``servo_kp``, ``servo_kd``) need a SAP-family approximation.
+    """
+    chosen = config.sim.contact_approximation
+    if chosen is not None:
+        return chosen
+    return "lagged" if config.controller.kind == "ikpd" else "tamsi"
 
 
 def validate_config(config: RunConfig) -> None:
@@ -82,6 +98,11 @@ def validate_config(config: RunConfig) -> None:
     require("sim.duration_s", s.duration_s is None or s.duration_s > 0.0, "must be > 0 s")
     require("sim.penetration_allowance_m", s.penetration_allowance_m > 0.0, "must be > 0 m")
     require("sim.progress_interval_s", s.progress_interval_s > 0.0, "must be > 0 s")
+    require(
+        "sim.contact_approximation",
+        not (s.contact_approximation == "tamsi" and config.controller.kind == "ikpd"),
+        "tamsi cannot integrate controller.kind=ikpd's implicit joint servos: use lagged, similar or sap",
+    )
     require("sim.point_foot_radius_m", 0.001 <= s.point_foot_radius_m <= 0.05, "must be in [0.001, 0.05] m")
     require("push.force_N", u.force_N >= 0.0, "must be >= 0 N (set the direction with push.direction_rad)")
     require(
