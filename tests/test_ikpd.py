@@ -61,3 +61,20 @@ def test_the_baseline_walks_a_short_distance_on_its_open_loop_pattern(tmp_path):
     com_x = [float(r["com_x_m"]) for r in rows]
     com_z = [float(r["com_z_m"]) for r in rows]
     assert com_x[-1] - com_x[0] > 0.25 and min(com_z) > 0.9 * com_z[0]
+
+
+def test_the_contact_approximation_defaults_to_tamsi_and_to_lagged_under_the_implicit_servos(tmp_path):
+    from sims.run import run_scenario
+    from sims.scenarios import load_scenario, resolve_config
+
+    forward = load_scenario("forward")
+    assert resolve_config(forward, "kajita_humanoid", []).sim.contact_approximation == "tamsi"
+    ikpd = resolve_config(forward, "kajita_humanoid", ["controller.kind=ikpd"])
+    assert ikpd.sim.contact_approximation == "lagged"
+    chosen = resolve_config(forward, "kajita_humanoid", ["controller.kind=ikpd", "sim.contact_approximation=sap"])
+    assert chosen.sim.contact_approximation == "sap"
+    # TAMSI ignores the actuators' PD gains: the servos would be gone, so it is refused before anything runs
+    out = tmp_path / "run"
+    with pytest.raises(ConfigError, match="sim.contact_approximation"):
+        run_scenario("forward", "kajita_humanoid", out, ["controller.kind=ikpd", "sim.contact_approximation=tamsi"])
+    assert not out.exists()
