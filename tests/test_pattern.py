@@ -389,3 +389,62 @@ def test_the_ground_force_yaw_moment_is_the_cross_product_of_the_arm_and_the_for
     np.testing.assert_allclose(ground_force_yaw_moment(zmp, com, acc, 56.0), truth, atol=1e-9)
     # a LIPM about its own ZMP pushes the CoM straight away from it: no moment
     np.testing.assert_allclose(ground_force_yaw_moment(zmp, com, 18.0 * (com - zmp), 56.0), 0.0, atol=1e-9)
+
+
+def test_a_lipm_window_started_from_its_continuation_is_the_whole_solution():
+    dt = 0.001
+    t = np.arange(0, 8.0 + 1e-9, dt)
+    zmp = np.stack([np.interp(t, [0, 1, 1.4, 3, 5, 8], [0, 0, 0.1, 0.1, 0.3, 0.3]), 0.04 * np.sin(3 * t)], axis=1)
+    whole = lipm_from_zmp(zmp, dt, TC, np.array([0.01, -0.02]))
+    k, end = 500, 4000  # the window [k, end) with the whole solution's divergent component at its last sample
+    part = lipm_from_zmp(zmp[k:end], dt, TC, whole[0][k], whole[3][end - 1] - zmp[end - 1])
+    for mine, truth in zip(part, whole):
+        np.testing.assert_allclose(mine, truth[k:end], atol=1e-12)
+
+
+def test_a_replan_recomputes_a_window_and_gives_the_whole_replans_references(monkeypatch):
+    import drake_lipm.planners.pattern as pattern_module
+    from drake_lipm.planners.feet import feet_trajectories
+    from drake_lipm.planners.pattern import moved_footstep
+    from drake_lipm.robot.momentum import yaw_inertia_kgm2
+
+    robot = load_robot("kajita_humanoid")
+    gait = GaitParameters(40, 0.2, 0.12, 0.05, 0.4, 0.1, 0.542)  # 40 turning steps: 21 s, beyond one window
+    plan = plan_footsteps(gait, (0.0, 0.0, 0.0), 0.5)
+    footsteps = closing_footstep(plan.footsteps, gait.step_width_m, 0.5, gait.single_support_s)
+    settings = PatternSettings(compensate_momentum=True, trunk_pitch_share=0.3)
+    gains, inertia = foot_momentum_gains(robot), yaw_inertia_kgm2(robot)
+
+    def replanned():
+        pat = WalkingPattern(gait, footsteps, [0.0, 0.0], settings, 56.0, gains, inertia, 2.0)
+        fs = list(footsteps)
+        for j in (3, 4, 5):  # three lift-offs, each moving the next foothold by 2 cm as the placement law does
+            t = pat.support_start_s(j)
+            fs[j + 1] = moved_footstep(fs[j + 1], fs[j + 1].x_m + 0.02, fs[j + 1].y_m - 0.01)
+            pat.replan(t, fs, pat.com[pat.index(t)])
+        return pat, pat.index(t)
+
+    windowed, k = replanned()
+    assert windowed.end < len(windowed.t) - 5000  # the last replan wrote a window, not the rest of the walk
+    monkeypatch.setattr(pattern_module, "REPLAN_HORIZON_TC", 1e9)
+    whole, _ = replanned()
+    assert whole.end == len(whole.t)
+    # what the controller reads before the next replans (two steps): the same to 1e-6 (the windows' far ends, which
+    # a later replan writes again before they are reached, differ more: the momentum's rate is one-sided there)
+    used = slice(k, k + windowed.index(2 * windowed.period_s))
+    for name, tol in (("com", 1e-6), ("com_vel", 1e-6), ("zmp_lipm", 1e-6), ("momentum", 1e-5), ("base_yaw", 1e-5)):
+        np.testing.assert_allclose(getattr(windowed, name)[used], getattr(whole, name)[used], atol=tol, err_msg=name)
+    assert np.abs(windowed.com[k : windowed.end - 2000] - whole.com[k : windowed.end - 2000]).max() < 1e-6
+    for side in ("left", "right"):
+        for name in ("pos", "vel", "yaw", "stance"):
+            np.testing.assert_array_equal(windowed.feet[side][name], whole.feet[side][name], err_msg=f"{side} {name}")
+    # the feet's window alone, from another plan's arrays, is what a whole recomputation gives there
+    other = feet_trajectories(whole)
+    for side in ("left", "right"):
+        other[side]["pos"] += 0.5
+    feet_trajectories(whole, k, whole.end - 7000, other)
+    fresh = feet_trajectories(whole)
+    for side in ("left", "right"):
+        np.testing.assert_array_equal(
+            other[side]["pos"][k : whole.end - 7000], fresh[side]["pos"][k : whole.end - 7000]
+        )

@@ -58,7 +58,7 @@ def _forward(a: float, g: np.ndarray, first: np.ndarray) -> np.ndarray:
     return c
 
 
-def lipm_from_zmp(zmp: np.ndarray, dt_s: float, tc_s: float, com_start: np.ndarray):
+def lipm_from_zmp(zmp: np.ndarray, dt_s: float, tc_s: float, com_start: np.ndarray, final_dcm_offset=None):
     """CoM position, velocity and acceleration on the ZMP's sample grid.
 
     Args:
@@ -67,6 +67,8 @@ def lipm_from_zmp(zmp: np.ndarray, dt_s: float, tc_s: float, com_start: np.ndarr
         dt_s: sample spacing.
         tc_s: T_c = sqrt(z_c / g).
         com_start: (d,) CoM at t_0.
+        final_dcm_offset: (d,) xi - p at the last sample, when the ZMP goes on beyond it (a plan's window whose
+            continuation is known): the backward recursion starts there instead of at rest (0).
 
     Returns:
         (c, c_dot, c_ddot, xi), each (n + 1, d); c_ddot = (c - zmp) / T_c^2 exactly.
@@ -75,7 +77,8 @@ def lipm_from_zmp(zmp: np.ndarray, dt_s: float, tc_s: float, com_start: np.ndarr
     w = 1.0 / tc_s
     a = math.exp(-w * dt_s)
     slope = np.diff(p, axis=0) / dt_s
-    e = _backward(a, (1.0 - a) * slope / w, np.zeros(p.shape[1]))  # e = xi - p
+    last = np.zeros(p.shape[1]) if final_dcm_offset is None else np.asarray(final_dcm_offset, dtype=float)
+    e = _backward(a, (1.0 - a) * slope / w, last)  # e = xi - p
     xi = p + e
     cap_c = e[1:] - slope / w  # C_k
     g = p[1:] - a * p[:-1] + cap_c * 0.5 * (1.0 - a * a)

@@ -14,8 +14,10 @@ import numpy as np
 from drake_lipm.lipm.planar import wrap_angle
 
 
-def base_heading(pat):
-    """The base's heading (angle, rate, acceleration), (n,) each: a C2 spline through the double supports.
+def base_heading(pat, k_from: int = 0, k_end: int | None = None):
+    """The base's heading (angle, rate, acceleration) on samples ``k_from`` to ``k_end`` (all by default).
+
+    A C2 spline through the double supports.
 
     In each double support both feet stand and their mean yaw is the heading of that step; the
     spline passes through it at the middle of every double support (and holds it over the
@@ -32,23 +34,25 @@ def base_heading(pat):
     edges = np.flatnonzero(np.diff(both.astype(int)))  # last index before each change
     starts = np.concatenate([[0], edges[both[edges + 1]] + 1])
     ends = np.concatenate([edges[~both[edges + 1]], [len(both) - 1]])
+    window = slice(k_from, k_end)
     if not both[0] or len(starts) != len(ends) or len(starts) < 2:
         return (
-            mean,
-            0.5 * (pat.feet["left"]["yaw_rate"] + pat.feet["right"]["yaw_rate"]),
-            0.5 * (pat.feet["left"]["yaw_acc"] + pat.feet["right"]["yaw_acc"]),
+            mean[window],
+            0.5 * (pat.feet["left"]["yaw_rate"][window] + pat.feet["right"]["yaw_rate"][window]),
+            0.5 * (pat.feet["left"]["yaw_acc"][window] + pat.feet["right"]["yaw_acc"][window]),
         )
     knots = [starts[0], ends[0]] + [(a + b) // 2 for a, b in zip(starts[1:-1], ends[1:-1])] + [starts[-1], ends[-1]]
     knots = np.unique(knots)
     spline = CubicSpline(pat.t[knots], np.unwrap(mean[knots]), bc_type="clamped")
-    return spline(pat.t), spline(pat.t, 1), spline(pat.t, 2)
+    t = pat.t[window]
+    return spline(t), spline(t, 1), spline(t, 2)
 
 
 def plan_counter_yaw(pat, k: int, hdot: np.ndarray, moment_z: np.ndarray) -> bool:
-    """Plan the base counter-yaw from sample k on (_set_momentum); False if there is none.
+    """Plan the base counter-yaw on samples k to ``pat.end`` (_set_momentum); False if there is none.
 
     ``hdot`` (m, 3) is the legs' momentum rate, ``moment_z`` (m,) the planned ground force's yaw moment
-    about the CoM (:func:`ground_force_yaw_moment`).
+    about the CoM (:func:`ground_force_yaw_moment`), m = ``pat.end`` - k.
     """
     n = len(pat.t)
     if pat.counter_yaw is None or len(pat.counter_yaw) != n:
@@ -58,11 +62,14 @@ def plan_counter_yaw(pat, k: int, hdot: np.ndarray, moment_z: np.ndarray) -> boo
     dt, inertia, cfg = pat.settings.dt_s, pat.yaw_inertia_kgm2, pat.settings
     psi = pat.counter_yaw
     u = (moment_z - hdot[:, 2]) / inertia
-    k_end = pat.index(pat.duration_s - cfg.final_stand_s)  # the final stand: return to the heading
-    if k < k_end:
-        psi[k : k_end + 1] = counter_rotation(u[: k_end - k + 1], psi[k, :2], dt, cfg.counter_yaw_decay_s)
-    k_end = max(k, k_end)
-    psi[k_end:] = to_rest(psi[k_end], pat.t[k_end:] - pat.t[k_end], 0.8 * cfg.final_stand_s)
+    end = pat.end
+    k_rest = pat.index(pat.duration_s - cfg.final_stand_s)  # the final stand: return to the heading
+    if k < k_rest:
+        stop = min(k_rest + 1, end)
+        psi[k:stop] = counter_rotation(u[: stop - k], psi[k, :2], dt, cfg.counter_yaw_decay_s)
+    k_rest = max(k, k_rest)
+    if k_rest < end:
+        psi[k_rest:end] = to_rest(psi[k_rest], pat.t[k_rest:end] - pat.t[k_rest], 0.8 * cfg.final_stand_s)
     return True
 
 

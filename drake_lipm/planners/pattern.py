@@ -47,6 +47,17 @@ Each pass shrinks the change to about 0.37 of the last (at most MAX_PASSES passe
 REPLAN_POSTURE_PERIODS = 1.25
 """A replan solves the postures again over this many step periods ahead; beyond, the map is kept (the
 footholds move by centimetres, and the next replans solve those postures again before they come)."""
+REPLAN_HORIZON_TC = 20.0
+"""A replan (and a foothold move) recomputes the references over at least this many LIPM time constants T_c
+ahead, and at least REPLAN_HORIZON_DECAYS of the base's counter-yaw and pitch return time constants; past that
+the earlier plan's references are kept. The window's last sample starts the CoM's backward recursion from the
+earlier plan's divergent component there (exact: the ZMP beyond is the earlier plan's), and the new CoM meets the
+kept one within exp(-20) of the change (the forward recursion contracts by exp(-t / T_c)); a replan moves only the
+current and the next footholds, so the footsteps past the window are the plan's own. Without the window each
+replan cost time in proportion to the rest of the walk, and a long walk's planning grew with the square of its
+length (docs/performance.md)."""
+REPLAN_HORIZON_DECAYS = 10.0
+"""See REPLAN_HORIZON_TC: the counter-yaw and pitch returns meet the kept plan within exp(-10) of their change."""
 PHASE_DS, PHASE_SS_LEFT, PHASE_SS_RIGHT = 0, 1, 2
 
 
@@ -130,8 +141,13 @@ class WalkingPattern:
             self.duration_s = settings.initial_stand_s + settings.final_stand_s
         n = int(round(self.duration_s / settings.dt_s)) + 1
         self.t = np.arange(n) * settings.dt_s
+        self.end = n
+        """Samples the current build writes end here (exclusive): all of them, or a replan's window
+        (:data:`REPLAN_HORIZON_TC`); the functions a build calls work on samples k to ``end``."""
         self.com = None
         """(n, 2) the planned CoM (None until the first build)."""
+        self.xi = None
+        """(n, 2) the plan's divergent component of motion (the continuation a replan's window starts from)."""
         self._build(0, self.com_start_xy)
 
     # ----------------------------------------------------------------- timeline
@@ -145,6 +161,13 @@ class WalkingPattern:
     def index(self, t_s: float) -> int:
         """Grid index of a time (clipped to the pattern)."""
         return min(len(self.t) - 1, max(0, int(round(t_s / self.settings.dt_s))))
+
+    def horizon_end(self, k: int) -> int:
+        """End (exclusive) of a replan's window from sample k (:data:`REPLAN_HORIZON_TC`), at most the pattern's."""
+        s = self.settings
+        decay_s = max(s.counter_yaw_decay_s, s.trunk_pitch_decay_s)
+        ahead_s = max(REPLAN_HORIZON_TC * self.gait.tc_s, REPLAN_HORIZON_DECAYS * decay_s)
+        return min(len(self.t), k + int(np.ceil(ahead_s / s.dt_s)))
 
     def final_stand_xy(self) -> np.ndarray:
         """Where the ZMP rests at the end: the final feet midpoint plus the initial CoM offset, turned with the walk."""
@@ -188,8 +211,8 @@ class WalkingPattern:
             return np.zeros((n, 3)), np.zeros((n, 3))
         vel3 = np.zeros((n, 3))
         vel3[:, :2] = com_vel
-        feet = {side: self.feet[side]["vel"][k_from:] for side in SIDES}
-        h = legs_momentum(self.gains, self.base_yaw[k_from:], vel3, feet)
+        feet = {side: self.feet[side]["vel"][k_from : self.end] for side in SIDES}
+        h = legs_momentum(self.gains, self.base_yaw[k_from : self.end], vel3, feet)
         if self.momentum_map is not None:  # roll and pitch from the solved postures; yaw as the nominal model
             h[:, :2] = mapped_momentum(self, com, vel3, k_from, postures_until)
         return h, np.gradient(h, self.settings.dt_s, axis=0)
@@ -211,36 +234,45 @@ class WalkingPattern:
         return -np.outer(hat, miss / unit)
 
     def _build(self, k_from: int, com_from: np.ndarray) -> None:
+        replanned = self.com is not None
+        end = self.end = self.horizon_end(k_from) if replanned else len(self.t)
+        window = slice(k_from, end)
         times, points = self._zmp_knots()
         points = np.array(points)
-        zmp_ref = np.stack([np.interp(self.t, times, points[:, i]) for i in range(2)], axis=1)
-        self.feet = feet_trajectories(self)
+        ref = np.stack([np.interp(self.t[window], times, points[:, i]) for i in range(2)], axis=1)
         self._matrix_cache = self._feet_velocity_cache = None
-        self.heading = base_heading(self)
-        self.base_yaw, self.base_yaw_rate, self.base_yaw_acc = (a.copy() for a in self.heading)
+        if replanned:  # the window only: the rest of the plan stands
+            feet_trajectories(self, k_from, end, self.feet)
+            for mine, yours, new in zip(self.heading, (self.base_yaw, self.base_yaw_rate, self.base_yaw_acc),
+                                        base_heading(self, k_from, end)):  # fmt: skip
+                mine[window] = yours[window] = new
+        else:
+            self.feet = feet_trajectories(self)
+            self.heading = base_heading(self)
+            self.base_yaw, self.base_yaw_rate, self.base_yaw_acc = (a.copy() for a in self.heading)
         phase = np.full(len(self.t), PHASE_DS)
         phase[~self.feet["right"]["stance"]] = PHASE_SS_LEFT
         phase[~self.feet["left"]["stance"]] = PHASE_SS_RIGHT
         self.phase = phase
         tc, dt = self.gait.tc_s, self.settings.dt_s
-        ref = zmp_ref[k_from:]
         lipm_zmp = ref.copy()
         offset = np.zeros_like(ref)
         h = hdot = np.zeros((len(ref), 3))
-        replanned = self.com is not None
-        window = self._posture_window(k_from) if replanned else None
+        postures = self._posture_window(k_from) if replanned else None
+        # the window's last sample keeps the earlier plan's continuation (xi - p there), or comes to rest
+        final = self.xi[end - 1] - self.zmp_lipm[end - 1] if end < len(self.t) else None
         if replanned and self.compensates:  # start from the previous plan's momentum: one or two passes then
-            h = self.momentum[k_from:]
-            lipm_zmp = ref - zmp_shift_m(self.momentum_rate[k_from:], self.mass_kg)
+            h = self.momentum[window]
+            lipm_zmp = ref - zmp_shift_m(self.momentum_rate[window], self.mass_kg)
         for it in range(MAX_PASSES if self.compensates else 1):
             if k_from == 0:
                 offset = self._launch_offset(lipm_zmp)
-            c, cd, cdd, _ = lipm_from_zmp(lipm_zmp + offset, dt, tc, com_from)
+            c, cd, cdd, _ = lipm_from_zmp(lipm_zmp + offset, dt, tc, com_from, final)
             # postures solved on the first three passes of a plan, each with the counter-yaw planned after
             # the pass before (the first pass's CoM has no ZMP shift yet, so its counter-yaw lacks the ground
             # force's moment); on the first pass of a replan (its counter-yaw is already planned); kept on the others
             posture_passes = 1 if replanned else 3
-            until = window if it < posture_passes else -1
+            until = postures if it < posture_passes else -1
             h_prev = h
             h, hdot = trunk_pitch(self, k_from, *self._momentum(c, cd, k_from, until))
             if self.compensates:
@@ -252,13 +284,14 @@ class WalkingPattern:
                     break
         if k_from == 0:
             offset = self._launch_offset(lipm_zmp)
-        c, cd, cdd, _ = lipm_from_zmp(lipm_zmp + offset, dt, tc, com_from)
+        c, cd, cdd, xi = lipm_from_zmp(lipm_zmp + offset, dt, tc, com_from, final)
         new = {
             "zmp_ref": ref + offset,
             "zmp_lipm": lipm_zmp + offset,
             "com": c,
             "com_vel": cd,
             "com_acc": cdd,
+            "xi": xi,
             "momentum": h,
             "momentum_rate": hdot,
         }
@@ -266,7 +299,7 @@ class WalkingPattern:
             if k_from == 0:
                 setattr(self, name, value)
             else:
-                getattr(self, name)[k_from:] = value
+                getattr(self, name)[window] = value
         self._set_momentum(k_from, h, hdot)
 
     def _set_momentum(self, k: int, h: np.ndarray, hdot: np.ndarray) -> None:
@@ -284,17 +317,18 @@ class WalkingPattern:
         The x and y parts are the legs' momentum alone. The measurements behind these choices: docs/design.md
         and CHANGELOG.md.
         """
-        self.momentum[k:], self.momentum_rate[k:] = h, hdot
-        moment = ground_force_yaw_moment(self.zmp_ref[k:], self.com[k:], self.com_acc[k:], self.mass_kg)
+        w = slice(k, self.end)
+        self.momentum[w], self.momentum_rate[w] = h, hdot
+        moment = ground_force_yaw_moment(self.zmp_ref[w], self.com[w], self.com_acc[w], self.mass_kg)
         if not plan_counter_yaw(self, k, hdot, moment):
             return
         psi, inertia = self.counter_yaw, self.yaw_inertia_kgm2
         heading, rate, acc = self.heading
-        self.base_yaw[k:] = heading[k:] + psi[k:, 0]
-        self.base_yaw_rate[k:] = rate[k:] + psi[k:, 1]
-        self.base_yaw_acc[k:] = acc[k:] + psi[k:, 2]
-        self.momentum[k:, 2] = h[:, 2] + inertia * psi[k:, 1]
-        self.momentum_rate[k:, 2] = hdot[:, 2] + inertia * psi[k:, 2]
+        self.base_yaw[w] = heading[w] + psi[w, 0]
+        self.base_yaw_rate[w] = rate[w] + psi[w, 1]
+        self.base_yaw_acc[w] = acc[w] + psi[w, 2]
+        self.momentum[w, 2] = h[:, 2] + inertia * psi[w, 1]
+        self.momentum_rate[w, 2] = hdot[:, 2] + inertia * psi[w, 2]
 
     # ----------------------------------------------------------------- replanning
     def move_feet(self, t_s: float, footsteps: list) -> None:
@@ -307,14 +341,12 @@ class WalkingPattern:
             raise FootstepPlanError("a replanned footstep list must keep the number of footsteps")
         k = self.index(t_s)
         self.footsteps = list(footsteps)
-        feet = feet_trajectories(self)
-        for side in SIDES:
-            for name, value in feet[side].items():
-                self.feet[side][name][k:] = value[k:]
+        end = self.end = self.horizon_end(k)
+        feet_trajectories(self, k, end, self.feet)
         self._matrix_cache = self._feet_velocity_cache = None
-        self.heading = base_heading(self)
-        for mine, new in zip((self.base_yaw, self.base_yaw_rate, self.base_yaw_acc), self.heading):
-            mine[k:] = new[k:]
+        for mine, yours, new in zip(self.heading, (self.base_yaw, self.base_yaw_rate, self.base_yaw_acc),
+                                    base_heading(self, k, end)):  # fmt: skip
+            mine[k:end] = yours[k:end] = new
         self.refresh_momentum(t_s)
 
     def refresh_momentum(self, t_s: float) -> None:
@@ -323,8 +355,9 @@ class WalkingPattern:
             return
         k = self.index(t_s)
         until = self._posture_window(k)
-        h, hdot = trunk_pitch(self, k, *self._momentum(self.com[k:], self.com_vel[k:], k, until))
-        self.zmp_lipm[k:] = self.zmp_ref[k:] - zmp_shift_m(hdot, self.mass_kg)
+        end = self.end = self.horizon_end(k)
+        h, hdot = trunk_pitch(self, k, *self._momentum(self.com[k:end], self.com_vel[k:end], k, until))
+        self.zmp_lipm[k:end] = self.zmp_ref[k:end] - zmp_shift_m(hdot, self.mass_kg)
         self._set_momentum(k, h, hdot)
 
     def replan(self, t_s: float, footsteps: list, com_now_xy) -> None:

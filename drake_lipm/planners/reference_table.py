@@ -47,16 +47,20 @@ class ReferenceTable:
         """side -> index of the first support sample at or after each sample (where a swing lands)."""
 
     def build(self, pat, k_from: int = 0) -> None:
-        """Write the rows of ``pat`` from sample ``k_from`` on (all of them when the length changed)."""
+        """Write the rows of ``pat`` from sample ``k_from`` to the pattern's last build's end (``pat.end``).
+
+        All rows when the length changed or ``k_from`` is 0 (the pattern's first build covers every sample).
+        """
         s = refs.SLICES
         n = len(pat.t)
         if k_from <= 0 or self.rows is None or len(self.rows) != n:
             self.rows, k_from = np.zeros((n, refs.SIZE)), 0
-        table, r = self.rows[k_from:], slice(k_from, None)
-        com_z = height_transfer(self.com_start_z_m, self.com_plane_z_m, pat.t, self.initial_stand_s)
-        table[:, s["com"]] = np.column_stack([pat.com[r], com_z[r, 0]])
-        table[:, s["com_vel"]] = np.column_stack([pat.com_vel[r], com_z[r, 1]])
-        table[:, s["com_acc"]] = np.column_stack([pat.com_acc[r], com_z[r, 2]])
+        r = slice(k_from, n if k_from == 0 else pat.end)
+        table = self.rows[r]
+        com_z = height_transfer(self.com_start_z_m, self.com_plane_z_m, pat.t[r], self.initial_stand_s)
+        table[:, s["com"]] = np.column_stack([pat.com[r], com_z[:, 0]])
+        table[:, s["com_vel"]] = np.column_stack([pat.com_vel[r], com_z[:, 1]])
+        table[:, s["com_acc"]] = np.column_stack([pat.com_acc[r], com_z[:, 2]])
         table[:, s["zmp"]] = pat.zmp_ref[r]
         table[:, s["momentum"]] = pat.momentum[r]
         table[:, s["momentum_rate"]] = pat.momentum_rate[r]

@@ -18,7 +18,7 @@ of 0.5 let 20 steps of 0.25 m in 0.3 s on mu 0.4 fall, 0.6 walked every run, 0.7
 
 
 def trunk_pitch(pat, k: int, h: np.ndarray, hdot: np.ndarray):
-    """Plan the pelvis pitch from sample k on and add its momentum to the legs' (h, hdot), returned.
+    """Plan the pelvis pitch on samples k to ``pat.end`` and add its momentum to the legs' (h, hdot), returned.
 
     The CoM plan pays for the legs' pitch-momentum rate dh_p/dt (h_p = h . a, a the heading's lateral
     axis) with a ZMP shift of dh_p/dt / (m g) (:func:`drake_lipm.robot.momentum.zmp_shift_m`): the CoM then
@@ -37,15 +37,15 @@ def trunk_pitch(pat, k: int, h: np.ndarray, hdot: np.ndarray):
         pat.base_pitch = np.zeros((n, 3))
     share, inertia = pat.settings.trunk_pitch_share, pat.pitch_inertia_kgm2
     if share <= 0.0 or not inertia:
-        pat.base_pitch[k:] = 0.0
+        pat.base_pitch[k : pat.end] = 0.0
         return h, hdot
-    left, right = pat.feet["left"]["yaw"][k:], pat.feet["right"]["yaw"][k:]
+    left, right = pat.feet["left"]["yaw"][k : pat.end], pat.feet["right"]["yaw"][k : pat.end]
     heading = left + 0.5 * wrap_angle(right - left)
     axis = np.column_stack([-np.sin(heading), np.cos(heading), np.zeros_like(heading)])
     rate = np.einsum("ij,ij->i", hdot, axis)
     start = pat.base_pitch[k, :2].copy()
     pitch = counter_rotation(-share * rate / inertia, start, pat.settings.dt_s, pat.settings.trunk_pitch_decay_s)
-    pat.base_pitch[k:] = pitch
+    pat.base_pitch[k : pat.end] = pitch
     return h + inertia * pitch[:, 1:2] * axis, hdot + inertia * pitch[:, 2:3] * axis
 
 
