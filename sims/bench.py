@@ -202,8 +202,11 @@ print(json.dumps({"wall_time_s": s["wall_time_s"], "sim_time_s": s["sim_time_s"]
 def measure_scaling(steps=SCALING_STEPS) -> dict:
     """Walks of ``steps`` steps forward, each in a fresh process: loop wall time, its growth, and peak memory.
 
-    ``scaling_wall_per_step_s`` is the simulation loop's wall time over the steps walked; ``scaling_linearity``
-    is the largest of those over the smallest, minus one (0 for exactly linear). ``scaling_peak_rss_growth_mb``
+    ``scaling_wall_per_step_s`` is the simulation loop's wall time over the steps walked (it includes the stands at
+    either end, the same for every length); ``scaling_wall_per_added_step_s`` is the wall time each step adds
+    between two consecutive lengths, and ``scaling_linearity`` the largest of those over the smallest, minus one
+    (0 for a wall time exactly linear in the steps; a cost per replan growing with the walk shows here).
+    ``scaling_peak_rss_growth_mb``
     is the longest walk's peak resident memory minus the shortest's (the whole run: loop, derived columns,
     files).
     """
@@ -216,12 +219,14 @@ def measure_scaling(steps=SCALING_STEPS) -> dict:
         )
         runs[n] = json.loads(done.stdout.strip().splitlines()[-1])
     per_step = {n: r["wall_time_s"] / n for n, r in runs.items()}
+    added = [(runs[b]["wall_time_s"] - runs[a]["wall_time_s"]) / (b - a) for a, b in zip(steps[:-1], steps[1:])]
     return {
         "scaling_steps": list(steps),
         "scaling_wall_s": [round(runs[n]["wall_time_s"], 2) for n in steps],
         "scaling_process_s": [round(runs[n]["process_s"], 2) for n in steps],
         "scaling_wall_per_step_s": [round(per_step[n], 4) for n in steps],
-        "scaling_linearity": max(per_step.values()) / min(per_step.values()) - 1.0,
+        "scaling_wall_per_added_step_s": [round(a, 4) for a in added],
+        "scaling_linearity": max(added) / min(added) - 1.0,
         "scaling_peak_rss_mb": [round(runs[n]["peak_rss_mb"], 1) for n in steps],
         "scaling_peak_rss_growth_mb": runs[steps[-1]]["peak_rss_mb"] - runs[steps[0]]["peak_rss_mb"],
         "scaling_status": [runs[n]["status"] for n in steps],

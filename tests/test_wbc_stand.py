@@ -74,5 +74,6 @@ def test_bench_scaling_runs_each_walk_in_a_fresh_process_and_reports_its_growth(
     walls, rss = figures["scaling_wall_s"], figures["scaling_peak_rss_mb"]
     assert 0 < walls[0] < walls[1] and min(rss) > 50  # a longer walk takes longer; a pydrake process is > 50 MB
     assert abs(figures["scaling_peak_rss_growth_mb"] - (rss[1] - rss[0])) < 0.11
-    per_step = figures["scaling_wall_per_step_s"]
-    assert abs(figures["scaling_linearity"] - (max(per_step) / min(per_step) - 1)) < 0.01
+    added = figures["scaling_wall_per_added_step_s"]
+    assert len(added) == 1 and abs(added[0] - (walls[1] - walls[0])) < 0.02  # one step added: its wall time
+    assert figures["scaling_linearity"] == 0.0  # one interval: nothing to compare
