@@ -448,3 +448,19 @@ def test_a_replan_recomputes_a_window_and_gives_the_whole_replans_references(mon
         np.testing.assert_array_equal(
             other[side]["pos"][k : whole.end - 7000], fresh[side]["pos"][k : whole.end - 7000]
         )
+
+
+@pytest.mark.parametrize("t_s", [0.0, 0.1, 2.05])
+def test_moving_the_feet_at_any_time_gives_a_fresh_plans_feet_from_then_on(t_s):
+    from drake_lipm.planners.pattern import moved_footstep
+
+    gait = _gait(steps=30)  # 16 s: a move early in it writes a window, not the rest of the walk
+    _, pat = _pattern(gait)
+    fs = list(pat.footsteps)
+    fs[6] = moved_footstep(fs[6], fs[6].x_m + 0.03, fs[6].y_m - 0.02)
+    pat.move_feet(t_s, fs)
+    fresh = WalkingPattern(gait, fs, [0.0, 0.0], pat.settings, 56.0)
+    k = pat.index(t_s)
+    for side in ("left", "right"):
+        for name in ("pos", "vel", "acc", "yaw", "stance"):
+            np.testing.assert_array_equal(pat.feet[side][name][k:], fresh.feet[side][name][k:], err_msg=name)

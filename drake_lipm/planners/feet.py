@@ -20,12 +20,12 @@ def feet_trajectories(pat, k_from: int = 0, k_end: int | None = None, feet: dict
 
     Given ``feet`` (the arrays of an earlier plan of the same grid), only samples ``k_from`` to ``k_end``
     (exclusive) are written, in place, with the values a whole new computation gives there: a replan's window
-    costs the swings that touch it, not the whole walk's.
+    costs the swings that touch it, not the whole walk's. Without ``feet`` every sample is computed.
     """
     g, s, fs = pat.gait, pat.settings, pat.footsteps
     n = len(pat.t)
-    if feet is None or k_from <= 0:
-        feet, k_from = {}, 0
+    if feet is None:
+        feet, k_from, k_end = {}, 0, None
         for side in SIDES:
             feet[side] = {
                 "pos": np.zeros((n, 3)),
@@ -36,7 +36,7 @@ def feet_trajectories(pat, k_from: int = 0, k_end: int | None = None, feet: dict
                 "yaw_acc": np.zeros(n),
                 "stance": np.ones(n, dtype=bool),
             }
-    k_end = n if k_end is None else min(n, k_end)
+    k_from, k_end = max(0, k_from), (n if k_end is None else min(n, k_end))
     for side, idx in (("left", 0), ("right", 1)):
         f, d = fs[idx], feet[side]
         d["pos"][k_from:k_end] = [f.x_m, f.y_m, s.ground_z_m]

@@ -162,6 +162,19 @@ class WalkingPattern:
         """Grid index of a time (clipped to the pattern)."""
         return min(len(self.t) - 1, max(0, int(round(t_s / self.settings.dt_s))))
 
+    def _changed_from(self, before: list) -> int:
+        """First sample whose feet differ between the footsteps ``before`` and the current ones (n if none).
+
+        A moved footstep j changes its foot from the lift-off of its swing on (the past stand of a moved stance
+        too: a replan puts the feet where they were measured), and the base heading's spline passes through
+        the feet's yaw in every double support, past ones included.
+        """
+        changed = [i for i, (a, b) in enumerate(zip(before, self.footsteps)) if a != b]
+        if not changed:
+            return len(self.t)
+        j = changed[0]
+        return 0 if j < 2 else self.index(self.support_start_s(j - 1))
+
     def horizon_end(self, k: int) -> int:
         """End (exclusive) of a replan's window from sample k (:data:`REPLAN_HORIZON_TC`), at most the pattern's."""
         s = self.settings
@@ -233,7 +246,7 @@ class WalkingPattern:
         miss = dcm_start_offset(zmp, s.dt_s, tc) + zmp[0] - self.com_start_xy
         return -np.outer(hat, miss / unit)
 
-    def _build(self, k_from: int, com_from: np.ndarray) -> None:
+    def _build(self, k_from: int, com_from: np.ndarray, feet_from: int | None = None) -> None:
         replanned = self.com is not None
         end = self.end = self.horizon_end(k_from) if replanned else len(self.t)
         window = slice(k_from, end)
@@ -241,8 +254,9 @@ class WalkingPattern:
         points = np.array(points)
         ref = np.stack([np.interp(self.t[window], times, points[:, i]) for i in range(2)], axis=1)
         self._matrix_cache = self._feet_velocity_cache = None
-        if replanned:  # the window only: the rest of the plan stands
-            feet_trajectories(self, k_from, end, self.feet)
+        if replanned:  # the window only (the feet also where the moved footsteps changed them): the rest stands
+            k_feet = k_from if feet_from is None else min(k_from, feet_from)
+            self.feet = feet_trajectories(self, k_feet, end, self.feet)
             for mine, yours, new in zip(self.heading, (self.base_yaw, self.base_yaw_rate, self.base_yaw_acc),
                                         base_heading(self, k_from, end)):  # fmt: skip
                 mine[window] = yours[window] = new
@@ -340,9 +354,9 @@ class WalkingPattern:
         if len(footsteps) != len(self.footsteps):
             raise FootstepPlanError("a replanned footstep list must keep the number of footsteps")
         k = self.index(t_s)
-        self.footsteps = list(footsteps)
+        before, self.footsteps = self.footsteps, list(footsteps)
         end = self.end = self.horizon_end(k)
-        feet_trajectories(self, k, end, self.feet)
+        self.feet = feet_trajectories(self, min(k, self._changed_from(before)), end, self.feet)
         self._matrix_cache = self._feet_velocity_cache = None
         for mine, yours, new in zip(self.heading, (self.base_yaw, self.base_yaw_rate, self.base_yaw_acc),
                                     base_heading(self, k, end)):  # fmt: skip
@@ -367,8 +381,8 @@ class WalkingPattern:
         """
         if len(footsteps) != len(self.footsteps):
             raise FootstepPlanError("a replanned footstep list must keep the number of footsteps")
-        self.footsteps = list(footsteps)
-        self._build(self.index(t_s), np.asarray(com_now_xy, dtype=float))
+        before, self.footsteps = self.footsteps, list(footsteps)
+        self._build(self.index(t_s), np.asarray(com_now_xy, dtype=float), self._changed_from(before))
 
 
 def moved_footstep(step: Footstep, x_m: float, y_m: float, yaw_rad: float | None = None) -> Footstep:
