@@ -119,7 +119,8 @@ def measure_plant(robot_name: str, config, inputs, torques, approximations=PLANT
     from sims.diagram import add_sim_plant
 
     robot = load_robot(robot_name)
-    steps_per_ms = 1e-3 / config.sim.time_step_s
+    dt = config.sim.time_step_s
+    steps_per_ms = 1e-3 / dt
     out = {}
     for name in approximations:
         run_config = dataclasses.replace(config, sim=dataclasses.replace(config.sim, contact_approximation=name))
@@ -130,11 +131,9 @@ def measure_plant(robot_name: str, config, inputs, torques, approximations=PLANT
         context = simulator.get_mutable_context()
         plant_context = plant.GetMyMutableContextFromRoot(context)
         actuation = plant.get_actuation_input_port(model)
-        actuation.FixValue(plant_context, np.zeros(actuation.size()))
-        simulator.Initialize()
         value = actuation.FixValue(plant_context, np.zeros(actuation.size()))
+        simulator.Initialize()
         times = []
-        dt = config.sim.time_step_s
         for k, ((x, _, _), tau) in enumerate(zip(inputs, torques)):
             plant.SetPositionsAndVelocities(plant_context, x)
             value.GetMutableData().set_value(tau)
@@ -206,9 +205,8 @@ def measure_scaling(steps=SCALING_STEPS) -> dict:
     either end, the same for every length); ``scaling_wall_per_added_step_s`` is the wall time each step adds
     between two consecutive lengths, and ``scaling_linearity`` the largest of those over the smallest, minus one
     (0 for a wall time exactly linear in the steps; a cost per replan growing with the walk shows here).
-    ``scaling_peak_rss_growth_mb``
-    is the longest walk's peak resident memory minus the shortest's (the whole run: loop, derived columns,
-    files).
+    ``scaling_peak_rss_growth_mb`` is the longest walk's peak resident memory minus the shortest's (the whole
+    run: loop, derived columns, files).
     """
     import subprocess
 
