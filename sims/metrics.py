@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import math
+import time
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -47,11 +48,17 @@ TIMESERIES_COLUMNS = (
 )
 PHASE_NAMES = ("ds", "ss_left", "ss_right")
 FALL_CHECK_TICKS = 10  # the loop checks the CoM height for an early stop every this many ticks (10 ms)
+FLUSH_TICKS = 1000
+"""The run loop has the logger derive its rows once this many records wait (:meth:`MetricsLogger.flush`)."""
 LOAD_FRACTION = 0.1  # a foot's friction ratio counts while it carries at least this share of the weight
 
 
 class MetricsLogger(LeafSystem):
-    """Records one row per ``period_s``: raw inputs in the loop, the columns derived when :attr:`rows` is read.
+    """Records one row per ``period_s``: raw inputs in the loop, the columns derived in batches (:meth:`flush`).
+
+    Without a sink the derived rows are kept (:attr:`rows`); with one (:meth:`set_sink`, a run's
+    :class:`sims.timeseries.TimeseriesStore`) each batch goes to it and is forgotten, so memory does not grow
+    with the run's length.
 
     Input ports: ``state`` (plant state), ``contact_results`` (abstract ContactResults), and the
     optional ``references`` (the planner's vector, :mod:`drake_lipm.planners.references`) and ``diagnostics``
@@ -96,8 +103,12 @@ class MetricsLogger(LeafSystem):
         self._sim_body_names = {int(i): sim_plant.get_body(BodyIndex(i)).name() for i in range(sim_plant.num_bodies())}
         self._soles = {f.side: self._plant.GetFrameByName(f.sole_frame, self._model) for f in robot.feet.values()}
         self._weight_N = self._plant.CalcTotalMass(self._context) * GRAVITY_MPS2
-        self._raw = []  # (t, state, ContactResults copy, references, diagnostics) per tick
-        self._rows = []  # derived from the first len(self._rows) records
+        self._raw = []  # (t, state, ContactResults copy, references, diagnostics) per tick not yet derived
+        self._rows = []  # the derived rows, without a sink
+        self._sink = None
+        self._records = 0  # ticks recorded
+        self.derive_s = 0.0
+        """Wall time spent deriving rows (:meth:`flush`), which the run leaves out of its loop's wall time."""
         self._falls = []  # (t, text) of every fall criterion met, in the loop or in derivation
         self._com_fell = False
         self.stop_reason = ""
@@ -144,9 +155,9 @@ class MetricsLogger(LeafSystem):
         """The in-loop part: copy the inputs (the contact results by a C++ copy) and check the CoM height.
 
         Everything else — per-foot force sums, the measured ZMP, kinematics, friction ratios, the
-        lateral energy, the ground-touch check — is derived from these records when :attr:`rows`
-        or :attr:`fall_reason` is read, outside the simulation loop (the per-contact Python loop
-        cost about 50 µs a tick in the loop).
+        lateral energy, the ground-touch check — is derived from these records by :meth:`flush`,
+        between the loop's chunks and outside its timing (the per-contact Python loop cost about 50 µs
+        a tick in the loop), or when :attr:`rows` or :attr:`fall_reason` is read.
         """
         t = context.get_time()
         x = self._state.Eval(context).copy()
@@ -154,7 +165,8 @@ class MetricsLogger(LeafSystem):
         r = self._references.Eval(context).copy() if self._references.HasValue(context) else None
         d = self._diagnostics.Eval(context)[:3].copy() if self._diagnostics.HasValue(context) else None
         self._raw.append((t, x, contacts, r, d))
-        if len(self._raw) % FALL_CHECK_TICKS == 0 and not self.stop_reason:
+        self._records += 1
+        if self._records % FALL_CHECK_TICKS == 0 and not self.stop_reason:
             if not np.isfinite(x).all():
                 self.stop_reason = f"the simulation diverged: the plant state is not finite at t = {t:.3f} s"
                 return
@@ -168,6 +180,7 @@ class MetricsLogger(LeafSystem):
         """Forget every record so far (a tool that restarts the diagram from saved Contexts keeps none)."""
         self._raw.clear()
         self._rows.clear()
+        self._records = 0
         self._falls.clear()
         self._com_fell = False
         self.stop_reason = ""
@@ -175,20 +188,37 @@ class MetricsLogger(LeafSystem):
     def _com_fall(self, t: float, com_z: float) -> str:
         return f"CoM height {com_z:.3f} m fell below {self._fall_com_z:.3f} m at t = {t:.3f} s"
 
-    def _derive(self) -> None:
-        for raw in self._raw[len(self._rows) :]:
-            self._rows.append(self._row(*raw))
+    def set_sink(self, sink) -> None:
+        """Hand every derived batch of rows to ``sink.append(rows)`` from now on, instead of keeping them."""
+        self._sink = sink
+
+    def flush(self, min_records: int = 0) -> None:
+        """Derive the rows of the waiting records (if at least ``min_records`` wait) and free the records.
+
+        The rows go to the sink, or are kept in :attr:`rows`. The run loop calls this between its chunks,
+        timed in :attr:`derive_s`.
+        """
+        if not self._raw or len(self._raw) < min_records:
+            return
+        start = time.perf_counter()
+        rows = [self._row(*raw) for raw in self._raw]
+        self._raw.clear()
+        if self._sink is not None:
+            self._sink.append(rows)
+        else:
+            self._rows += rows
+        self.derive_s += time.perf_counter() - start
 
     @property
     def rows(self) -> list:
-        """One list per recorded tick, in the order of ``TIMESERIES_COLUMNS``."""
-        self._derive()
+        """One list per recorded tick, in the order of ``TIMESERIES_COLUMNS`` (without a sink; else empty)."""
+        self.flush()
         return self._rows
 
     @property
     def fall_reason(self) -> str:
         """The first fall of the run ("" if none): a body other than a foot on the ground, or the CoM low."""
-        self._derive()
+        self.flush()
         return min(self._falls)[1] if self._falls else ""
 
     def _contact_sums(self, t, results):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import math
@@ -61,8 +62,9 @@ def check_out_dir(out_dir: Path, marker: str, what: str) -> None:
         raise OutputDirectoryError(f"output directory {out_dir} exists and does not hold a drake-lipm {what}")
 
 
-def write_directory(out_dir: Path, write) -> None:
-    """Call ``write(tmp)`` on a temporary sibling directory, then put it in ``out_dir``'s place (replacing it).
+@contextlib.contextmanager
+def output_directory(out_dir: Path):
+    """A temporary sibling directory to write into; on leaving, it takes ``out_dir``'s place (replacing it).
 
     A crash or an exception leaves no partial ``out_dir``: the temporary directory is removed.
     """
@@ -71,7 +73,7 @@ def write_directory(out_dir: Path, write) -> None:
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f".{out_dir.name}.tmp-"))
     try:
-        write(tmp)
+        yield tmp
         if out_dir.exists():
             shutil.rmtree(out_dir)
         tmp.rename(out_dir)
@@ -80,7 +82,14 @@ def write_directory(out_dir: Path, write) -> None:
         raise
 
 
-def _cell(value):
+def write_directory(out_dir: Path, write) -> None:
+    """Call ``write(tmp)`` in an :func:`output_directory` of ``out_dir``."""
+    with output_directory(out_dir) as tmp:
+        write(tmp)
+
+
+def csv_cell(value):
+    """A CSV cell: ``None``, ``""`` and NaN empty, a float to 9 significant digits."""
     if value is None or value == "":
         return ""
     if isinstance(value, float):
@@ -95,7 +104,7 @@ def write_csv(path: Path, columns, rows) -> None:
         writer = csv.writer(handle)
         writer.writerow(columns)
         for row in rows:
-            writer.writerow([_cell(v) for v in row])
+            writer.writerow([csv_cell(v) for v in row])
 
     _atomic_write(path, write)
 
@@ -123,8 +132,25 @@ def write_json(path: Path, data: dict) -> None:
     _atomic_write(path, lambda h: json.dump(clean(data), h, indent=2, default=_json_default))
 
 
-def write_plots(out_dir: Path, columns, rows, footsteps_rows, robot) -> list[Path]:
-    """Top view (CoM path, ZMP, planned and actual footprints), CoM/ZMP/reference versus time, per-stance slip."""
+PLOT_MAX_SAMPLES = 20000
+"""A timeseries plot draws at most this many samples a curve: every k-th tick of a longer run (the CSV has all)."""
+
+
+def plot_columns(series):
+    """``col(name)``: a column of ``series`` (:mod:`sims.timeseries`) thinned to :data:`PLOT_MAX_SAMPLES`."""
+    stride = max(1, math.ceil(len(series) / PLOT_MAX_SAMPLES))
+
+    def col(name):
+        return np.ascontiguousarray(series.column(name)[::stride])
+
+    return col, stride
+
+
+def write_plots(out_dir: Path, series, footsteps_rows, robot) -> list[Path]:
+    """Top view (CoM path, ZMP, planned and actual footprints), CoM/ZMP/reference versus time, per-stance slip.
+
+    ``series`` is the run's timeseries (:mod:`sims.timeseries`); see :data:`PLOT_MAX_SAMPLES`.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -133,11 +159,7 @@ def write_plots(out_dir: Path, columns, rows, footsteps_rows, robot) -> list[Pat
 
     plots = out_dir / "plots"
     plots.mkdir(exist_ok=True)
-    index = {c: i for i, c in enumerate(columns)}
-
-    def col(name):
-        return np.array([np.nan if r[index[name]] == "" else float(r[index[name]]) for r in rows])
-
+    col, _ = plot_columns(series)
     t = col("t_s")
     written = []
     corners = robot.sole_corners_m()
@@ -223,7 +245,7 @@ def _write_step_plot(plots: Path, footsteps_rows, plt) -> Path:
     return path
 
 
-def write_stepping_plots(out_dir: Path, columns, rows) -> list[Path]:
+def write_stepping_plots(out_dir: Path, series) -> list[Path]:
     """Meltran V's figures (Kajita, Matsumoto and Saigo, Figs. 8, 9 and 11) from the timeseries.
 
     ``stepping_lateral.png`` (Figs. 8 and 9): the feet's lateral positions and velocities relative to
@@ -237,15 +259,11 @@ def write_stepping_plots(out_dir: Path, columns, rows) -> list[Path]:
 
     matplotlib.use("Agg")
 
-    index = {c: i for i, c in enumerate(columns)}
-
-    def col(name):
-        return np.array([np.nan if r[index[name]] == "" else float(r[index[name]]) for r in rows])
-
+    col, stride = plot_columns(series)
     t = col("t_s")
     if len(t) < 3:
         return []
-    phase = np.array([r[index["phase"]] for r in rows])
+    phase = series.text_column("phase")[::stride]
     yaw = col("base_yaw_rad")
     c, s = np.cos(yaw), np.sin(yaw)
 

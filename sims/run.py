@@ -23,12 +23,12 @@ from drake_lipm.lipm.planar import wrap_angle
 from drake_lipm.planners.registry import make_planner
 from drake_lipm.robot.description import RobotDescription, load_robot
 from sims.diagram import build_simulation, push_force_N
-from sims.metrics import TIMESERIES_COLUMNS, MetricsLogger
+from sims.metrics import FLUSH_TICKS, PHASE_NAMES, TIMESERIES_COLUMNS, MetricsLogger
 from sims.outputs import (
     STEPS_COLUMNS,
     check_out_dir,
+    output_directory,
     write_csv,
-    write_directory,
     write_json,
     write_plots,
     write_stepping_plots,
@@ -38,6 +38,7 @@ from sims.settings import RunConfig, robot_for_run
 from sims.slip_report import write_slip_report
 from sims.steps import step_rows as make_step_rows
 from sims.steps import walking_interval
+from sims.timeseries import TimeseriesStore
 
 
 @dataclasses.dataclass
@@ -161,7 +162,11 @@ def _simulate(sim, duration_s: float, config: RunConfig, quiet: bool, label: str
     chunk = min(0.05, duration_s)
     next_progress = config.sim.progress_interval_s
     wall_start = time.perf_counter()
+    derived_before = sim.logger.derive_s
     t = 0.0
+
+    def wall_s():  # the loop's wall time, without the logger's batches of rows derived between its chunks
+        return time.perf_counter() - wall_start - (sim.logger.derive_s - derived_before)
 
     def failed():
         return sim.controller.failed_reason or sim.planner.failed_reason
@@ -175,18 +180,14 @@ def _simulate(sim, duration_s: float, config: RunConfig, quiet: bool, label: str
             first = (str(err).strip().splitlines() or [type(err).__name__])[0].split(". ")[0].rstrip(".")
             error = f"the simulation stopped at t = {context.get_time():.3f} s: {first}"
             break
+        sim.logger.flush(FLUSH_TICKS)
         if not quiet and t + 1e-12 >= next_progress:
-            wall = time.perf_counter() - wall_start
+            wall = wall_s()
             print(
                 f"[{label}] t = {t:6.2f} / {duration_s:.2f} s  ({t / max(wall, 1e-9):.2f}x real time)", file=sys.stderr
             )
             next_progress += config.sim.progress_interval_s
-    return time.perf_counter() - wall_start, context.get_time(), error
-
-
-def _column(rows, columns, name):
-    i = columns.index(name)
-    return np.array([np.nan if r[i] == "" else float(r[i]) for r in rows])
+    return wall_s(), context.get_time(), error
 
 
 def loop_us_per_ms(sim, wall_s: float, sim_time_s: float) -> dict:
@@ -208,7 +209,7 @@ def summarize(
     scenario: str,
     robot: RobotDescription,
     config: RunConfig,
-    rows,
+    series,
     step_rows,
     status: str,
     reason: str,
@@ -219,13 +220,13 @@ def summarize(
     steps_completed: int = 0,
     initial_stances: int = 2,
 ) -> dict:
-    """The summary.json object of outputs.md from the timeseries and step rows."""
-    cols = list(TIMESERIES_COLUMNS)
-    com_x, com_y = _column(rows, cols, "com_x_m"), _column(rows, cols, "com_y_m")
-    t = _column(rows, cols, "t_s")
+    """The summary.json object of outputs.md from the timeseries (``series.column(name)``) and step rows."""
+    column = series.column
+    com_x, com_y = column("com_x_m"), column("com_y_m")
+    t = column("t_s")
     start = [float(com_x[0]), float(com_y[0])]
     final = [float(com_x[-1]), float(com_y[-1])]
-    yaw_final = float(_column(rows, cols, "base_yaw_rad")[-1])
+    yaw_final = float(column("base_yaw_rad")[-1])
     heading_error = float(wrap_angle(yaw_final - planned_final_yaw))
     speed_from, speed_to = 0, len(t) - 1
     interval = walking_interval(step_rows, initial_stances) if step_rows else None
@@ -240,12 +241,12 @@ def summarize(
     else:  # standing: both feet are in one stance for the whole run
         slips, yaw_slips = [], []
         for p in ("lf_", "rf_"):
-            fx, fy = _column(rows, cols, p + "x_m"), _column(rows, cols, p + "y_m")
+            fx, fy = column(p + "x_m"), column(p + "y_m")
             slips.append(float(math.hypot(fx[-1] - fx[0], fy[-1] - fy[0])))
-            yaw = _column(rows, cols, p + "yaw_rad")
+            yaw = column(p + "yaw_rad")
             yaw_slips.append(abs(float(np.angle(np.exp(1j * (yaw[-1] - yaw[0]))))))
-    ratios = np.concatenate([_column(rows, cols, "lf_friction_ratio"), _column(rows, cols, "rf_friction_ratio")])
-    qp_status = _column(rows, cols, "qp_status")
+    max_ratio = max(float(np.nanmax(column(p + "friction_ratio"), initial=0.0)) for p in ("lf_", "rf_"))
+    qp_status = column("qp_status")
     has_qp = np.isfinite(qp_status).any()
     return {
         "scenario": scenario,
@@ -265,10 +266,10 @@ def summarize(
         "max_slip_m": max(slips) if slips else 0.0,
         "total_slip_m": float(sum(slips)),
         "max_slip_yaw_rad": max(yaw_slips) if yaw_slips else 0.0,
-        "max_friction_ratio": float(np.nanmax(ratios)) if len(ratios) else 0.0,
+        "max_friction_ratio": max_ratio,
         "qp_failures": int(np.sum(qp_status[np.isfinite(qp_status)] != 0)) if has_qp else 0,
-        "qp_solve_us_median": float(np.nanmedian(_column(rows, cols, "qp_solve_us"))) if has_qp else None,
-        "tick_us_median": float(np.nanmedian(_column(rows, cols, "tick_us"))) if has_qp else None,
+        "qp_solve_us_median": float(np.nanmedian(column("qp_solve_us"))) if has_qp else None,
+        "tick_us_median": float(np.nanmedian(column("tick_us"))) if has_qp else None,
         "config": dataclasses.asdict(config),
     }
 
@@ -305,19 +306,14 @@ def _status(sim, steps, sim_time: float, sim_error: str) -> tuple:
     return "ok", ""
 
 
-def _write_run(out_dir: Path, rows, steps, summary: dict, robot, stepping_plots: bool) -> None:
-    """Write the run's files into a temporary sibling directory, then rename it to ``out_dir``."""
-
-    def write(tmp: Path) -> None:
-        write_csv(tmp / "timeseries.csv", TIMESERIES_COLUMNS, rows)
-        write_csv(tmp / "steps.csv", STEPS_COLUMNS, [[r[c] for c in STEPS_COLUMNS] for r in steps])
-        write_plots(tmp, list(TIMESERIES_COLUMNS), rows, steps, robot)
-        write_slip_report(tmp, out_dir.name)  # slip.md and plots/slip_top.png
-        if stepping_plots:
-            write_stepping_plots(tmp, list(TIMESERIES_COLUMNS), rows)
-        write_json(tmp / "summary.json", summary)
-
-    write_directory(out_dir, write)
+def _write_files(tmp: Path, name: str, series, steps, summary: dict, robot, stepping_plots: bool) -> None:
+    """Write the run's files besides ``timeseries.csv`` (already written by ``series``) into ``tmp``."""
+    write_csv(tmp / "steps.csv", STEPS_COLUMNS, [[r[c] for c in STEPS_COLUMNS] for r in steps])
+    write_plots(tmp, series, steps, robot)
+    write_slip_report(tmp, name, series)  # slip.md and plots/slip_top.png
+    if stepping_plots:
+        write_stepping_plots(tmp, series)
+    write_json(tmp / "summary.json", summary)
 
 
 def run_scenario(
@@ -350,29 +346,33 @@ def run_scenario(
     demand = _warn_friction_demand(sim, config)
     if record_controller_inputs and config.controller.kind == "wbc":
         sim.controller.record_inputs()
-    try:
-        wall, sim_time, sim_error = _simulate(sim, duration, config, quiet, f"{scenario_name} {robot.name}")
-    finally:
-        sim.release()
-    derive_start = time.perf_counter()
-    rows = sim.logger.rows  # the columns are derived from the loop's raw records once, here
-    derive_s = time.perf_counter() - derive_start
     planner = sim.planner
-    steps = make_step_rows(TIMESERIES_COLUMNS, rows, planner.footsteps)
-    status, reason = _status(sim, steps, sim_time, sim_error)
-    completed = sum(1 for r in steps if r["step"] >= planner.initial_stances)
-    summary = summarize(
-        scenario_name, robot, planner.config, rows, steps, status, reason, wall, sim_time,
-        planner.planned_final_yaw_rad, planner.steps_planned, completed, planner.initial_stances,
-    )  # fmt: skip
-    summary["metrics_derive_s"] = derive_s  # after the loop: not in wall_time_s
-    summary["loop_us_per_ms"] = loop_us_per_ms(sim, wall, sim_time)
-    if demand is not None:
-        summary["planned_max_com_acc_mps2"] = planner.planned_max_com_acc_mps2
-        summary["plan_friction_demand"] = demand
-    summary["steps_requested"] = requested.gait.steps
-    summary["push_force_N"] = push_force_N(config.push, sim.plant.CalcTotalMass(sim.plant.CreateDefaultContext()))
-    summary.update(planner.report())
-    summary.update(sim.controller.report())
-    _write_run(out_dir, rows, steps, summary, robot, config.planner.kind == "energy")
+    with output_directory(out_dir) as tmp:  # timeseries.csv is written as the loop goes; no partial out_dir
+        series = TimeseriesStore(tmp / "timeseries.csv", TIMESERIES_COLUMNS, {"phase": PHASE_NAMES})
+        sim.logger.set_sink(series)
+        try:
+            wall, sim_time, sim_error = _simulate(sim, duration, config, quiet, f"{scenario_name} {robot.name}")
+        finally:
+            sim.release()
+        sim.logger.flush()
+        series.close()
+        steps = make_step_rows(series, planner.footsteps)
+        status, reason = _status(sim, steps, sim_time, sim_error)
+        completed = sum(1 for r in steps if r["step"] >= planner.initial_stances)
+        summary = summarize(
+            scenario_name, robot, planner.config, series, steps, status, reason, wall, sim_time,
+            planner.planned_final_yaw_rad, planner.steps_planned, completed, planner.initial_stances,
+        )  # fmt: skip
+        summary["metrics_derive_s"] = sim.logger.derive_s  # between the loop's chunks: not in wall_time_s
+        summary["loop_us_per_ms"] = loop_us_per_ms(sim, wall, sim_time)
+        if demand is not None:
+            summary["planned_max_com_acc_mps2"] = planner.planned_max_com_acc_mps2
+            summary["plan_friction_demand"] = demand
+        summary["steps_requested"] = requested.gait.steps
+        mass = sim.plant.CalcTotalMass(sim.plant.CreateDefaultContext())
+        summary["push_force_N"] = push_force_N(config.push, mass)
+        summary.update(planner.report())
+        summary.update(sim.controller.report())
+        _write_files(tmp, out_dir.name, series, steps, summary, robot, config.planner.kind == "energy")
+        series.discard()
     return RunResult(summary, out_dir, 0 if status == "ok" else 1, sim.controller, planner)

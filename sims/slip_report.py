@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from sims.outputs import OutputDirectoryError
+from sims.timeseries import CsvColumns
 
 NEAR_LIMIT = 0.9
 PREFIX = {"left": "lf_", "right": "rf_"}
@@ -40,65 +41,78 @@ def _float(text, default=math.nan) -> float:
         return default
 
 
-def stance_slips(run_dir: Path) -> list:
-    """One dict per stance of ``steps.csv`` with the figures of the module text (m, rad, m/s, s)."""
+def stance_slips(run_dir: Path, series=None) -> list:
+    """One dict per stance of ``steps.csv`` with the figures of the module text (m, rad, m/s, s).
+
+    ``series`` gives the timeseries' columns (:mod:`sims.timeseries`); by default they are read from the folder's
+    ``timeseries.csv``, one foot's columns at a time.
+    """
     steps = _read_csv(run_dir / "steps.csv")
-    rows = _read_csv(run_dir / "timeseries.csv")
-    t = np.array([_float(r["t_s"]) for r in rows])
-    out = []
-    for step in steps:
-        touchdown = _float(step["t_touchdown_s"])
-        if not math.isfinite(touchdown):
+    series = series if series is not None else CsvColumns(run_dir / "timeseries.csv")
+    t = series.column("t_s")
+    phase = series.text_column("phase")
+    found = {}
+    for side, p in PREFIX.items():
+        mine = [(k, step) for k, step in enumerate(steps) if step["foot"] == side]
+        if not mine:
             continue
-        liftoff = _float(step["t_liftoff_s"], default=t[-1])
-        p = PREFIX[step["foot"]]
-        inside = np.flatnonzero((t >= touchdown - 1e-9) & (t <= liftoff + 1e-9))
-        if len(inside) < 2:
-            continue
-        ts = t[inside]
-        vx = np.array([_float(rows[i].get(p + "slip_vx_mps"), 0.0) for i in inside])
-        vy = np.array([_float(rows[i].get(p + "slip_vy_mps"), 0.0) for i in inside])
-        dt = np.diff(ts)
-        dx = float(np.sum(0.5 * (vx[1:] + vx[:-1]) * dt))
-        dy = float(np.sum(0.5 * (vy[1:] + vy[:-1]) * dt))
-        speed = np.array([_float(rows[i][p + "slip_mps"], 0.0) for i in inside])
-        ratio = np.array([_float(rows[i][p + "friction_ratio"], 0.0) for i in inside])
-        peak = int(np.argmax(speed))
-        x0, y0 = _float(rows[inside[0]][p + "x_m"]), _float(rows[inside[0]][p + "y_m"])
-        x1, y1 = _float(rows[inside[-1]][p + "x_m"]), _float(rows[inside[-1]][p + "y_m"])
-        out.append(
-            {
-                "step": int(step["step"]),
-                "foot": step["foot"],
-                "t_touchdown_s": touchdown,
-                "t_liftoff_s": liftoff,
-                "planned_x_m": _float(step["planned_x_m"]),
-                "planned_y_m": _float(step["planned_y_m"]),
-                "touchdown_x_m": x0,
-                "touchdown_y_m": y0,
-                "drift_x_m": x1 - x0,
-                "drift_y_m": y1 - y0,
-                "slip_kinematic_m": _float(step["slip_m"]),
-                "slip_contacts_m": math.hypot(dx, dy),
-                "slip_yaw_rad": _float(step["slip_yaw_rad"]),
-                "peak_slip_mps": float(speed[peak]),
-                "peak_t_s": float(ts[peak]),
-                "peak_phase": rows[inside[peak]]["phase"],
-                "near_limit_s": float(np.sum(dt[ratio[1:] > NEAR_LIMIT])),
-            }
-        )
-    return out
+        vx_all = np.nan_to_num(series.column(p + "slip_vx_mps"), nan=0.0)
+        vy_all = np.nan_to_num(series.column(p + "slip_vy_mps"), nan=0.0)
+        speed_all = np.nan_to_num(series.column(p + "slip_mps"), nan=0.0)
+        ratio_all = np.nan_to_num(series.column(p + "friction_ratio"), nan=0.0)
+        x, y = series.column(p + "x_m"), series.column(p + "y_m")
+        for k, step in mine:
+            stance = _stance(step, t, phase, vx_all, vy_all, speed_all, ratio_all, x, y)
+            if stance is not None:
+                found[k] = stance
+    return [found[k] for k in sorted(found)]
 
 
-def write_slip_report(run_dir, name: str | None = None) -> dict:
+def _stance(step, t, phase, vx_all, vy_all, speed_all, ratio_all, x, y):
+    touchdown = _float(step["t_touchdown_s"])
+    if not math.isfinite(touchdown):
+        return None
+    liftoff = _float(step["t_liftoff_s"], default=t[-1])
+    inside = np.flatnonzero((t >= touchdown - 1e-9) & (t <= liftoff + 1e-9))
+    if len(inside) < 2:
+        return None
+    i0, i1 = inside[0], inside[-1] + 1
+    ts, vx, vy, speed, ratio = t[i0:i1], vx_all[i0:i1], vy_all[i0:i1], speed_all[i0:i1], ratio_all[i0:i1]
+    dt = np.diff(ts)
+    dx = float(np.sum(0.5 * (vx[1:] + vx[:-1]) * dt))
+    dy = float(np.sum(0.5 * (vy[1:] + vy[:-1]) * dt))
+    peak = int(np.argmax(speed))
+    x0, y0, x1, y1 = float(x[i0]), float(y[i0]), float(x[i1 - 1]), float(y[i1 - 1])
+    return {
+        "step": int(step["step"]),
+        "foot": step["foot"],
+        "t_touchdown_s": touchdown,
+        "t_liftoff_s": liftoff,
+        "planned_x_m": _float(step["planned_x_m"]),
+        "planned_y_m": _float(step["planned_y_m"]),
+        "touchdown_x_m": x0,
+        "touchdown_y_m": y0,
+        "drift_x_m": x1 - x0,
+        "drift_y_m": y1 - y0,
+        "slip_kinematic_m": _float(step["slip_m"]),
+        "slip_contacts_m": math.hypot(dx, dy),
+        "slip_yaw_rad": _float(step["slip_yaw_rad"]),
+        "peak_slip_mps": float(speed[peak]),
+        "peak_t_s": float(ts[peak]),
+        "peak_phase": str(phase[i0 + peak]),
+        "near_limit_s": float(np.sum(dt[ratio[1:] > NEAR_LIMIT])),
+    }
+
+
+def write_slip_report(run_dir, name: str | None = None, series=None) -> dict:
     """Write ``slip.md`` and ``plots/slip_top.png`` into ``run_dir`` (a run's folder); returns the figures.
 
-    ``name`` is the run's name in the report's title (default: the folder's).
+    ``name`` is the run's name in the report's title (default: the folder's); ``series`` as in :func:`stance_slips`.
     """
     run_dir = Path(run_dir)
     if not (run_dir / "steps.csv").exists() or not (run_dir / "timeseries.csv").exists():
         raise OutputDirectoryError(f"{run_dir} is not a run's folder (it has no steps.csv and timeseries.csv)")
-    stances = stance_slips(run_dir)
+    stances = stance_slips(run_dir, series)
     lines = [
         f"# Slip in {name or run_dir.name}",
         "",

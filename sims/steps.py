@@ -36,15 +36,13 @@ def _segments(t: np.ndarray, contact: np.ndarray):
     return segments
 
 
-def step_rows(columns, rows, footsteps) -> list:
-    """One dict per footstep (keys of :data:`sims.outputs.STEPS_COLUMNS`), in footstep order."""
-    cols = list(columns)
-    data = np.array([[np.nan if v == "" else float(v) for v in r[: cols.index("phase")]] for r in rows])
-    t = data[:, cols.index("t_s")]
+def step_rows(series, footsteps) -> list:
+    """One dict per footstep (keys of :data:`sims.outputs.STEPS_COLUMNS`), in footstep order.
 
-    def col(name):
-        return data[:, cols.index(name)]
-
+    ``series.column(name)`` gives a timeseries column (:mod:`sims.timeseries`); one foot's columns are read at a time.
+    """
+    t = series.column("t_s")
+    col = series.column
     out = []
     by_side = {}
     for step in footsteps:

@@ -101,6 +101,7 @@ def test_stand_run_writes_the_documented_files_and_ends_ok(tmp_path):
     assert (out_dir / "plots" / "top_view.png").stat().st_size > 10_000
     assert (out_dir / "plots" / "com_zmp_time.png").stat().st_size > 10_000
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary leftovers
+    assert not [p for p in out_dir.iterdir() if p.name.startswith(".")]  # nor the streamed columns' scratch
     # quiet suppresses progress, and a second run replaces the first
     res = cli("run", "stand", "--out", str(out_dir), "--set", "sim.duration_s=0.2", "--quiet")
     assert res.returncode == 0 and res.stderr == ""

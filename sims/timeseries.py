@@ -1,0 +1,130 @@
+"""A run's timeseries, written as the loop produces it and read back one column at a time.
+
+The metrics logger derives its rows in batches during the run (:meth:`sims.metrics.MetricsLogger.flush`) and
+hands them to a :class:`TimeseriesStore`: it appends them to ``timeseries.csv`` and to one binary file per column
+in a scratch folder beside it. The analysis after the loop (steps, summary, plots, slip report) reads the columns
+it needs from those files, one or a few at a time, so a run's memory does not grow with its length: a 160-step
+walk holds no more rows in memory than a 10-step one.
+
+Numbers are stored as float64 (an empty cell as NaN); a text column (``phase``) as the index of its value in
+its list of names. :class:`CsvColumns` reads the same columns from a finished run's ``timeseries.csv`` (the
+``slip-report`` command on a run folder).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from sims.outputs import csv_cell
+
+SCRATCH_PREFIX = ".columns-"
+"""Prefix of the scratch folder of the binary columns (removed by :meth:`TimeseriesStore.discard`)."""
+
+
+class TimeseriesStore:
+    """``timeseries.csv`` at ``csv_path`` with ``columns``, written by :meth:`append`; columns read by :meth:`column`.
+
+    Args:
+        csv_path: Where the CSV goes (its folder must exist; the scratch folder is made beside it).
+        columns: The column names, in row order.
+        text_columns: ``name -> tuple of the values it takes``, for the columns that hold text.
+    """
+
+    def __init__(self, csv_path: Path, columns, text_columns: dict):
+        self.columns = list(columns)
+        self._index = {c: i for i, c in enumerate(self.columns)}
+        self._text = {self._index[name]: {v: k for k, v in enumerate(values)} for name, values in text_columns.items()}
+        self._names = {self._index[name]: tuple(values) for name, values in text_columns.items()}
+        self._folder = Path(tempfile.mkdtemp(dir=Path(csv_path).parent, prefix=SCRATCH_PREFIX))
+        self._csv = open(csv_path, "w", newline="")
+        self._writer = csv.writer(self._csv)
+        self._writer.writerow(self.columns)
+        self._files = [open(self._folder / f"{i}.f64", "wb") for i in range(len(self.columns))]
+        self.length = 0
+        """Rows appended so far."""
+
+    def __len__(self) -> int:
+        return self.length
+
+    def _number(self, j: int, value) -> float:
+        if j in self._text:
+            return float(self._text[j][value])
+        return math.nan if value == "" or value is None else float(value)
+
+    def append(self, rows) -> None:
+        """Append rows (lists in column order) to the CSV and to every column's file."""
+        if not rows:
+            return
+        writer, number = self._writer, self._number
+        for row in rows:
+            writer.writerow([csv_cell(v) for v in row])
+        data = np.array([[number(j, v) for j, v in enumerate(row)] for row in rows], dtype=np.float64)
+        for j, handle in enumerate(self._files):
+            np.ascontiguousarray(data[:, j]).tofile(handle)
+        self.length += len(rows)
+
+    def close(self) -> None:
+        """Finish the CSV and the column files (the columns stay readable until :meth:`discard`)."""
+        if not self._csv.closed:
+            self._csv.close()
+            for handle in self._files:
+                handle.close()
+
+    def column(self, name: str) -> np.ndarray:
+        """A numeric column (NaN for empty cells), or a text column's value indices; :meth:`close` first."""
+        if not self._csv.closed:
+            for handle in self._files:
+                handle.flush()
+        return np.fromfile(self._folder / f"{self._index[name]}.f64", dtype=np.float64)
+
+    def text_column(self, name: str) -> np.ndarray:
+        """A text column's values."""
+        names = np.array(self._names[self._index[name]])
+        return names[self.column(name).astype(np.intp)]
+
+    def discard(self) -> None:
+        """Close the files and remove the scratch folder of the binary columns (the CSV stays)."""
+        self.close()
+        shutil.rmtree(self._folder, ignore_errors=True)
+
+
+class CsvColumns:
+    """Columns of a finished ``timeseries.csv``, each read in one pass over the file (only its values kept)."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        with open(self.path, newline="") as handle:
+            self.columns = next(csv.reader(handle), [])
+        self._index = {c: i for i, c in enumerate(self.columns)}
+
+    def _cells(self, name: str):
+        j = self._index.get(name)
+        with open(self.path, newline="") as handle:
+            reader = csv.reader(handle)
+            next(reader, None)
+            for row in reader:
+                yield row[j] if j is not None and j < len(row) else ""
+
+    def column(self, name: str) -> np.ndarray:
+        """A numeric column (NaN for empty cells and for a column the file does not have)."""
+
+        def number(text):
+            try:
+                return float(text)
+            except ValueError:
+                return math.nan
+
+        return np.fromiter((number(c) for c in self._cells(name)), dtype=np.float64)
+
+    def text_column(self, name: str) -> np.ndarray:
+        """A text column's values."""
+        return np.array(list(self._cells(name)))
+
+    def __len__(self) -> int:
+        return len(self.column(self.columns[0])) if self.columns else 0
