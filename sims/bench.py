@@ -193,7 +193,7 @@ with tempfile.TemporaryDirectory() as tmp:
     out = run_scenario("forward", "kajita_humanoid", Path(tmp) / "r", ["gait.steps=%d"], quiet=True)
     s = out.summary
 print(json.dumps({"wall_time_s": s["wall_time_s"], "sim_time_s": s["sim_time_s"], "status": s["status"],
-                  "process_s": time.perf_counter() - start,
+                  "process_s": time.perf_counter() - start, "milestones_mb": s["peak_rss_mb"],
                   "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}))
 """
 
@@ -206,7 +206,9 @@ def measure_scaling(steps=SCALING_STEPS) -> dict:
     between two consecutive lengths, and ``scaling_linearity`` the largest of those over the smallest, minus one
     (0 for a wall time exactly linear in the steps; a cost per replan growing with the walk shows here).
     ``scaling_peak_rss_growth_mb`` is the longest walk's peak resident memory minus the shortest's (the whole
-    run: loop, derived columns, files).
+    run: plan, loop, derived columns, files); ``scaling_peak_rss_before_loop_mb`` the peak once the diagram and
+    its plan are built, and ``scaling_loop_peak_rss_growth_mb`` what the loop (with the streamed columns) adds
+    to it (summary.json ``peak_rss_mb``).
     """
     import subprocess
 
@@ -227,6 +229,10 @@ def measure_scaling(steps=SCALING_STEPS) -> dict:
         "scaling_linearity": max(added) / min(added) - 1.0,
         "scaling_peak_rss_mb": [round(runs[n]["peak_rss_mb"], 1) for n in steps],
         "scaling_peak_rss_growth_mb": runs[steps[-1]]["peak_rss_mb"] - runs[steps[0]]["peak_rss_mb"],
+        "scaling_peak_rss_before_loop_mb": [round(runs[n]["milestones_mb"]["before_loop"], 1) for n in steps],
+        "scaling_loop_peak_rss_growth_mb": [
+            round(runs[n]["milestones_mb"]["loop"] - runs[n]["milestones_mb"]["before_loop"], 1) for n in steps
+        ],
         "scaling_status": [runs[n]["status"] for n in steps],
     }
 

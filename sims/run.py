@@ -190,6 +190,16 @@ def _simulate(sim, duration_s: float, config: RunConfig, quiet: bool, label: str
     return wall_s(), context.get_time(), error
 
 
+def peak_rss_mb() -> float | None:
+    """The process's peak resident memory so far, MB (None where the platform does not say)."""
+    try:
+        import resource
+    except ImportError:  # not on Windows
+        return None
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak / 2**20 if sys.platform == "darwin" else peak / 1024.0  # bytes on macOS, kB on Linux
+
+
 def loop_us_per_ms(sim, wall_s: float, sim_time_s: float) -> dict:
     """Where a simulated millisecond's wall time went: each Python system's callbacks, and the rest.
 
@@ -313,6 +323,7 @@ def _write_files(tmp: Path, name: str, series, steps, summary: dict, robot, step
     write_slip_report(tmp, name, series)  # slip.md and plots/slip_top.png
     if stepping_plots:
         write_stepping_plots(tmp, series)
+    summary["peak_rss_mb"]["files"] = peak_rss_mb()
     write_json(tmp / "summary.json", summary)
 
 
@@ -350,12 +361,14 @@ def run_scenario(
     with output_directory(out_dir) as tmp:  # timeseries.csv is written as the loop goes; no partial out_dir
         series = TimeseriesStore(tmp / "timeseries.csv", TIMESERIES_COLUMNS, {"phase": PHASE_NAMES})
         sim.logger.set_sink(series)
+        peak_mb = {"before_loop": peak_rss_mb()}
         try:
             wall, sim_time, sim_error = _simulate(sim, duration, config, quiet, f"{scenario_name} {robot.name}")
         finally:
             sim.release()
         sim.logger.flush()
         series.close()
+        peak_mb["loop"] = peak_rss_mb()
         steps = make_step_rows(series, planner.footsteps)
         status, reason = _status(sim, steps, sim_time, sim_error)
         completed = sum(1 for r in steps if r["step"] >= planner.initial_stances)
@@ -365,6 +378,7 @@ def run_scenario(
         )  # fmt: skip
         summary["metrics_derive_s"] = sim.logger.derive_s  # between the loop's chunks: not in wall_time_s
         summary["loop_us_per_ms"] = loop_us_per_ms(sim, wall, sim_time)
+        summary["peak_rss_mb"] = peak_mb
         if demand is not None:
             summary["planned_max_com_acc_mps2"] = planner.planned_max_com_acc_mps2
             summary["plan_friction_demand"] = demand

@@ -77,3 +77,6 @@ def test_bench_scaling_runs_each_walk_in_a_fresh_process_and_reports_its_growth(
     added = figures["scaling_wall_per_added_step_s"]
     assert len(added) == 1 and abs(added[0] - (walls[1] - walls[0])) < 0.02  # one step added: its wall time
     assert figures["scaling_linearity"] == 0.0  # one interval: nothing to compare
+    before, loop = figures["scaling_peak_rss_before_loop_mb"], figures["scaling_loop_peak_rss_growth_mb"]
+    assert all(50 < b <= r for b, r in zip(before, rss))  # the built diagram's peak, at most the whole run's
+    assert all(0.0 <= g < 50.0 for g in loop)  # the loop streams its rows: it adds little to the build's peak
