@@ -159,6 +159,7 @@ def _simulate(sim, duration_s: float, config: RunConfig, quiet: bool, label: str
     plant_context = sim.plant.GetMyMutableContextFromRoot(context)
     sim.plant.SetPositions(plant_context, sim.model, sim.q0)
     simulator.Initialize()
+    sim.planner.prepare(sim.planner.GetMyContextFromRoot(context))
     chunk = min(0.05, duration_s)
     next_progress = config.sim.progress_interval_s
     wall_start = time.perf_counter()

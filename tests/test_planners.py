@@ -1,6 +1,8 @@
 """The planner interface and registry: kinds, a user's planner run through the CLI, the deprecated key."""
 
+import copy
 import json
+import math
 import warnings
 
 import numpy as np
@@ -155,6 +157,8 @@ def test_the_same_diagram_simulated_twice_from_fresh_contexts_gives_identical_re
     robot = load_robot(robot_name)
     config = resolve_config(load_scenario("forward"), robot_name, overrides)
     sim = build_simulation(robot, config, _make_controller(robot, config), _make_logger(robot, config))
+    initial = sim.planner.last_run_state
+    before = copy.deepcopy(initial)
     runs = []
     for _ in range(2):
         simulator = Simulator(sim.diagram)  # a fresh context each time: the planner's state is the context's
@@ -166,6 +170,49 @@ def test_the_same_diagram_simulated_twice_from_fresh_contexts_gives_identical_re
     assert len(events1) >= 2  # the planner did change its state: lift-offs (and touchdowns) happened
     assert events1 == events2
     np.testing.assert_array_equal(x1, x2)
+    assert sim.planner.last_run_state is not initial and _same(initial, before)  # runs never touch the initial state
+    sim.release()
+
+
+def _same(a, b) -> bool:
+    """Deep equality of run states (dataclasses and objects by their attributes, arrays exactly, NaN equal)."""
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, np.ndarray):
+        return a.shape == b.shape and np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, (list, tuple)):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, float) and math.isnan(a):
+        return math.isnan(b)
+    if hasattr(a, "__dict__") and not callable(a):
+        return _same(vars(a), vars(b))
+    return a == b
+
+
+def test_a_cloned_context_keeps_its_own_run_state():
+    from pydrake.systems.analysis import Simulator
+
+    from drake_lipm.robot.description import load_robot
+    from sims.diagram import build_simulation
+    from sims.run import _make_controller, _make_logger
+    from sims.scenarios import load_scenario, resolve_config
+
+    robot = load_robot("kajita_humanoid")
+    config = resolve_config(load_scenario("forward"), robot.name, ["gait.steps=3"])
+    sim = build_simulation(robot, config, _make_controller(robot, config), _make_logger(robot, config))
+    simulator = Simulator(sim.diagram)
+    root = simulator.get_mutable_context()
+    sim.plant.SetPositions(sim.plant.GetMyMutableContextFromRoot(root), sim.model, sim.q0)
+    simulator.AdvanceTo(0.9)
+    clone = root.Clone()
+    state = sim.planner.run_state(sim.planner.GetMyContextFromRoot(clone))
+    kept = copy.deepcopy(state)
+    simulator.AdvanceTo(1.6)  # a lift-off and its replan in the original context
+    original = sim.planner.run_state(sim.planner.GetMyContextFromRoot(root))
+    assert original is not state and len(original.events) > len(kept.events)
+    assert _same(state, kept)  # the clone's state did not move with the original's
     sim.release()
 
 

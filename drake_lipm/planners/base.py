@@ -18,6 +18,7 @@ plus one line in :mod:`drake_lipm.planners.registry` (or a call of
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 
 import numpy as np
@@ -28,6 +29,31 @@ from drake_lipm.busy import BusyTime
 from drake_lipm.config import PlanningConfig
 from drake_lipm.lifetime import weak_callback
 from drake_lipm.robot.description import RobotDescription
+
+
+class RunStateBox:
+    """A context's run state: a deep copy of the planner's initial one, made when the context first reads it.
+
+    Drake copies an abstract state's value when the state is declared and whenever it makes a context; the box
+    makes those copies share the initial state until :meth:`get`, so a walk's sampled plan is held twice (the
+    planner's initial state and the running context's own), not three times. A box that has made its state
+    deep-copies it with itself (``Context.Clone``).
+    """
+
+    __slots__ = ("initial", "state")
+
+    def __init__(self, initial, state=None):
+        self.initial = initial
+        self.state = state
+
+    def __deepcopy__(self, memo):
+        return RunStateBox(self.initial, copy.deepcopy(self.state, memo) if self.state is not None else None)
+
+    def get(self):
+        """This context's run state (made from the initial one on the first call)."""
+        if self.state is None:
+            self.state = copy.deepcopy(self.initial)
+        return self.state
 
 
 @dataclasses.dataclass(kw_only=True)
@@ -95,16 +121,22 @@ class Planner(LeafSystem):
     def declare_run_state(self, initial) -> None:
         """Keep the planner's changing state (``initial``, any deep-copyable object) in the Context.
 
-        Each new context starts from a deep copy of ``initial``, so the same diagram simulated twice from
-        fresh contexts gives the same results; :meth:`run_state` returns the context's copy, which the
-        periodic update changes in place.
+        Each new context starts from a deep copy of ``initial`` (made when it is first read, :class:`RunStateBox`),
+        so the same diagram simulated twice from fresh contexts gives the same results; :meth:`run_state`
+        returns the context's copy, which the periodic update changes in place. ``initial`` itself is never
+        changed by a run.
         """
-        self._run_state_index = self.DeclareAbstractState(AbstractValue.Make(initial))
+        self._run_state_index = self.DeclareAbstractState(AbstractValue.Make(RunStateBox(initial)))
         self._last_run_state = initial
+
+    def prepare(self, context) -> None:
+        """Make ``context``'s run state now: its first update would, inside the simulation loop's timing."""
+        if self._run_state_index is not None:
+            self.run_state(context)
 
     def run_state(self, context):
         """The run state held by ``context`` (and, from now on, the one the read-outs report)."""
-        state = context.get_abstract_state(self._run_state_index).get_value()
+        state = context.get_abstract_state(self._run_state_index).get_value().get()
         self._last_run_state = state
         return state
 
