@@ -153,13 +153,19 @@ def steps_within_duration(config: RunConfig) -> RunConfig:
     return dataclasses.replace(config, gait=dataclasses.replace(g, steps=needed))
 
 
-def _simulate(sim, duration_s: float, config: RunConfig, quiet: bool, label: str):
+def _simulate(sim, duration_s: float, config: RunConfig, quiet: bool, label: str, peak_mb: dict | None = None):
+    """Advance the diagram to ``duration_s`` (or an early stop): (loop wall time, simulated time, error text).
+
+    ``peak_mb["before_loop"]`` gets the process's peak memory once the context and the planner's run state exist.
+    """
     simulator = Simulator(sim.diagram)
     context = simulator.get_mutable_context()
     plant_context = sim.plant.GetMyMutableContextFromRoot(context)
     sim.plant.SetPositions(plant_context, sim.model, sim.q0)
     simulator.Initialize()
     sim.planner.prepare(sim.planner.GetMyContextFromRoot(context))
+    if peak_mb is not None:
+        peak_mb["before_loop"] = peak_rss_mb()
     chunk = min(0.05, duration_s)
     next_progress = config.sim.progress_interval_s
     wall_start = time.perf_counter()
@@ -362,9 +368,10 @@ def run_scenario(
     with output_directory(out_dir) as tmp:  # timeseries.csv is written as the loop goes; no partial out_dir
         series = TimeseriesStore(tmp / "timeseries.csv", TIMESERIES_COLUMNS, {"phase": PHASE_NAMES})
         sim.logger.set_sink(series)
-        peak_mb = {"before_loop": peak_rss_mb()}
+        peak_mb = {}
         try:
-            wall, sim_time, sim_error = _simulate(sim, duration, config, quiet, f"{scenario_name} {robot.name}")
+            label = f"{scenario_name} {robot.name}"
+            wall, sim_time, sim_error = _simulate(sim, duration, config, quiet, label, peak_mb)
         finally:
             sim.release()
         sim.logger.flush()
