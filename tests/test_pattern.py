@@ -464,3 +464,31 @@ def test_moving_the_feet_at_any_time_gives_a_fresh_plans_feet_from_then_on(t_s):
     for side in ("left", "right"):
         for name in ("pos", "vel", "acc", "yaw", "stance"):
             np.testing.assert_array_equal(pat.feet[side][name][k:], fresh.feet[side][name][k:], err_msg=name)
+
+
+def test_the_reference_table_read_tick_by_tick_through_replans_is_the_whole_tables_rows():
+    from drake_lipm.planners.pattern import moved_footstep
+    from drake_lipm.planners.reference_table import WINDOW_SAMPLES, ReferenceTable, landing_index
+
+    gait = _gait(steps=16)  # 9 s: several windows of the table
+    _, pat = _pattern(gait)
+    table = ReferenceTable(0.56, 0.542, pat.settings.initial_stand_s)
+    table.build(pat)
+    fs = list(pat.footsteps)
+    replans = {pat.index(pat.support_start_s(j)): j for j in (3, 6, 9)}
+    current = table.all_rows(pat)  # the oracle: the whole table of the plan of each tick's time
+    for k in range(len(pat.t)):
+        if k in replans:  # a lift-off moves the next foothold, as the placement law does, mid-window
+            j = replans[k]
+            fs[j + 1] = moved_footstep(fs[j + 1], fs[j + 1].x_m + 0.03, fs[j + 1].y_m - 0.02)
+            pat.replan(pat.t[k], fs, pat.com[k])
+            table.build(pat, k)
+            current = table.all_rows(pat)  # (the replans fall inside a window: the rows held are rewritten)
+        np.testing.assert_array_equal(table.row(pat, k, {}), current[k], err_msg=f"sample {k}")
+        assert len(table._rows) <= WINDOW_SAMPLES  # held: one window, not the walk
+    # the landing sample of a late or early touchdown, against the whole-walk oracle (first support at or after k)
+    for side in ("left", "right"):
+        stance = pat.feet[side]["stance"]
+        n = len(stance)
+        oracle = np.minimum.accumulate(np.where(stance, np.arange(n), n - 1)[::-1])[::-1]
+        assert all(landing_index(stance, k) == oracle[k] for k in range(0, n, 7))

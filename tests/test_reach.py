@@ -56,8 +56,8 @@ def test_the_planner_lowers_the_com_plane_until_no_stance_knee_must_straighten_b
     # the reference goes down to the plane during the initial stand, smoothly, and stays there
     from drake_lipm.planners import references as refs
 
-    z = auto.timed_walk.table.rows[:, refs.INDEX.com_z]
-    vz = auto.timed_walk.table.rows[:, refs.INDEX.com_vel_z]
+    rows = auto.timed_walk.table.all_rows(auto.timed_walk.pattern)
+    z, vz = rows[:, refs.INDEX.com_z], rows[:, refs.INDEX.com_vel_z]
     assert z[0] == pytest.approx(0.542, abs=1e-3) and abs(vz[0]) < 1e-9
     assert np.allclose(z[500:], auto.gait.com_height_m)
     assert np.max(np.abs(np.diff(z) / 0.001 - vz[1:])) < 0.01
