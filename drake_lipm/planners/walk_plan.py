@@ -155,6 +155,14 @@ def knee_height_margin_m(pattern, gait, geometry, config: PlanningConfig) -> np.
     return hip_height_margin_m(pattern, geometry, gait.com_height_m, config.controller.knee_min_rad)
 
 
+def _standing_pattern(robot, config: PlanningConfig, gait, queries: ModelQueries):
+    """The pattern of standing on the measured soles at ``gait``'s plane: the first sample of every walk's plan."""
+    planner = dataclasses.replace(config.planner, compensate_momentum=False, trunk_pitch_share=0.0)
+    standing = dataclasses.replace(config, planner=planner, command=dataclasses.replace(config.command, enabled=False))
+    plain = LegsMomentum("none", None, None, None)
+    return _walk(robot, standing, dataclasses.replace(gait, steps=0), queries, plain)[0]
+
+
 def check_reach(robot, config: PlanningConfig, pattern, gait, geometry) -> None:
     """ConfigError when the legs cannot hold the CoM at ``gait.com_height_m`` even standing.
 
@@ -186,6 +194,10 @@ def plan_walk(robot: RobotDescription, config: PlanningConfig, queries: ModelQue
     """The initial walk of ``config`` for ``robot`` standing as ``queries`` has it (see the module text)."""
     gait = gait_parameters(robot, config)
     momentum = LegsMomentum.of(robot, config)
+    if config.gait.com_height_m is not None:  # before the walk's plan, whose postures beyond reach cost a minute
+        check_reach(
+            robot, config, _standing_pattern(robot, config, gait, queries), gait, leg_geometry(robot, momentum.gains)
+        )
     pattern, share, final_yaw, gait, command = _walk(robot, config, gait, queries, momentum)
     auto_height = config.gait.com_height_m is None and gait.steps > 0
     geometry = leg_geometry(robot, momentum.gains) if auto_height else None
@@ -196,8 +208,6 @@ def plan_walk(robot: RobotDescription, config: PlanningConfig, queries: ModelQue
             break
         lowered = dataclasses.replace(gait, com_height_m=gait.com_height_m + margin - KNEE_HEIGHT_SAFETY_M)
         pattern, share, final_yaw, gait, command = _walk(robot, config, lowered, queries, momentum)
-    if config.gait.com_height_m is not None:
-        check_reach(robot, config, pattern, gait, leg_geometry(robot, momentum.gains))
     return WalkPlan(
         gait,
         pattern,
