@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import gc
 import json
-import resource
 import sys
 import tempfile
 import time
@@ -185,16 +184,16 @@ SCALING_STEPS = (10, 40, 160)
 """Walk lengths of :func:`measure_scaling` (the forward walk, each in a fresh process)."""
 
 _SCALING_CHILD = """
-import json, resource, sys, tempfile, time
+import json, sys, tempfile, time
 from pathlib import Path
-from sims.run import run_scenario
+from sims.run import peak_rss_mb, run_scenario
 start = time.perf_counter()
 with tempfile.TemporaryDirectory() as tmp:
     out = run_scenario("forward", "kajita_humanoid", Path(tmp) / "r", ["gait.steps=%d"], quiet=True)
     s = out.summary
 print(json.dumps({"wall_time_s": s["wall_time_s"], "sim_time_s": s["sim_time_s"], "status": s["status"],
                   "process_s": time.perf_counter() - start, "milestones_mb": s["peak_rss_mb"],
-                  "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}))
+                  "peak_rss_mb": peak_rss_mb()}))
 """
 
 
@@ -271,7 +270,7 @@ def _median_parts(parts: list) -> dict:
 
 def measure(steps: int = 10) -> dict:
     """Walk the humanoid ``steps`` steps forward and return the figures of outputs.md."""
-    from sims.run import run_scenario
+    from sims.run import peak_rss_mb, run_scenario
     from sims.scenarios import load_scenario, resolve_config
 
     overrides = [f"gait.steps={steps}"]
@@ -342,7 +341,7 @@ def measure(steps: int = 10) -> dict:
         "rss_growth_mb_per_run": (
             (rss[REALTIME_RUNS - 1] - rss[1]) / (REALTIME_RUNS - 2) if REALTIME_RUNS > 2 else None
         ),
-        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "peak_rss_mb": peak_rss_mb(),
         "status": s["status"],
         "n_var": int(problem.n_var),
         "n_eq": int(problem.a.shape[0]),

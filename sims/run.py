@@ -323,15 +323,13 @@ def _status(sim, steps, sim_time: float, sim_error: str) -> tuple:
     return "ok", ""
 
 
-def _write_files(tmp: Path, name: str, series, steps, summary: dict, robot, stepping_plots: bool) -> None:
-    """Write the run's files besides ``timeseries.csv`` (already written by ``series``) into ``tmp``."""
+def _write_files(tmp: Path, name: str, series, steps, robot, stepping_plots: bool) -> None:
+    """Write steps.csv, the plots and slip.md into ``tmp`` (``series`` has written timeseries.csv)."""
     write_csv(tmp / "steps.csv", STEPS_COLUMNS, [[r[c] for c in STEPS_COLUMNS] for r in steps])
     write_plots(tmp, series, steps, robot)
     write_slip_report(tmp, name, series)  # slip.md and plots/slip_top.png
     if stepping_plots:
         write_stepping_plots(tmp, series)
-    summary["peak_rss_mb"]["files"] = peak_rss_mb()
-    write_json(tmp / "summary.json", summary)
 
 
 def run_scenario(
@@ -395,6 +393,8 @@ def run_scenario(
         summary["push_force_N"] = push_force_N(config.push, mass)
         summary.update(planner.report())
         summary.update(sim.controller.report())
-        _write_files(tmp, out_dir.name, series, steps, summary, robot, config.planner.kind == "energy")
+        _write_files(tmp, out_dir.name, series, steps, robot, config.planner.kind == "energy")
+        peak_mb["files"] = peak_rss_mb()
+        write_json(tmp / "summary.json", summary)
         series.discard()
     return RunResult(summary, out_dir, 0 if status == "ok" else 1, sim.controller, planner)

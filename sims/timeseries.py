@@ -46,11 +46,10 @@ class TimeseriesStore:
         self._writer = csv.writer(self._csv)
         self._writer.writerow(self.columns)
         self._files = [open(self._folder / f"{i}.f64", "wb") for i in range(len(self.columns))]
-        self.length = 0
-        """Rows appended so far."""
+        self._length = 0  # rows appended so far
 
     def __len__(self) -> int:
-        return self.length
+        return self._length
 
     def _number(self, j: int, value) -> float:
         if j in self._text:
@@ -67,7 +66,7 @@ class TimeseriesStore:
         data = np.array([[number(j, v) for j, v in enumerate(row)] for row in rows], dtype=np.float64)
         for j, handle in enumerate(self._files):
             np.ascontiguousarray(data[:, j]).tofile(handle)
-        self.length += len(rows)
+        self._length += len(rows)
 
     def close(self) -> None:
         """Finish the CSV and the column files (the columns stay readable until :meth:`discard`)."""
@@ -125,6 +124,3 @@ class CsvColumns:
     def text_column(self, name: str) -> np.ndarray:
         """A text column's values."""
         return np.array(list(self._cells(name)))
-
-    def __len__(self) -> int:
-        return len(self.column(self.columns[0])) if self.columns else 0
