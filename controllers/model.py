@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 
+from controllers.wbc_tick import com_terms, quaternion_rotation
 from drake_lipm.robot.description import RobotDescription, make_model_plant, nominal_positions
 
 
@@ -60,48 +61,48 @@ class RobotModel:
         self._down = np.array([0.0, 0.0, -robot.foot_radius_m])
         self.stance_rows = 3 if robot.point_feet else 6
         """Rows of one stance foot's no-slip condition: the contact point's (point) or the sole's spatial velocity."""
-        self._v = np.zeros(self.nv)
-        self._base_position = np.zeros(3)
-        self._quaternion = np.array([1.0, 0.0, 0.0, 0.0])
+        self._x = np.concatenate([self.q_nominal, np.zeros(self.nv)])
+        self._v = self._x[self.nq :]
 
     def set_state(self, x: np.ndarray) -> None:
         """Set q and v (the plant's state vector layout)."""
         self.plant.SetPositionsAndVelocities(self.context, x)
-        self._quaternion = x[:4]
-        self._base_position = x[4:7]
+        self._x = x
         self._v = x[self.nq :]
+
+    def mass_and_bias(self):
+        """(M, C v) at the state set last."""
+        return self.plant.CalcMassMatrix(self.context), self.plant.CalcBiasTerm(self.context)
 
     def dynamics(self):
         """(M, C v - tau_g, C v), with tau_g from the floating-base identity (module text)."""
-        plant, ctx = self.plant, self.context
-        mass_matrix = plant.CalcMassMatrix(ctx)
-        cv = plant.CalcBiasTerm(ctx)
+        mass_matrix, cv = self.mass_and_bias()
         return mass_matrix, cv - self.gravity_z * mass_matrix[5], cv
 
     def com_terms(self, mass_matrix: np.ndarray, cv: np.ndarray):
         """(p_WCcm, Jdot_com v, v_com, L about the CoM) from M and C v; J_com is M[3:6] / m (module text).
 
-        The first is an array, the other three are tuples of floats (a control tick reads them as floats).
+        The first is an array, the other three are tuples of floats (:func:`controllers.wbc_tick.com_terms`).
         """
-        lx, ly, lz, px, py, pz = (mass_matrix[:6] @ self._v).tolist()
-        bx, by, bz = self._base_position.tolist()
-        inv_m = 1.0 / self.mass_kg
-        ax, ay, az = mass_matrix[2, 4] * inv_m, mass_matrix[0, 5] * inv_m, mass_matrix[1, 3] * inv_m
-        cx, cy, cz = bx + ax, by + ay, bz + az
-        com = np.array((cx, cy, cz))
-        l_com = (lx - (ay * pz - az * py), ly - (az * px - ax * pz), lz - (ax * py - ay * px))
-        bias = cv[3:6].tolist()
-        return com, (bias[0] * inv_m, bias[1] * inv_m, bias[2] * inv_m), (px * inv_m, py * inv_m, pz * inv_m), l_com
+        t = com_terms(mass_matrix, cv, self._x, self.mass_kg)
+        return np.array(t[:3]), t[3:6], t[6:9], t[9:12]
 
-    def base_rotation(self) -> tuple:
-        """The base's rotation matrix as three rows of floats, from the state's quaternion (module text)."""
-        w, x, y, z = self._quaternion.tolist()
-        s = 2.0 / (w * w + x * x + y * y + z * z)
-        return (
-            (1.0 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)),
-            (s * (x * y + w * z), 1.0 - s * (x * x + z * z), s * (y * z - w * x)),
-            (s * (x * z - w * y), s * (y * z + w * x), 1.0 - s * (x * x + y * y)),
-        )
+    def base_rotation(self) -> np.ndarray:
+        """The base's rotation matrix (3 x 3) from the state's quaternion (module text)."""
+        rotation = np.empty((3, 3))
+        quaternion_rotation(self._x[:4], rotation)
+        return rotation
+
+    def foot_kinematics(self, side: str) -> tuple:
+        """(pose [R | p] (3 x 4), spatial Jacobian [w; v] (6 x nv), bias acceleration Jdot v (6)) of a sole frame.
+
+        Everything the tick needs of a foot, in three queries (:mod:`controllers.wbc_tick` derives the contact
+        points' positions, Jacobians and biases from them).
+        """
+        plant, ctx, frame, world = self.plant, self.context, self.soles[side], self._world
+        jac = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, frame, self._origin, world, world)
+        acc = plant.CalcBiasSpatialAcceleration(ctx, JacobianWrtVariable.kV, frame, self._origin, world, world)
+        return frame.CalcPoseInWorld(ctx).GetAsMatrix34(), jac, acc.get_coeffs()
 
     def _contact_points(self, side: str) -> np.ndarray:
         """(3, n_c) the foot's contact points in its sole frame: the corners, or a point foot's lowest point."""

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from controllers.wbc_qp import NO_BOUND, QpFailure, WbcQp
+from controllers.wbc_tick import rows_hold
 from drake_lipm.qp.backends import solve_daqp, solve_qpsolvers
 from drake_lipm.qp.osqp_workspace import OsqpWorkspace
 
@@ -56,14 +57,13 @@ class DaqpSolver:
             x = self._call(problem, problem.first_torque_row)
         except QpFailure:
             return self._call(problem, n_rows)  # the relaxation failed: let the full problem say why
-        t = problem.first_torque_row
-        if (problem.constraints[t:] @ x <= problem.upper[t:] + 1e-9).all():
+        if rows_hold(problem.constraints, problem.upper, x, problem.first_torque_row, 1e-9):
             return x
         self.full_solves += 1
         try:
             return self._call(problem, n_rows)
         except QpFailure:
-            if problem.first_joint_row <= t:
+            if problem.first_joint_row <= problem.first_torque_row:
                 raise
             # the joint-limit bounds are the one preference given up rather than the tick: Drake's
             # joint stop still holds the joint (counted in joint_limit_relaxations)

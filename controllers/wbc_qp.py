@@ -1,4 +1,4 @@
-"""The whole-body QP, assembled apart from its solver (pure numpy, preallocated).
+"""The whole-body QP, assembled apart from its solver (preallocated; the per-tick arithmetic compiled).
 
 Decision variables x = [v_dot (nv), f (3 per active sole-corner contact point)]. The joint torques
 are eliminated: only the 6 floating-base rows of the dynamics
@@ -18,7 +18,7 @@ Constraints:
     cone, so ||f_t|| <= mu f_z holds for every feasible force; f_z >= f_min;
   * |tau| <= the URDF effort limits;
   * the joints' accelerations within bounds that stop each joint at its URDF position limit
-    (``controllers.wbc_system`` computes them; without them the stance knee ran into its stop at full
+    (``controllers.wbc_tick`` computes them; without them the stance knee ran into its stop at full
     extension and Drake's limit impulse kicked the robot);
   * in double support, optionally, a cap on one foot's total normal force (the controller caps the
     foot the plan is unloading, so that lift-off does not remove a load the QP still put there).
@@ -30,7 +30,8 @@ that the cost is one A^T A and one A^T b, plus force regularization.
 
 :class:`WbcQpBuffers` holds every array of one contact configuration, allocated once: the
 constant parts (friction rows, f_min, torque-limit signs, regularization) are written at
-construction, and a control tick writes only M, the Jacobian blocks and right-hand sides.
+construction, and a control tick writes only M, the Jacobian blocks and right-hand sides
+(:func:`controllers.wbc_tick.control_tick`, one compiled call).
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ import math
 
 import numpy as np
 
+from controllers.wbc_tick import assemble_rows
 from drake_lipm.errors import DrakeLipmFailure
 from drake_lipm.qp.backends import EQUALITY, NO_BOUND
 
@@ -51,14 +53,6 @@ class QpFailure(DrakeLipmFailure):
         super().__init__(message)
         self.problem = problem
         self.status = status
-
-
-def index_slice(index: np.ndarray):
-    """A slice for consecutive indices (a view, cheaper than fancy indexing), else the index array."""
-    index = np.asarray(index)
-    if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
-        return slice(int(index[0]), int(index[0]) + len(index))
-    return index
 
 
 @dataclasses.dataclass
@@ -126,7 +120,8 @@ class WbcQpBuffers:
 
     A tick fills ``task_a`` / ``task_b`` (rows already scaled by sqrt of their weight; rows that a
     task does not use stay as the caller left them), optionally calls :meth:`set_mu`, then
-    :meth:`assemble`.
+    :meth:`assemble`. Row offsets: the friction pyramids from ``friction_row`` (5 a contact), the load caps from
+    ``caps_row`` (double support), the torque limits from ``torque_row``, the joint bounds from ``joint_row``.
     """
 
     def __init__(
@@ -148,21 +143,19 @@ class WbcQpBuffers:
         self.actuated_rows = np.asarray(actuated_rows)
         self.base_rows = np.setdiff1d(np.arange(nv), self.actuated_rows)
         n_base, n_u = len(self.base_rows), len(self.actuated_rows)
-        self._base_slice, self._act_slice = index_slice(self.base_rows), index_slice(self.actuated_rows)
         n_eq = n_base + n_stance_rows
-        self._friction = n_eq
+        self.friction_row = n_eq
         n_feet = n_stance_rows // rows_per_foot
-        self._caps = n_eq + 5 * n_contacts
-        self._torque = self._caps + (n_feet if n_feet > 1 else 0)  # torque-limit rows last (screened solves)
-        self._joint_limits = self._torque + 2 * n_u  # then the joint-acceleration bounds (screened too)
-        n_con = self._joint_limits + 2 * n_u
+        self.caps_row = n_eq + 5 * n_contacts
+        self.torque_row = self.caps_row + (n_feet if n_feet > 1 else 0)  # torque-limit rows last (screened solves)
+        self.joint_row = self.torque_row + 2 * n_u  # then the joint-acceleration bounds (screened too)
+        n_con = self.joint_row + 2 * n_u
         self.constraints = np.zeros((n_con, n))
         self.upper = np.zeros(n_con)
         self.lower = np.full(n_con, -NO_BOUND)
         self.sense = np.zeros(n_con, dtype=np.intc)
         self.sense[:n_eq] = EQUALITY
-        self._n_base = n_base
-        c, r0 = self.constraints, self._friction
+        c, r0 = self.constraints, self.friction_row
         for i in range(n_contacts):
             col, r = nv + 3 * i, r0 + 5 * i
             c[r, col], c[r + 1, col], c[r + 2, col + 1], c[r + 3, col + 1] = 1.0, -1.0, 1.0, -1.0
@@ -171,24 +164,24 @@ class WbcQpBuffers:
         self._mu_rows = (r0 + 5 * np.arange(n_contacts)[:, None] + np.arange(4)[None, :]).ravel()
         self._mu_cols = np.repeat(nv + 3 * np.arange(n_contacts) + 2, 4)
         self.set_mu(mu)
-        jl = self._joint_limits
+        jl = self.joint_row
         self.constraints[jl + np.arange(n_u), self.actuated_rows] = -1.0  # -q_ddot <= -lower
         self.constraints[jl + n_u + np.arange(n_u), self.actuated_rows] = 1.0  # q_ddot <= upper
         self.upper[jl:] = NO_BOUND
         per_foot = n_contacts // max(n_feet, 1)
-        for k in range(self._torque - self._caps):  # one foot's total normal force <= its cap
-            self.constraints[self._caps + k, nv + 3 * per_foot * k + 2 : nv + 3 * per_foot * (k + 1) : 3] = 1.0
-            self.upper[self._caps + k] = NO_BOUND
-        self._tau_limit = np.asarray(tau_limit, dtype=float)
+        for k in range(self.torque_row - self.caps_row):  # one foot's total normal force <= its cap
+            self.constraints[self.caps_row + k, nv + 3 * per_foot * k + 2 : nv + 3 * per_foot * (k + 1) : 3] = 1.0
+            self.upper[self.caps_row + k] = NO_BOUND
+        self.tau_limit = np.asarray(tau_limit, dtype=float)
         self.torque_offset = np.zeros(n_u)
         self.task_a = np.zeros((n_task_rows, n))
         self.task_b = np.zeros(n_task_rows)
         self.p = np.zeros((n, n))
         self.q = np.zeros(n)
-        self._regularization = np.zeros(n)
-        self._regularization[:nv] = 2e-8  # keeps P positive definite for the dense solvers
-        self._regularization[nv:] = 2.0 * force_weight
-        self._p_diagonal = self.p.reshape(-1)[:: n + 1]  # a view of P's diagonal
+        self.regularization = np.zeros(n)
+        """Added to P's diagonal: keeps P positive definite for the dense solvers, and the force regularization."""
+        self.regularization[:nv] = 2e-8
+        self.regularization[nv:] = 2.0 * force_weight
         self.problem = WbcQp(
             self.p,
             self.q,
@@ -199,40 +192,11 @@ class WbcQpBuffers:
             n_eq,
             nv,
             n_contacts,
-            self.constraints[self._torque : self._torque + n_u],
+            self.constraints[self.torque_row : self.torque_row + n_u],
             self.torque_offset,
-            self._torque,
-            self._joint_limits,
+            self.torque_row,
+            self.joint_row,
         )
-
-    def set_joint_acceleration_bounds(
-        self, ahead: np.ndarray, lower: np.ndarray, upper: np.ndarray, horizon_s: float, max_pull: float
-    ) -> None:
-        """Accelerations that stop each actuated joint at its position limits within ``horizon_s``.
-
-        ``ahead`` = q + horizon_s q_dot; a joint may accelerate at most 2 (limit - ahead) / horizon_s^2
-        toward a limit, and one already past it is pulled back at most ``max_pull``.
-        """
-        n_u, jl = len(self.actuated_rows), self._joint_limits
-        k = 2.0 / (horizon_s * horizon_s)
-        low, high = self.upper[jl : jl + n_u], self.upper[jl + n_u :]
-        np.subtract(ahead, lower, out=low)  # row -q_ddot <= -lower_acc: its bound is -lower_acc
-        low *= k
-        np.maximum(low, -max_pull, out=low)
-        np.subtract(upper, ahead, out=high)
-        high *= k
-        np.maximum(high, -max_pull, out=high)
-
-    def set_load_caps(self, caps_N) -> None:
-        """Upper bounds on each support foot's total normal force (N; NO_BOUND for none), double support only."""
-        self.upper[self._caps : self._torque] = caps_N
-
-    def set_foot_mu(self, mu_per_foot) -> None:
-        """Friction coefficient per support foot (each foot's corners consecutive, equal counts)."""
-        rows, cols = self._mu_rows, self._mu_cols
-        per = len(rows) // len(mu_per_foot)
-        for k, mu in enumerate(mu_per_foot):
-            self.constraints[rows[k * per : (k + 1) * per], cols[k * per : (k + 1) * per]] = -mu / math.sqrt(2.0)
 
     def set_mu(self, mu) -> None:
         """Friction coefficient the pyramid uses: one value or one per corner."""
@@ -249,29 +213,33 @@ class WbcQpBuffers:
         stance_velocity: np.ndarray,
         contact_gain: float,
     ) -> WbcQp:
-        """Write the tick's constraint blocks and the cost; return the (shared) problem."""
-        nv, nb, c = self.nv, self._n_base, self.constraints
-        base, act = self._base_slice, self._act_slice
-        c[:nb, :nv] = mass_matrix[base]
-        np.negative(contact_jacobian[:, base].T, out=c[:nb, nv:])
-        np.negative(bias[base], out=self.upper[:nb])
-        n_eq = self.problem.n_eq
-        c[nb:n_eq, :nv] = stance_jacobian
-        np.multiply(stance_velocity, -contact_gain, out=self.upper[nb:n_eq])
-        self.upper[nb:n_eq] -= stance_bias
-        t, n_u = self._torque, len(self.actuated_rows)
-        c[t : t + n_u, :nv] = mass_matrix[act]
-        np.negative(contact_jacobian[:, act].T, out=c[t : t + n_u, nv:])
-        np.negative(c[t : t + n_u], out=c[t + n_u : t + 2 * n_u])
-        self.torque_offset[:] = bias[act]
-        np.subtract(self._tau_limit, self.torque_offset, out=self.upper[t : t + n_u])
-        np.add(self._tau_limit, self.torque_offset, out=self.upper[t + n_u : t + 2 * n_u])
-        a = self.task_a
-        np.matmul(a.T, a, out=self.p)
-        self.p *= 2.0
-        self._p_diagonal += self._regularization
-        np.matmul(a.T, self.task_b, out=self.q)
-        self.q *= -2.0
+        """Write the tick's constraint blocks and the cost; return the (shared) problem (wbc_tick.assemble_rows).
+
+        The friction, load-cap and joint-bound rows are the caller's (the controller's tick writes them in the
+        same compiled call, :func:`controllers.wbc_tick.control_tick`).
+        """
+        assemble_rows(
+            self.constraints,
+            self.upper,
+            self.torque_offset,
+            self.p,
+            self.q,
+            self.task_a,
+            self.task_b,
+            self.regularization,
+            self.tau_limit,
+            self.base_rows,
+            self.actuated_rows,
+            self.problem.n_eq,
+            self.torque_row,
+            mass_matrix,
+            bias,
+            contact_jacobian,
+            stance_jacobian,
+            stance_bias,
+            stance_velocity,
+            float(contact_gain),
+        )
         return self.problem
 
 

@@ -207,14 +207,14 @@ def test_persistent_osqp_workspace_agrees_with_daqp_across_updates(model):
 def test_yaw_orientation_error_is_the_small_angle_rotation_vector():
     from scipy.spatial.transform import Rotation
 
-    from controllers.wbc_configuration import yaw_orientation_error
+    from controllers.wbc_tick import yaw_orientation_error
 
     rng = np.random.default_rng(3)
     for _ in range(20):
         yaw = rng.uniform(-np.pi, np.pi)
         delta = rng.normal(0, 1e-3, 3)
         r = Rotation.from_rotvec(-delta) * Rotation.from_euler("z", yaw)  # rot = exp(-delta) Rz(yaw)
-        err = yaw_orientation_error(yaw, r.as_matrix().tolist())
+        err = yaw_orientation_error(yaw, r.as_matrix())
         assert np.allclose(err, delta, atol=1e-8)  # the rotation that turns rot back to Rz(yaw)
 
 
