@@ -16,8 +16,8 @@ from __future__ import annotations
 import numpy as np
 
 from controllers.wbc_qp import NO_BOUND, QpFailure, WbcQp
-from controllers.wbc_tick import rows_hold
 from drake_lipm.qp.backends import solve_daqp, solve_qpsolvers
+from drake_lipm.qp.kkt import equality_qp, rows_hold
 from drake_lipm.qp.osqp_workspace import OsqpWorkspace
 
 SOLVERS = ("daqp", "osqp", "quadprog", "proxqp")
@@ -26,16 +26,28 @@ SOLVERS = ("daqp", "osqp", "quadprog", "proxqp")
 class DaqpSolver:
     """``daqp.solve`` on [A; G] x with sense flags (equalities marked, bounds -1e30 below).
 
-    With ``screen_torque_limits`` it first solves without the torque- and joint-limit rows (the last
-    rows of the problem) and keeps that solution when it meets them: the optimum of a relaxation that
-    is feasible for the full problem is the full problem's optimum, so this is exact; otherwise it
-    solves again with every row. The limits are rarely active, and 48 fewer rows save a part of the solve.
+    Two relaxations come first, each kept only when its optimum meets every row it left out (the optimum of a
+    relaxation that is feasible for the full problem is the full problem's optimum, so both are exact):
+
+    * with ``equality_first``, the QP under its equalities alone, solved from its KKT system in compiled code
+      (:func:`drake_lipm.qp.kkt.equality_qp`): on most ticks no inequality is active, and this skips daqp's set-up;
+    * with ``screen_torque_limits``, daqp without the torque- and joint-limit rows (the last rows of the
+      problem); otherwise it solves again with every row. The limits are rarely active, and 48 fewer rows save a
+      part of the solve.
     """
 
     name = "daqp"
 
-    def __init__(self, screen_torque_limits: bool = True):
+    EQUALITY_TOLERANCE = 1e-6
+    """Largest residual of an equality row (N, m/s^2) the KKT step's answer may leave (daqp's own accuracy)."""
+    INEQUALITY_TOLERANCE = 1e-9
+    """How far beyond an inequality row's bound a relaxation's answer may lie and still be kept."""
+
+    def __init__(self, screen_torque_limits: bool = True, equality_first: bool = True):
         self._screen = screen_torque_limits
+        self._equality_first = equality_first
+        self.equality_solves = 0
+        """Solves answered by the equality-only KKT step (no inequality active)."""
         self.full_solves = 0
         """Screened solves whose torques broke a limit and were solved again with every row."""
         self.joint_limit_relaxations = 0
@@ -50,20 +62,30 @@ class DaqpSolver:
 
     def solve(self, problem: WbcQp) -> np.ndarray:
         """Return x; raise QpFailure when daqp reports no optimum."""
-        n_rows = problem.constraints.shape[0]
+        c, n_rows, n_eq = problem.constraints, problem.constraints.shape[0], problem.n_eq
+        if self._equality_first:
+            x = np.empty(problem.n_var)
+            if (
+                equality_qp(problem.p, problem.q, c, problem.upper, n_eq, x)
+                and rows_hold(c, problem.upper, problem.upper, x, 0, n_eq, self.EQUALITY_TOLERANCE)
+                and rows_hold(c, problem.lower, problem.upper, x, n_eq, n_rows, self.INEQUALITY_TOLERANCE)
+            ):
+                self.equality_solves += 1
+                return x
         if not self._screen or problem.first_torque_row >= n_rows:
             return self._call(problem, n_rows)
         try:
             x = self._call(problem, problem.first_torque_row)
         except QpFailure:
             return self._call(problem, n_rows)  # the relaxation failed: let the full problem say why
-        if rows_hold(problem.constraints, problem.upper, x, problem.first_torque_row, 1e-9):
+        t = problem.first_torque_row
+        if rows_hold(c, problem.lower, problem.upper, x, t, n_rows, self.INEQUALITY_TOLERANCE):
             return x
         self.full_solves += 1
         try:
             return self._call(problem, n_rows)
         except QpFailure:
-            if problem.first_joint_row <= problem.first_torque_row:
+            if problem.first_joint_row <= t:
                 raise
             # the joint-limit bounds are the one preference given up rather than the tick: Drake's
             # joint stop still holds the joint (counted in joint_limit_relaxations)

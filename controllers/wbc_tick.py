@@ -613,19 +613,6 @@ def control_tick(
 
 
 @numba.njit(cache=True)
-def rows_hold(c, upper, x, first_row, tolerance):
-    """True when every row from ``first_row`` holds at x: c[i] x <= upper[i] + tolerance."""
-    n = x.shape[0]
-    for i in range(first_row, c.shape[0]):
-        s = 0.0
-        for j in range(n):
-            s += c[i, j] * x[j]
-        if s > upper[i] + tolerance:
-            return False
-    return True
-
-
-@numba.njit(cache=True)
 def torques(torque_rows, torque_offset, x, out):
     """The torques torque_rows x + torque_offset, into ``out``."""
     for i in range(torque_rows.shape[0]):

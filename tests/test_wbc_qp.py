@@ -269,3 +269,36 @@ def test_the_input_recorder_keeps_every_tick_in_order_across_growth():
     assert len(recorder) == 5
     for k, (x, r, t) in enumerate(recorder):
         assert np.array_equal(x, np.arange(3.0) + k) and np.array_equal(r, [k, -k]) and t == 0.001 * k
+
+
+def test_the_equality_kkt_step_solves_the_kkt_system_and_refuses_an_indefinite_hessian():
+    from drake_lipm.qp.kkt import equality_qp
+
+    rng = np.random.default_rng(5)
+    for n, n_eq in ((6, 2), (42, 18), (30, 12)):
+        m = rng.normal(size=(n, n))
+        p, q = m @ m.T + 0.1 * np.eye(n), rng.normal(size=n)
+        c, b = rng.normal(size=(n_eq, n)), rng.normal(size=n_eq)
+        x = np.empty(n)
+        assert equality_qp(p, q, c, b, n_eq, x)
+        kkt = np.block([[p, c.T], [c, np.zeros((n_eq, n_eq))]])  # the oracle: the KKT system solved densely
+        expected = np.linalg.solve(kkt, np.concatenate([-q, b]))[:n]
+        assert np.allclose(x, expected, rtol=1e-9, atol=1e-9)
+    p[0, 0] = -1.0
+    assert not equality_qp(p, q, c, b, n_eq, x)
+
+
+def test_the_equality_first_solve_equals_daqps_with_and_without_active_inequalities(model):
+    from controllers.qp_solvers import DaqpSolver
+
+    first, plain = DaqpSolver(), DaqpSolver(screen_torque_limits=False, equality_first=False)
+    cases = [(0, (0.3, -0.2, 0.1), 1.0, 5.0), (1, (0.0, 0.0, 0.0), 1.0, 5.0)]  # no inequality active
+    cases += [(2, (2.0, 1.0, 0.5), 1.0, 5.0), (3, (2.0, 1.0, 0.5), 0.1, 5.0), (4, (0.3, -0.2, 0.1), 1.0, 150.0)]
+    free = 0
+    for seed, com_acc, scale, f_min in cases:  # then friction, a torque limit, f_min binding
+        qp, _ = _standing_qp(model, seed, f_min=f_min, com_acc=com_acc, tau_scale=scale)
+        x_first, x_plain = first.solve(qp), plain.solve(qp)
+        assert np.allclose(x_first, x_plain, atol=1e-6)
+        assert np.all(qp.g @ x_first <= qp.h + 1e-6)  # daqp's own accuracy where it solved
+        free += bool(np.all(qp.g @ x_plain < qp.h - 1e-7))  # no inequality active at daqp's optimum
+    assert free == 2 and first.equality_solves == free  # the KKT step answered exactly those
