@@ -194,7 +194,11 @@ class WholeBodyController(LeafSystem):
 
     def report(self) -> dict:
         """What the controller adds to ``summary.json``."""
-        return {"joint_limit_relaxations": self.joint_limit_relaxations, "underactuated_dofs": self.underactuated_dofs}
+        return {
+            "joint_limit_relaxations": self.joint_limit_relaxations,
+            "underactuated_dofs": self.underactuated_dofs,
+            "qp_equality_solves": getattr(self._solver, "equality_solves", None),
+        }
 
     @property
     def model(self) -> RobotModel:

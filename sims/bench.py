@@ -275,6 +275,7 @@ def measure(steps: int = 10) -> dict:
 
     overrides = [f"gait.steps={steps}"]
     factors, rss, in_sim_solve, in_sim_tick, in_sim_phase, loop_parts = [], [], [], [], [], []
+    equality_share = []
     # the timed walks record nothing: a walk run after one whose recorded inputs (7000 states and
     # references) are kept alive ran about 9 % slower here (a more scattered heap), so the walk
     # that records the controller's inputs for the replay comes last and is not timed
@@ -296,6 +297,7 @@ def measure(steps: int = 10) -> dict:
                     rows = [(r["tick_us"], r["phase"]) for r in csv.DictReader(handle) if r["tick_us"]]
                 ticks_run = [float(v) for v, _ in rows]
                 in_sim_phase.append(_phase_medians(ticks_run, [0 if p == "ds" else 1 for _, p in rows]))
+                equality_share.append(out.summary["qp_equality_solves"] / max(1, len(rows)))
         if record:  # keep only what the replay needs
             s, inputs, problem = out.summary, out.controller.input_log, out.controller.last_problem
         else:
@@ -328,6 +330,7 @@ def measure(steps: int = 10) -> dict:
         "wbc_tick_us_median_ss": by_phase["ss"],
         "wbc_tick_in_sim_us_median_ds": float(np.median([p["ds"] for p in in_sim_phase])),
         "wbc_tick_in_sim_us_median_ss": float(np.median([p["ss"] for p in in_sim_phase])),
+        "wbc_equality_solve_share": float(np.median(equality_share)),
         "machine": machine(),
         "loop_us_per_ms": loop,
         "loop_wall_us_per_ms": wall,

@@ -21,6 +21,7 @@ def test_humanoid_stands_under_the_whole_body_qp_with_every_qp_solved(tmp_path):
     s = result.summary
     assert s["status"] == "ok" and result.exit_status == 0
     assert s["qp_failures"] == 0 and s["qp_solve_us_median"] > 0
+    assert s["qp_equality_solves"] == 1000  # 1 s at 1 kHz standing: no friction, force or torque row is active
     assert s["max_friction_ratio"] <= 1.0
     assert s["max_slip_m"] < 1e-3
     assert s["closure_error_m"] < 0.01  # the CoM returned over the feet after the push
@@ -56,6 +57,7 @@ def test_bench_prints_the_documented_figures_as_json():
     for phase in ("ds", "ss"):  # the ticks by phase, replayed and in the loop
         assert figures[f"wbc_tick_us_median_{phase}"] > 0 and figures[f"wbc_tick_in_sim_us_median_{phase}"] > 0
     assert figures["machine"]["nproc"] >= 1 and isinstance(figures["machine"]["cpu_model"], str)
+    assert 0.0 < figures["wbc_equality_solve_share"] < 1.0  # the KKT step answers some ticks, daqp the others
     # the loop's breakdown adds up to its wall time; the plant is timed under every approximation
     loop = figures["loop_us_per_ms"]
     assert set(loop) == {"plant", "controller", "planner", "logger", "other"}
