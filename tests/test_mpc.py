@@ -10,6 +10,7 @@ from drake_lipm.lipm.footsteps import GaitParameters, closing_footstep, plan_foo
 from drake_lipm.lipm.mpc import LipmMpc, MpcInfeasible
 from drake_lipm.lipm.mpc_problem import MpcSettings
 from drake_lipm.planners.mpc_walk import MpcWalk, WalkTiming, simulate_ideal_lipm
+from drake_lipm.qp.backends import solve_dense
 
 ZC = 0.542
 SOLE = (0.21, 0.10)
@@ -169,3 +170,30 @@ def test_the_persistent_osqp_workspace_walks_like_daqp():
         if solver == "osqp":
             assert walk.mpc._osqp.setups == 1  # one setup, then updates only
     assert np.max(np.abs(out["daqp"] - out["osqp"])) < 1e-5
+
+
+def test_the_unconstrained_optimum_is_kept_only_where_it_meets_every_row_and_equals_daqps():
+    walk = _walk(adapt=True)
+    rng = np.random.default_rng(4)
+    relaxed = 0
+    for t in np.arange(0.0, walk.duration_s, 0.25):
+        feet, support, velocity, _ = walk.horizon(t)
+        state = rng.normal(0.0, [[0.02, 0.02], [0.1, 0.1], [0.3, 0.3]])
+        qp = walk.mpc.build(state, feet, support, velocity)
+        before = walk.mpc.relaxed_solves
+        u = walk.mpc.solve(qp, "daqp")
+        u_daqp, ok, _ = solve_dense(qp.p, qp.q, qp.g, qp.lower, qp.h, 0, "daqp")  # the solver on every row
+        assert ok and np.allclose(u, u_daqp, atol=1e-6 * max(1.0, np.abs(u_daqp).max()))
+        free = np.linalg.solve(qp.p, -qp.q)  # the oracle: the unconstrained optimum, and whether it is feasible
+        feasible = np.all(qp.g @ free <= qp.h + 1e-9) and np.all(qp.g @ free >= qp.lower - 1e-9)
+        assert (walk.mpc.relaxed_solves > before) == feasible
+        relaxed += feasible
+    # a push state far off makes the ZMP rows bind: both paths ran
+    state = np.array([[0.0, 0.0], [1.5, 0.8], [0.0, 0.0]])
+    feet, support, velocity, _ = walk.horizon(0.0)
+    before = walk.mpc.relaxed_solves
+    walk.mpc.solve(walk.mpc.build(state, feet, support, velocity), "daqp")
+    assert walk.mpc.relaxed_solves == before and relaxed > 0
+    qp.q[0] = np.nan  # a broken problem is not answered by the relaxation
+    with pytest.raises(MpcInfeasible):
+        walk.mpc.solve(qp, "daqp")

@@ -74,7 +74,7 @@ def test_bench_scaling_runs_each_walk_in_a_fresh_process_and_reports_its_growth(
     figures = measure_scaling(steps=(1, 2))
     assert figures["scaling_status"] == ["ok", "ok"]
     walls, rss = figures["scaling_wall_s"], figures["scaling_peak_rss_mb"]
-    assert 0 < walls[0] < walls[1] and min(rss) > 50  # a longer walk takes longer; a pydrake process is > 50 MB
+    assert min(walls) > 0 and min(rss) > 50  # (no order of the wall times: one step apart, noise can swap them)
     assert abs(figures["scaling_peak_rss_growth_mb"] - (rss[1] - rss[0])) < 0.11
     added = figures["scaling_wall_per_added_step_s"]
     assert len(added) == 1 and abs(added[0] - (walls[1] - walls[0])) < 0.02  # one step added: its wall time

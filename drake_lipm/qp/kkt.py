@@ -61,13 +61,16 @@ def _backward(lower, n, y):
 
 @numba.njit(cache=True)
 def rows_hold(c, lower, upper, x, first_row, last_row, tolerance) -> bool:
-    """True when lower[i] - tolerance <= c[i] x <= upper[i] + tolerance for every row first_row <= i < last_row."""
+    """True when lower[i] - tolerance <= c[i] x <= upper[i] + tolerance for every row first_row <= i < last_row.
+
+    A row that is not a number (x with a NaN) does not hold.
+    """
     n = x.shape[0]
     for i in range(first_row, last_row):
         s = 0.0
         for j in range(n):
             s += c[i, j] * x[j]
-        if s > upper[i] + tolerance or s < lower[i] - tolerance:
+        if not (lower[i] - tolerance <= s <= upper[i] + tolerance):
             return False
     return True
 
