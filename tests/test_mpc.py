@@ -77,13 +77,12 @@ def test_every_solution_meets_its_constraints_and_the_zmp_stays_in_the_soles():
             corners = np.vstack([_sole_corners(*walk.footholds[i], walk.nominal[i].yaw_rad, 0.01) for i in feet_k])
             assert _inside_hull(zmp, corners, tol=1e-6)
         # free footholds stay in their box: sideways between 0.08 and 0.25 m on their own side
-        for i, foot in enumerate(feet):
-            if foot.free:
-                prev = walk.nominal[first + i - 1]
-                d = walk.footholds[first + i] - walk.footholds[first + i - 1]
-                c, s_ = math.cos(prev.yaw_rad), math.sin(prev.yaw_rad)
-                lateral = (-s_ * d[0] + c * d[1]) * (1.0 if foot.side == "left" else -1.0)
-                assert 0.08 - 1e-7 <= lateral <= 0.25 + 1e-7
+        for i in np.flatnonzero(feet.free):
+            prev = walk.nominal[first + i - 1]
+            d = walk.footholds[first + i] - walk.footholds[first + i - 1]
+            c, s_ = math.cos(prev.yaw_rad), math.sin(prev.yaw_rad)
+            lateral = (-s_ * d[0] + c * d[1]) * (1.0 if walk.nominal[first + i].side == "left" else -1.0)
+            assert 0.08 - 1e-7 <= lateral <= 0.25 + 1e-7
         state = np.array([solution.com[0], solution.com_vel[0], solution.com_acc[0]])
         t += walk.mpc.settings.sample_s
         checked += 1

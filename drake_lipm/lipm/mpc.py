@@ -30,24 +30,19 @@ its nominal absolute place (so that a long walk does not drift).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from drake_lipm.errors import DrakeLipmFailure
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
 from drake_lipm.lipm.mpc_problem import (
+    MpcFeet,
     MpcQp,
     MpcSettings,
     MpcSolution,
 )
-from drake_lipm.lipm.mpc_rows import (
-    Rows,
-    dynamics_rows,
-    foothold_rows,
-    velocity_jerk_rows,
-    zmp_constraint_rows,
-    zmp_cost_rows,
-    zmp_rows,
-)
+from drake_lipm.lipm.mpc_rows import assemble, predict
 from drake_lipm.qp.backends import solve_dense
 from drake_lipm.qp.kkt import equality_qp, rows_hold
 from drake_lipm.qp.osqp_workspace import OsqpWorkspace
@@ -59,6 +54,23 @@ OSQP_RETRIES = 3
 solvers are exact to about 1e-12; OSQP's first-order iterations stop at eps 1e-6 (its polished
 answers reach 1e-9; an unpolished one slightly outside is solved again from itself, up to
 OSQP_RETRIES times: on a pushed turning walk that fixed the first 1e-4 violation, not every one)."""
+ASSEMBLY_PARAMETERS = (
+    "sample_s",
+    "zmp_ratio_s2",
+    "sqrt_weight_zmp",
+    "sqrt_weight_velocity",
+    "sqrt_weight_jerk",
+    "sqrt_weight_step",
+    "sqrt_weight_step_lateral",
+    "sqrt_weight_anchor",
+    "half_length_m",
+    "half_width_m",
+    "step_box_m",
+    "lateral_min_m",
+    "lateral_max_m",
+)
+"""The scalars :func:`drake_lipm.lipm.mpc_rows.assemble` takes, in this order (z_c / g, the weights' square roots,
+the sole's half sizes less the ZMP margin)."""
 RELAXED_TOLERANCE = 1e-9
 """How far beyond an inequality row the optimum of the QP without its inequalities may lie and still be kept."""
 
@@ -101,6 +113,14 @@ class LipmMpc:
         if np.any(half <= 0):
             raise ValueError("the ZMP margin leaves no sole")
         self._half = half
+        # the prediction rows the assembly reads, contiguous (the compiled matrix products need it)
+        self._rows = {f"{kind}_{name}": np.ascontiguousarray(m[name]) for kind, m in (("s", self._s), ("u", self._u))
+                      for name in ("zmp", "vel")}  # fmt: skip
+        weights = [math.sqrt(getattr(settings, f"weight_{name}")) for name in ("zmp", "velocity", "jerk", "step")]
+        weights += [math.sqrt(settings.weight_step_lateral), math.sqrt(settings.weight_anchor)]
+        self._assembly = np.array(
+            [t, ratio, *weights, *half, settings.step_box_m, settings.lateral_min_m, settings.lateral_max_m]
+        )
         self._osqp = None
         self._lifted_masks = None
         self.relaxed_solves = 0
@@ -114,10 +134,11 @@ class LipmMpc:
 
     # ---------------------------------------------------------------- assembly
     def build(
-        self, state: np.ndarray, feet: list, support, velocity: np.ndarray, zmp_offset=None, lifted: bool = False
+        self, state: np.ndarray, feet: MpcFeet, support, velocity: np.ndarray, zmp_offset=None, lifted: bool = False
     ) -> MpcQp:
         """The QP for the CoM ``state`` (3, 2), footholds ``feet``, per-sample ``support`` and ``velocity`` (N, 2).
 
+        ``feet`` is an :class:`MpcFeet`.
         ``support`` is a list of :class:`SupportSample` or a tuple of arrays (a, b, s). ``zmp_offset``
         (N, 2) is added to the pendulum's ZMP before it meets the support region and the centring cost:
         the shift the legs' planned angular momentum gives the multibody ZMP (drake_lipm.robot.momentum), so
@@ -141,61 +162,44 @@ class LipmMpc:
             sb = np.array([sp.s for sp in support], dtype=float)
         if len(ia) != n:
             raise ValueError(f"support has {len(ia)} samples, the horizon {n}")
-        free = [i for i, f in enumerate(feet) if f.free]
-        if free and free[0] == 0:
+        free = feet.free
+        if free.size and free[0]:
             raise ValueError("the first foothold of the horizon must be a foot on the ground")
-        m = len(free)
-        n_x = 6 * n if lifted else 0  # state columns before the jerks
+        rows = self._rows
+        p, q, g, upper, lower, slots = assemble(
+            np.ascontiguousarray(state, dtype=float),
+            feet.x_m,
+            feet.y_m,
+            feet.yaw_rad,
+            free,
+            feet.sign,
+            feet.nominal_xy,
+            feet.step_xy,
+            np.asarray(ia, dtype=np.int64),
+            np.asarray(ib, dtype=np.int64),
+            np.asarray(sb, dtype=float),
+            np.ascontiguousarray(velocity, dtype=float),
+            np.zeros((n, 2)) if zmp_offset is None else np.ascontiguousarray(zmp_offset, dtype=float),
+            lifted,
+            self._assembly,
+            rows["s_zmp"],
+            rows["u_zmp"],
+            rows["s_vel"],
+            rows["u_vel"],
+            self._average,
+            LIFTED_FOOT_SLOTS,
+        )
         n_eq = 6 * n if lifted else 0
-        # the lifted form keeps fixed shapes for a persistent workspace: LIFTED_FOOT_SLOTS foothold
-        # slots (unused ones pinned at 0) and 4 ZMP rows per sample (unused ones unbounded)
-        slots = max(m, LIFTED_FOOT_SLOTS) if lifted else m
-        n_var = n_x + 2 * n + 2 * slots
-        jx, jy = n_x, n_x + n  # first jerk column of each axis
-        col = np.full(len(feet), -1)
-        col[free] = n_x + 2 * n + np.arange(m)
-        fixed_xy = np.array([[0.0, 0.0] if f.free else [f.x_m, f.y_m] for f in feet])
-        sa = 1.0 - sb
-        ratio = cfg.com_height_m / GRAVITY_MPS2
-        zmp0 = np.zeros((n, 2)) if lifted else self._s["zmp"] @ state  # (n, 2)
-        if zmp_offset is not None:
-            zmp0 = zmp0 + zmp_offset
-        centre0 = sa[:, None] * fixed_xy[ia] + sb[:, None] * fixed_xy[ib]
-
-        def state_col(axis: int, k, part: int):
-            return state_col(n, axis, k, part)
-
-        krow, nrm, bound = zmp_rows(feet, ia, ib, sa, sb, self._half, lifted)
-        rows = Rows(n, lifted, jx, jy, slots, n_eq, krow, nrm, bound, ia, ib, sa, sb, col, zmp0, centre0, ratio)
-        n_zmp = len(krow)
-        g = np.zeros((n_eq + n_zmp + 2 * slots, n_var))
-        upper = np.zeros(len(g))
-        lower = np.zeros(len(g))
-        if lifted:
-            dynamics_rows(self, state, (jx, jy), g, lower, upper)
-        zmp_constraint_rows(self, rows, g, lower, upper)
-        # cost rows: ZMP to the support centre, velocity, jerk, then 4 per free foothold
-        a_mat = np.zeros((6 * n + 4 * slots, n_var))
-        b_vec = np.zeros(6 * n + 4 * slots)
-        zmp_cost_rows(self, rows, a_mat, b_vec)
-        velocity_jerk_rows(self, state, velocity, rows, a_mat, b_vec)
-        foothold_rows(self, feet, free, col, slots, fixed_xy, n_eq + n_zmp, 6 * n, g, lower, upper, a_mat, b_vec)
-        for k in range(m, slots):  # unused slots of the lifted form: pinned at 0
-            row = n_eq + n_zmp + 2 * k
-            g[row, n_x + 2 * n + k], g[row + 1, n_x + 2 * n + slots + k] = 1.0, 1.0
-        p = 2.0 * a_mat.T @ a_mat
-        p[np.diag_indices(n_var)] += 1e-9
-        q = -2.0 * a_mat.T @ b_vec
-        return MpcQp(p, q, g, upper, lower, m, n_eq, slots, cfg.sample_s if lifted else 1.0)
+        return MpcQp(p, q, g, upper, lower, int(free.sum()), n_eq, slots, cfg.sample_s if lifted else 1.0)
 
     def solution(self, qp: MpcQp, u: np.ndarray, state: np.ndarray) -> MpcSolution:
         """Predicted trajectories of a solver's ``u`` (either form)."""
-        u = qp.condensed_u(u)
         n, m = self.settings.horizon, qp.n_free
         slots = qp.foot_slots if qp.foot_slots is not None else m
-        jerk = np.column_stack([u[:n], u[n : 2 * n]])
-        pred = self._s_all @ state + self._u_all @ jerk  # (4 n, 2)
-        footholds = np.column_stack([u[2 * n : 2 * n + m], u[2 * n + slots : 2 * n + slots + m]])
+        u, jerk, pred, footholds = predict(
+            np.asarray(u, dtype=float), qp.n_states, qp.input_scale, n, m, slots, self._s_all, self._u_all,
+            np.ascontiguousarray(state, dtype=float),
+        )  # fmt: skip
         return MpcSolution(jerk, pred[:n], pred[n : 2 * n], pred[2 * n : 3 * n], pred[3 * n :], footholds, u)
 
     def solve(self, qp: MpcQp, solver: str = "daqp"):

@@ -70,21 +70,25 @@ def robot_mpc_settings(
     )
 
 
-@dataclasses.dataclass(frozen=True)
-class MpcFoot:
-    """A foothold the horizon uses: fixed (a foot on the ground) or free (a decision variable).
+@dataclasses.dataclass
+class MpcFeet:
+    """The footholds a horizon uses, one entry per foot: fixed (a foot on the ground) or free (a decision variable).
 
-    ``nominal_xy`` is the foothold's nominal absolute place; ``step_xy`` the nominal displacement
-    from the foot before it, in that foot's frame (x forward, y to the left).
+    ``sign`` is +1 for a left foot and -1 for a right one; ``nominal_xy`` (m, 2) is each foothold's nominal
+    absolute place, ``step_xy`` (m, 2) its nominal displacement from the foot before it, in that foot's frame (x
+    forward, y to the left).
     """
 
-    side: str
-    x_m: float
-    y_m: float
-    yaw_rad: float
-    free: bool
-    nominal_xy: tuple = (0.0, 0.0)
-    step_xy: tuple = (0.0, 0.0)
+    x_m: np.ndarray
+    y_m: np.ndarray
+    yaw_rad: np.ndarray
+    free: np.ndarray
+    sign: np.ndarray
+    nominal_xy: np.ndarray
+    step_xy: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.x_m)
 
 
 @dataclasses.dataclass(frozen=True)

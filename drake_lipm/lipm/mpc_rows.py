@@ -1,192 +1,313 @@
-"""The rows of the LIPM MPC's QP, written into its preallocated arrays (pure numpy).
+"""The rows of the LIPM MPC's QP, assembled in compiled code (numba): :func:`assemble` writes both forms.
 
-:meth:`drake_lipm.lipm.mpc.LipmMpc.build` allocates the arrays and calls these writers; ``mpc`` is the
-:class:`~drake_lipm.lipm.mpc.LipmMpc` (its settings and prediction matrices), ``r`` the :class:`Rows` they share.
+:meth:`drake_lipm.lipm.mpc.LipmMpc.build` turns its footholds into arrays and calls :func:`assemble`, which
+allocates the QP's arrays and writes every block of the module text of :mod:`drake_lipm.lipm.mpc`: the ZMP rows
+of each sample's support (:func:`zmp_rows`), the cost rows (ZMP to the support centre, averaged velocity, jerk),
+each free foothold's box and costs, and in the lifted form the dynamics rows. In numpy these were about 40
+fancy-indexed writes and Python loops over the samples, about 500 µs an update; compiled they are a few tens.
+``NUMBA_DISABLE_JIT=1`` runs the same functions as Python.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
+import numba
 import numpy as np
 
-from drake_lipm.lipm.planar import rotation
-from drake_lipm.qp.backends import NO_BOUND
+NO_BOUND = 1e30
+"""A bound at or beyond this magnitude is none (drake_lipm.qp.backends.NO_BOUND)."""
 
 
-@dataclasses.dataclass
-class Rows:
-    """What the row writers of one LipmMpc.build share: horizon, form, columns, support, ZMP rows."""
-
-    n: int
-    lifted: bool
-    jx: int
-    jy: int
-    slots: int
-    n_eq: int
-    krow: np.ndarray
-    nrm: np.ndarray
-    bound: np.ndarray
-    ia: np.ndarray
-    ib: np.ndarray
-    sa: np.ndarray
-    sb: np.ndarray
-    col: np.ndarray
-    zmp0: np.ndarray
-    centre0: np.ndarray
-    ratio: float
-
-    def state_col(self, axis: int, k, part: int):
-        """Column of a state in the lifted form."""
-        return state_col(self.n, axis, k, part)
+@numba.njit(cache=True)
+def state_col(n, axis, k, part):
+    """Column of state ``part`` (0 c, 1 c_dot, 2 c_ddot) of sample ``k`` on ``axis`` in the lifted form."""
+    return axis * 3 * n + 3 * k + part
 
 
-def zmp_rows(feet: list, ia, ib, sa, sb, half, lifted: bool):
+@numba.njit(cache=True)
+def _two_yaws(yaw, fa, fb) -> bool:
+    return fa != fb and abs(yaw[fa] - yaw[fb]) > 1e-9
+
+
+@numba.njit(cache=True)
+def zmp_rows(yaw, ia, ib, sa, sb, hx, hy, lifted):
     """(sample index, normal (2,), bound) of each two-sided ZMP row: -h(n) <= n . (z - centre) <= h(n).
 
     A single-support sample (or two soles of the same yaw) has its rectangle's 2 rows; a double support of
     two yaws 4, with the support function (1 - s) h_A(n) + s h_B(n). The lifted form pads every sample to 4
-    rows (unbounded) so that its shapes stay fixed. Float arithmetic: 16 samples x 2-4 rows per tick.
+    rows (unbounded) so that its shapes stay fixed. ``yaw`` is each foothold's; ``ia``, ``ib``, ``sb`` the
+    support samples (``sa`` = 1 - ``sb``); ``hx``, ``hy`` the sole's half sizes less the margin.
     """
-    k_rows, normal_rows, bound_rows = [], [], []
-    trig = [(math.cos(f.yaw_rad), math.sin(f.yaw_rad)) for f in feet]
-    hx, hy = float(half[0]), float(half[1])
-    for k, (fa, fb, wa, wb) in enumerate(zip(ia.tolist(), ib.tolist(), sa.tolist(), sb.tolist())):
-        before = len(k_rows)
-        ca, sa_ = trig[fa]
-        if fa != fb and abs(feet[fa].yaw_rad - feet[fb].yaw_rad) > 1e-9:
-            cb, sb_ = trig[fb]
-            for nx_, ny_ in ((ca, sa_), (-sa_, ca), (cb, sb_), (-sb_, cb)):
-                h_a = abs(nx_ * ca + ny_ * sa_) * hx + abs(-nx_ * sa_ + ny_ * ca) * hy
-                h_b = abs(nx_ * cb + ny_ * sb_) * hx + abs(-nx_ * sb_ + ny_ * cb) * hy
-                k_rows.append(k)
-                normal_rows.append((nx_, ny_))
-                bound_rows.append(wa * h_a + wb * h_b)
+    n = len(ia)
+    count = 0
+    for k in range(n):
+        count += 4 if lifted or _two_yaws(yaw, ia[k], ib[k]) else 2
+    krow = np.empty(count, dtype=np.int64)
+    nrm = np.zeros((count, 2))
+    bound = np.empty(count)
+    r = 0
+    for k in range(n):
+        fa, fb = ia[k], ib[k]
+        ca, sn_a = math.cos(yaw[fa]), math.sin(yaw[fa])
+        start = r
+        if _two_yaws(yaw, fa, fb):
+            cb, sn_b = math.cos(yaw[fb]), math.sin(yaw[fb])
+            normals = ((ca, sn_a), (-sn_a, ca), (cb, sn_b), (-sn_b, cb))
+            for nx_, ny_ in normals:
+                h_a = abs(nx_ * ca + ny_ * sn_a) * hx + abs(-nx_ * sn_a + ny_ * ca) * hy
+                h_b = abs(nx_ * cb + ny_ * sn_b) * hx + abs(-nx_ * sn_b + ny_ * cb) * hy
+                krow[r], nrm[r, 0], nrm[r, 1], bound[r] = k, nx_, ny_, sa[k] * h_a + sb[k] * h_b
+                r += 1
         else:  # one rectangle (or two with the same yaw): its own half sizes
-            k_rows += [k, k]
-            normal_rows += [(ca, sa_), (-sa_, ca)]
-            bound_rows += [hx, hy]
+            krow[r], nrm[r, 0], nrm[r, 1], bound[r] = k, ca, sn_a, hx
+            krow[r + 1], nrm[r + 1, 0], nrm[r + 1, 1], bound[r + 1] = k, -sn_a, ca, hy
+            r += 2
         if lifted:
-            pad = 4 - (len(k_rows) - before)
-            k_rows += [k] * pad
-            normal_rows += [(0.0, 0.0)] * pad
-            bound_rows += [NO_BOUND] * pad
-    return np.array(k_rows), np.array(normal_rows), np.array(bound_rows)
+            while r < start + 4:
+                krow[r], bound[r] = k, NO_BOUND
+                r += 1
+    return krow, nrm, bound
 
 
-def state_col(n: int, axis: int, k, part: int):
-    """Column of state ``part`` (0 c, 1 c_dot, 2 c_ddot) of sample ``k`` on ``axis`` in the lifted form."""
-    return axis * 3 * n + 3 * np.asarray(k) + part
-
-
-def zmp_constraint_rows(mpc, r, g, lower, upper) -> None:
-    """The two-sided ZMP rows: n . (z - centre) within the support's extent along n."""
-    n, zu, state_col = r.n, mpc._u["zmp"], r.state_col
-    zr = r.n_eq + np.arange(len(r.krow))
-    if r.lifted:
-        for axis in range(2):
-            g[zr, state_col(axis, r.krow, 0)] = r.nrm[:, axis]
-            g[zr, state_col(axis, r.krow, 2)] = -r.ratio * r.nrm[:, axis]
-    else:
-        g[zr, r.jx : r.jx + n] = r.nrm[:, 0:1] * zu[r.krow]
-        g[zr, r.jy : r.jy + n] = r.nrm[:, 1:2] * zu[r.krow]
-    for foot_index, weight in ((r.ia, r.sa), (r.ib, r.sb)):
-        c = r.col[foot_index][r.krow]
-        w = weight[r.krow]
-        sel = (c >= 0) & (w != 0.0)  # rows are unique here, so fancy += is exact
-        g[zr[sel], c[sel]] -= r.nrm[sel, 0] * w[sel]
-        g[zr[sel], c[sel] + r.slots] -= r.nrm[sel, 1] * w[sel]
-    offset = np.einsum("rd,rd->r", r.nrm, (r.zmp0 - r.centre0)[r.krow])
-    upper[zr] = r.bound - offset
-    lower[zr] = -r.bound - offset
-
-
-def zmp_cost_rows(mpc, r, a_mat, b_vec) -> None:
-    """Cost rows 0..2N: the ZMP to the support centre."""
-    n, zu, state_col = r.n, mpc._u["zmp"], r.state_col
-    w_z = math.sqrt(mpc.settings.weight_zmp)
-    ks = np.arange(n)
-    for axis, j0 in ((0, r.jx), (1, r.jy)):
-        rows_z = axis * n + ks
-        if r.lifted:
-            a_mat[rows_z, state_col(axis, ks, 0)] = w_z
-            a_mat[rows_z, state_col(axis, ks, 2)] = -w_z * r.ratio
-        else:
-            a_mat[rows_z, j0 : j0 + n] = w_z * zu
-    for foot_index, weight in ((r.ia, r.sa), (r.ib, r.sb)):
-        c = r.col[foot_index]
-        sel = (c >= 0) & (weight != 0.0)
-        k_sel = np.flatnonzero(sel)
-        a_mat[k_sel, c[sel]] -= w_z * weight[sel]
-        a_mat[n + k_sel, c[sel] + r.slots] -= w_z * weight[sel]
-    b_vec[:n] = w_z * (r.centre0[:, 0] - r.zmp0[:, 0])
-    b_vec[n : 2 * n] = w_z * (r.centre0[:, 1] - r.zmp0[:, 1])
-
-
-def velocity_jerk_rows(mpc, state, velocity, r, a_mat, b_vec) -> None:
-    """Cost rows 2N..6N: the CoM velocity averaged over velocity_window samples to the command, the jerk."""
-    cfg, n, state_col = mpc.settings, r.n, r.state_col
-    w_v, w_j = math.sqrt(cfg.weight_velocity), math.sqrt(cfg.weight_jerk)
-    ks = np.arange(n)
-    avg = mpc._average  # rows past the end repeat the last window
-    vel0 = np.zeros((n, 2)) if r.lifted else avg @ (mpc._s["vel"] @ state)
-    v_cmd = avg @ velocity
-    for axis, j0 in ((0, r.jx), (1, r.jy)):
-        rows_v = 2 * n + axis * n + ks
-        if r.lifted:
-            a_mat[np.ix_(rows_v, state_col(axis, ks, 1))] = w_v * avg
-        else:
-            a_mat[rows_v, j0 : j0 + n] = w_v * (avg @ mpc._u["vel"])
-        b_vec[rows_v] = w_v * (v_cmd[:, axis] - vel0[:, axis])
-    a_mat[4 * n + np.arange(2 * n), r.jx + np.arange(2 * n)] = w_j / cfg.sample_s if r.lifted else w_j
-
-
-def dynamics_rows(mpc, state: np.ndarray, jerk_columns: tuple, g, lower, upper) -> None:
+@numba.njit(cache=True)
+def _dynamics_rows(n, t, state, jx, jy, g, lower, upper):
     """The lifted form's dynamics rows, X_k - A X_{k-1} - B j_k = 0 with X_{-1} the measured ``state``."""
-    n, t = mpc.settings.horizon, mpc.settings.sample_s
     a_dyn = np.array([[1.0, t, t * t / 2], [0.0, 1.0, t], [0.0, 0.0, 1.0]])
     b_dyn = np.array([t**3 / 6, t * t / 2, t])
-    for axis, j0 in enumerate(jerk_columns):
+    for axis in range(2):
+        j0 = jx if axis == 0 else jy
         for k in range(n):
-            rows3 = state_col(n, axis, k, np.arange(3))  # the rows share the state's index
-            g[rows3, rows3] = 1.0
-            if k > 0:
-                g[np.ix_(rows3, state_col(n, axis, k - 1, np.arange(3)))] = -a_dyn
-            else:
-                upper[rows3] = lower[rows3] = a_dyn @ state[:, axis]
-            g[rows3, j0 + k] = -b_dyn / t  # the lifted form's input is the acceleration step j T
+            base = state_col(n, axis, k, 0)  # the rows share the state's index
+            for i in range(3):
+                g[base + i, base + i] = 1.0
+                if k > 0:
+                    for j in range(3):
+                        g[base + i, base - 3 + j] = -a_dyn[i, j]
+                else:
+                    value = a_dyn[i, 0] * state[0, axis] + a_dyn[i, 1] * state[1, axis] + a_dyn[i, 2] * state[2, axis]
+                    upper[base + i] = lower[base + i] = value
+                g[base + i, j0 + k] = -b_dyn[i] / t  # the lifted form's input is the acceleration step j T
 
 
-def foothold_rows(mpc, feet, free, col, slots, fixed_xy, g_row, r0, g, lower, upper, a_mat, b_vec) -> None:
-    """Write each free foothold's rows: its box and its costs.
+@numba.njit(cache=True)
+def assemble(
+    state,
+    foot_x,
+    foot_y,
+    yaw,
+    free,
+    sign,
+    nominal,
+    step,
+    ia,
+    ib,
+    sb,
+    velocity,
+    zmp_offset,
+    lifted,
+    prm,
+    s_zmp,
+    u_zmp,
+    s_vel,
+    u_vel,
+    average,
+    min_slots,
+):
+    """(P, q, G, upper, lower, slots) of one MPC problem (the module text of :mod:`drake_lipm.lipm.mpc`).
 
-    The box lies in the previous foot's frame (constraint rows from ``g_row``); the cost rows from ``r0``
-    pull the foothold to its nominal displacement and to its nominal place.
+    Footholds: ``foot_x``, ``foot_y``, ``yaw``, ``free`` (bool), ``sign`` (+1 left, -1 right), ``nominal`` (m, 2)
+    absolute nominal places, ``step`` (m, 2) nominal displacements in the previous foot's frame. Support samples
+    ``ia``, ``ib``, ``sb``; ``velocity`` and ``zmp_offset`` (N, 2). ``prm``: sample time, ZMP ratio z_c / g, the
+    square-rooted weights of ZMP, velocity, jerk, step, lateral step and anchor, the sole's half sizes, the step box
+    and the lateral bounds (:data:`drake_lipm.lipm.mpc.ASSEMBLY_PARAMETERS`). The prediction matrices ``s_*``,
+    ``u_*`` and the velocity ``average`` are the MPC's; ``min_slots`` the lifted form's foothold slots.
     """
-    cfg = mpc.settings
-    n_var = g.shape[1]
-    w_s, w_l, w_a = math.sqrt(cfg.weight_step), math.sqrt(cfg.weight_step_lateral), math.sqrt(cfg.weight_anchor)
-    for k, i in enumerate(free):
-        fwd, lat = rotation(feet[i - 1].yaw_rad).T  # the previous foot's x and y axes in the world
-        d_coef = np.zeros((2, n_var))  # p_i - p_prev
-        d_coef[0, col[i]], d_coef[1, col[i] + slots] = 1.0, 1.0
-        if col[i - 1] >= 0:
-            d_coef[0, col[i - 1]], d_coef[1, col[i - 1] + slots] = -1.0, -1.0
-        d0 = -fixed_xy[i - 1]
-        f_coef, l_coef = fwd @ d_coef, lat @ d_coef
-        f0, l0 = float(fwd @ d0), float(lat @ d0)
-        sigma = 1.0 if feet[i].side == "left" else -1.0
-        step_x, step_y = feet[i].step_xy
+    t, ratio, w_z, w_v, w_j, w_s, w_l, w_a = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5], prm[6], prm[7]
+    hx, hy, box, lat_min, lat_max = prm[8], prm[9], prm[10], prm[11], prm[12]
+    n = len(ia)
+    n_feet = len(foot_x)
+    m = 0
+    for i in range(n_feet):
+        m += 1 if free[i] else 0
+    n_x = 6 * n if lifted else 0  # state columns before the jerks
+    n_eq = n_x
+    slots = max(m, min_slots) if lifted else m
+    n_var = n_x + 2 * n + 2 * slots
+    jx, jy = n_x, n_x + n
+    col = np.full(n_feet, -1, dtype=np.int64)
+    fixed = np.zeros((n_feet, 2))
+    c = 0
+    for i in range(n_feet):
+        if free[i]:
+            col[i] = n_x + 2 * n + c
+            c += 1
+        else:
+            fixed[i, 0], fixed[i, 1] = foot_x[i], foot_y[i]
+    sa = 1.0 - sb
+    zmp0 = zmp_offset.copy()
+    if not lifted:
+        zmp0 += s_zmp @ state
+    centre0 = np.empty((n, 2))
+    for k in range(n):
+        for d in range(2):
+            centre0[k, d] = sa[k] * fixed[ia[k], d] + sb[k] * fixed[ib[k], d]
+    krow, nrm, bound = zmp_rows(yaw, ia, ib, sa, sb, hx, hy, lifted)
+    n_zmp = len(krow)
+    n_con = n_eq + n_zmp + 2 * slots
+    g = np.zeros((n_con, n_var))
+    upper = np.zeros(n_con)
+    lower = np.zeros(n_con)
+    if lifted:
+        _dynamics_rows(n, t, state, jx, jy, g, lower, upper)
+
+    # the two-sided ZMP rows: n . (z - centre) within the support's extent along n
+    for r in range(n_zmp):
+        k, row = krow[r], n_eq + r
+        nx_, ny_ = nrm[r, 0], nrm[r, 1]
+        if lifted:
+            g[row, state_col(n, 0, k, 0)] = nx_
+            g[row, state_col(n, 0, k, 2)] = -ratio * nx_
+            g[row, state_col(n, 1, k, 0)] = ny_
+            g[row, state_col(n, 1, k, 2)] = -ratio * ny_
+        else:
+            for j in range(n):
+                g[row, jx + j] = nx_ * u_zmp[k, j]
+                g[row, jy + j] = ny_ * u_zmp[k, j]
+        for foot, w in ((ia[k], sa[k]), (ib[k], sb[k])):
+            if col[foot] >= 0 and w != 0.0:
+                g[row, col[foot]] -= nx_ * w
+                g[row, col[foot] + slots] -= ny_ * w
+        offset = nx_ * (zmp0[k, 0] - centre0[k, 0]) + ny_ * (zmp0[k, 1] - centre0[k, 1])
+        upper[row] = bound[r] - offset
+        lower[row] = -bound[r] - offset
+
+    # cost rows: ZMP to the support centre (0..2N), velocity (2N..4N), jerk (4N..6N), then 4 per free foothold
+    a_mat = np.zeros((6 * n + 4 * slots, n_var))
+    b_vec = np.zeros(6 * n + 4 * slots)
+    for axis in range(2):
+        j0 = jx if axis == 0 else jy
+        for k in range(n):
+            row = axis * n + k
+            if lifted:
+                a_mat[row, state_col(n, axis, k, 0)] = w_z
+                a_mat[row, state_col(n, axis, k, 2)] = -w_z * ratio
+            else:
+                for j in range(n):
+                    a_mat[row, j0 + j] = w_z * u_zmp[k, j]
+            b_vec[row] = w_z * (centre0[k, axis] - zmp0[k, axis])
+    for k in range(n):
+        for foot, w in ((ia[k], sa[k]), (ib[k], sb[k])):
+            if col[foot] >= 0 and w != 0.0:
+                a_mat[k, col[foot]] -= w_z * w
+                a_mat[n + k, col[foot] + slots] -= w_z * w
+    # the CoM velocity averaged over the window to the command (rows past the end repeat the last window)
+    vel0 = np.zeros((n, 2)) if lifted else average @ (s_vel @ state)
+    v_cmd = average @ velocity
+    avg_u = average @ u_vel
+    for axis in range(2):
+        j0 = jx if axis == 0 else jy
+        for k in range(n):
+            row = 2 * n + axis * n + k
+            for j in range(n):
+                if lifted:
+                    a_mat[row, state_col(n, axis, j, 1)] = w_v * average[k, j]
+                else:
+                    a_mat[row, j0 + j] = w_v * avg_u[k, j]
+            b_vec[row] = w_v * (v_cmd[k, axis] - vel0[k, axis])
+    jerk = w_j / t if lifted else w_j
+    for i in range(2 * n):
+        a_mat[4 * n + i, jx + i] = jerk
+
+    # each free foothold: its box in the previous foot's frame, its displacement and place costs
+    g_row, r0 = n_eq + n_zmp, 6 * n
+    k = 0
+    for i in range(n_feet):
+        if not free[i]:
+            continue
+        cy, sy = math.cos(yaw[i - 1]), math.sin(yaw[i - 1])  # the previous foot's x axis (cy, sy), y (-sy, cy)
+        d0x, d0y = -fixed[i - 1, 0], -fixed[i - 1, 1]
+        f0, l0 = cy * d0x + sy * d0y, -sy * d0x + cy * d0y
+        sigma = sign[i]
         row = g_row + 2 * k
-        g[row], g[row + 1] = f_coef, sigma * l_coef
-        lower[row], upper[row] = step_x - cfg.step_box_m - f0, step_x + cfg.step_box_m - f0
-        lower[row + 1], upper[row + 1] = cfg.lateral_min_m - sigma * l0, cfg.lateral_max_m - sigma * l0
-        a_mat[r0 + 4 * k] = w_s * f_coef
-        a_mat[r0 + 4 * k + 1] = w_l * l_coef
-        b_vec[r0 + 4 * k] = w_s * (step_x - f0)
-        b_vec[r0 + 4 * k + 1] = w_l * (step_y - l0)
-        a_mat[r0 + 4 * k + 2, col[i]] = w_a
-        a_mat[r0 + 4 * k + 3, col[i] + slots] = w_a
-        b_vec[r0 + 4 * k + 2] = w_a * feet[i].nominal_xy[0]
-        b_vec[r0 + 4 * k + 3] = w_a * feet[i].nominal_xy[1]
+        cx_, cy_ = col[i], col[i] + slots
+        g[row, cx_], g[row, cy_] = cy, sy
+        g[row + 1, cx_], g[row + 1, cy_] = -sy * sigma, cy * sigma
+        a_mat[r0 + 4 * k, cx_], a_mat[r0 + 4 * k, cy_] = w_s * cy, w_s * sy
+        a_mat[r0 + 4 * k + 1, cx_], a_mat[r0 + 4 * k + 1, cy_] = -w_l * sy, w_l * cy
+        if col[i - 1] >= 0:  # p_i - p_prev: the previous foothold is free too
+            px_, py_ = col[i - 1], col[i - 1] + slots
+            g[row, px_], g[row, py_] = -cy, -sy
+            g[row + 1, px_], g[row + 1, py_] = sy * sigma, -cy * sigma
+            a_mat[r0 + 4 * k, px_], a_mat[r0 + 4 * k, py_] = -w_s * cy, -w_s * sy
+            a_mat[r0 + 4 * k + 1, px_], a_mat[r0 + 4 * k + 1, py_] = w_l * sy, -w_l * cy
+        lower[row], upper[row] = step[i, 0] - box - f0, step[i, 0] + box - f0
+        lower[row + 1], upper[row + 1] = lat_min - sigma * l0, lat_max - sigma * l0
+        b_vec[r0 + 4 * k] = w_s * (step[i, 0] - f0)
+        b_vec[r0 + 4 * k + 1] = w_l * (step[i, 1] - l0)
+        a_mat[r0 + 4 * k + 2, cx_] = w_a
+        a_mat[r0 + 4 * k + 3, cy_] = w_a
+        b_vec[r0 + 4 * k + 2] = w_a * nominal[i, 0]
+        b_vec[r0 + 4 * k + 3] = w_a * nominal[i, 1]
+        k += 1
+    for k in range(m, slots):  # unused slots of the lifted form: pinned at 0
+        row = n_eq + n_zmp + 2 * k
+        g[row, n_x + 2 * n + k], g[row + 1, n_x + 2 * n + slots + k] = 1.0, 1.0
+    p = 2.0 * (a_mat.T @ a_mat)
+    for i in range(n_var):
+        p[i, i] += 1e-9
+    q = -2.0 * (a_mat.T @ b_vec)
+    return p, q, g, upper, lower, slots
+
+
+@numba.njit(cache=True)
+def horizon_samples(t, sample_s, n, table_a, table_b, table_s, table_dt, nominal_vel, nominal_dt, adapt, n_adapt):
+    """The horizon at t: its footholds' range, which are free, the supports and the nominal CoM velocities.
+
+    The support at t + sample_s k, k = 0..n, is read from tables on a grid of ``table_dt``, the velocity at
+    k = 1..n from ``nominal_vel`` on a grid of ``nominal_dt`` (each time rounded to its grid's nearest sample and
+    clipped to the table's end, as MpcWalk.scheduled_supports reads them). The horizon's footholds are the walk's
+    ``first`` to ``last``; one is free when ``adapt``, it has not landed, it is not the first, and its index is
+    below ``n_adapt``. Returns (first, free, a, b, s, velocity): a and b counted from ``first``, for k = 1..n.
+    """
+    a = np.empty(n + 1, dtype=np.int64)
+    b = np.empty(n + 1, dtype=np.int64)
+    s = np.empty(n)
+    velocity = np.empty((n, 2))
+    last_support, last_vel = len(table_a) - 1, len(nominal_vel) - 1
+    for k in range(n + 1):
+        tk = t + sample_s * k
+        j = min(int(np.rint(tk / table_dt)), last_support)
+        a[k], b[k] = table_a[j], table_b[j]
+        if k > 0:
+            s[k - 1] = table_s[j]
+            i = min(int(np.rint(tk / nominal_dt)), last_vel)
+            velocity[k - 1, 0], velocity[k - 1, 1] = nominal_vel[i, 0], nominal_vel[i, 1]
+    first = min(a.min(), b.min())
+    last = max(a[1:].max(), b[1:].max())
+    landed = max(a[0], b[0])
+    free = np.zeros(last - first + 1, dtype=np.bool_)
+    for i in range(first, last + 1):
+        free[i - first] = adapt and i > landed and i > first and i < n_adapt
+    return first, free, a[1:] - first, b[1:] - first, s, velocity
+
+
+@numba.njit(cache=True)
+def predict(z, n_states, input_scale, n, n_free, slots, s_all, u_all, state):
+    """The condensed [jerks, footholds] part of a solution ``z`` (either form) and its predictions.
+
+    Returns (u, jerk (n, 2), pred (4 n, 2): position, velocity, acceleration, ZMP; footholds (n_free, 2)); the
+    lifted form's inputs are jerk x sample time (``input_scale``).
+    """
+    u = z[n_states:].copy()
+    if n_states:
+        for i in range(n_states // 3):
+            u[i] /= input_scale
+    jerk = np.empty((n, 2))
+    for k in range(n):
+        jerk[k, 0], jerk[k, 1] = u[k], u[n + k]
+    pred = s_all @ state + u_all @ jerk
+    footholds = np.empty((n_free, 2))
+    for k in range(n_free):
+        footholds[k, 0], footholds[k, 1] = u[2 * n + k], u[2 * n + slots + k]
+    return u, jerk, pred, footholds

@@ -25,7 +25,8 @@ import numpy as np
 
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
 from drake_lipm.lipm.mpc import LipmMpc
-from drake_lipm.lipm.mpc_problem import MpcFoot, SupportSample, step_state
+from drake_lipm.lipm.mpc_problem import MpcFeet, SupportSample, step_state
+from drake_lipm.lipm.mpc_rows import horizon_samples
 from drake_lipm.lipm.zmp_lipm import lipm_from_zmp
 
 NOMINAL_DT_S = 0.01
@@ -68,12 +69,15 @@ class MpcWalk:
         self.adapt_closing_step = True
         nominal_xy = self.footholds.copy()
         # nominal displacement of each foot from the one before it, in that foot's frame
-        self._steps = [(0.0, 0.0)]
+        self._steps = np.zeros((self.n_feet, 2))
         for i in range(1, self.n_feet):
             prev = footsteps[i - 1]
             c, s = math.cos(prev.yaw_rad), math.sin(prev.yaw_rad)
             d = nominal_xy[i] - nominal_xy[i - 1]
-            self._steps.append((c * d[0] + s * d[1], -s * d[0] + c * d[1]))
+            self._steps[i] = (c * d[0] + s * d[1], -s * d[0] + c * d[1])
+        self._nominal_xy = nominal_xy
+        self._yaw = np.array([f.yaw_rad for f in footsteps], dtype=float)
+        self._sign = np.array([1.0 if f.side == "left" else -1.0 for f in footsteps])
         # the commanded CoM velocity: that of the exact LIPM walk on the nominal footsteps (zmp_lipm), so
         # an undisturbed MPC has no reason to move a foothold; sampled every NOMINAL_DT_S
         grid = np.arange(0.0, self.duration_s + 2.0, NOMINAL_DT_S)
@@ -151,26 +155,32 @@ class MpcWalk:
 
     # ---------------------------------------------------------------- one MPC problem
     def horizon(self, t: float):
-        """(feet, support (a, b, s) arrays per sample, velocities, index of the walk's foot behind feet[0]) at t."""
+        """(feet (:class:`MpcFeet`), support (a, b, s) arrays per sample, velocities, the walk's index of feet[0])."""
         n, dt = self.mpc.settings.horizon, self.mpc.settings.sample_s
-        times = t + dt * np.arange(n + 1)
-        a, b, s = self.scheduled_supports(times)
-        first = int(min(a.min(), b.min()))
-        last = int(max(a[1:].max(), b[1:].max()))
-        landed = int(max(a[0], b[0]))
-        feet = []
-        for i in range(first, last + 1):
-            f = self.nominal[i]
-            free = self.adapt and i > landed and i > first and i not in self.frozen
-            free = free and (self.adapt_closing_step or i < self.n_feet - 1)
-            x, y = self.footholds[i]
-            feet.append(MpcFoot(f.side, float(x), float(y), f.yaw_rad, free, (f.x_m, f.y_m), self._steps[i]))
-        support = (a[1:] - first, b[1:] - first, s[1:])
+        if self._support_table is None:
+            self.scheduled_supports(np.zeros(1))  # tabulate the schedule
+        n_adapt = self.n_feet if self.adapt_closing_step else self.n_feet - 1
+        first, free, a, b, s, nominal_velocity = horizon_samples(
+            t, dt, n, *self._support_table, SUPPORT_DT_S, self._nominal_com_vel, NOMINAL_DT_S, self.adapt, n_adapt
+        )
+        first, end = int(first), int(first) + len(free)
+        if self.frozen:
+            free &= ~np.isin(np.arange(first, end), list(self.frozen))
+        held = self.footholds[first:end]
+        feet = MpcFeet(
+            held[:, 0].copy(),
+            held[:, 1].copy(),
+            self._yaw[first:end],
+            free,
+            self._sign[first:end],
+            self._nominal_xy[first:end],
+            self._steps[first:end],
+        )
+        support = (a, b, s)
         if self.velocity_command is None:
-            index = np.minimum(np.round(times[1:] / NOMINAL_DT_S).astype(int), len(self._nominal_com_vel) - 1)
-            velocity = self._nominal_com_vel[index]
+            velocity = nominal_velocity
         else:
-            velocity = np.array([self.velocity_command(tk) for tk in times[1:]])
+            velocity = np.array([self.velocity_command(t + dt * k) for k in range(1, n + 1)], dtype=float)
         return feet, support, velocity, first
 
     def plan(self, t: float, state: np.ndarray, zmp_offset=None):
@@ -185,11 +195,7 @@ class MpcWalk:
         u = self.mpc.solve(qp, self.solver)
         solve_end = time.perf_counter()
         solution = self.mpc.solution(qp, u, state)
-        k = 0
-        for i, foot in enumerate(feet):
-            if foot.free:
-                self.footholds[first + i] = solution.footholds[k]
-                k += 1
+        self.footholds[first + np.flatnonzero(feet.free)] = solution.footholds
         self.solves += 1
         self.last_qp = qp
         self.timings_us.append(((time.perf_counter() - start) * 1e6, (solve_end - solve_start) * 1e6))
