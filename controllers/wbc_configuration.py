@@ -12,7 +12,7 @@ import numpy as np
 
 from controllers.model import RobotModel
 from controllers.wbc_qp import WbcQpBuffers
-from controllers.wbc_tick import ROW_BASE, ROW_SWING, layout
+from controllers.wbc_tick import ROW_BASE, ROW_SWING, SupportArrays, layout
 from drake_lipm.config import ControllerConfig
 
 SIDES = ("left", "right")
@@ -62,5 +62,18 @@ class SupportConfiguration:
             joint_row=buf.joint_row,
             point_feet=model.point_feet,
         )
+        self.arrays = tuple(
+            SupportArrays(
+                self.stance_sides,
+                self.swing_sides,
+                self.layout,
+                self.contact_jacobian,
+                self.stance_jacobian,
+                self.stance_bias,
+                self.stance_velocity,
+                self.corners,
+            )
+        )
+        """The same as one tuple, what the compiled tick takes (controllers.wbc_tick.SupportArrays)."""
         self.forces = np.zeros((2 * n_corner, 3))
         self.stance_slots = [(SIDES.index(side), i) for i, side in enumerate(stance)]

@@ -41,7 +41,7 @@ import math
 
 import numpy as np
 
-from controllers.wbc_tick import assemble_rows
+from controllers.wbc_tick import QpArrays, assemble_rows
 from drake_lipm.errors import DrakeLipmFailure
 from drake_lipm.qp.backends import EQUALITY, NO_BOUND
 
@@ -182,6 +182,22 @@ class WbcQpBuffers:
         """Added to P's diagonal: keeps P positive definite for the dense solvers, and the force regularization."""
         self.regularization[:nv] = 2e-8
         self.regularization[nv:] = 2.0 * force_weight
+        self.arrays = tuple(
+            QpArrays(
+                self.constraints,
+                self.upper,
+                self.torque_offset,
+                self.p,
+                self.q,
+                self.task_a,
+                self.task_b,
+                self.regularization,
+                self.tau_limit,
+                self.base_rows.astype(np.int64),
+                self.actuated_rows.astype(np.int64),
+            )
+        )
+        """The same arrays as one tuple, what the compiled tick takes (controllers.wbc_tick.QpArrays)."""
         self.problem = WbcQp(
             self.p,
             self.q,
@@ -219,17 +235,7 @@ class WbcQpBuffers:
         same compiled call, :func:`controllers.wbc_tick.control_tick`).
         """
         assemble_rows(
-            self.constraints,
-            self.upper,
-            self.torque_offset,
-            self.p,
-            self.q,
-            self.task_a,
-            self.task_b,
-            self.regularization,
-            self.tau_limit,
-            self.base_rows,
-            self.actuated_rows,
+            self.arrays,
             self.problem.n_eq,
             self.torque_row,
             mass_matrix,

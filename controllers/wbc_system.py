@@ -49,7 +49,7 @@ from controllers.model import RobotModel
 from controllers.qp_solvers import make_solver
 from controllers.wbc_configuration import SupportConfiguration
 from controllers.wbc_qp import QpFailure, WbcSolution
-from controllers.wbc_tick import TICK_REFERENCES, control_tick, load_share_mu, parameters, torques
+from controllers.wbc_tick import TICK_REFERENCES, ControllerArrays, control_tick, load_share_mu, parameters, torques
 from drake_lipm.busy import BusyTime
 from drake_lipm.config import ControllerConfig
 from drake_lipm.errors import ConfigError
@@ -103,14 +103,11 @@ class WholeBodyController(LeafSystem):
         if m.point_feet:
             swing_weights[:, :3] = 0.0  # a point has no orientation
         swing_weights[1, 5] = 0.0  # in a posture gait the knee sets the swing foot's height
-        self._swing_weights = swing_weights
         self._knee = self._knee_rows(robot)
-        self._knee_act = np.array([self._knee.get(side, -1) for side in SIDES], dtype=np.int64)
         self._configurations = {
             stance: SupportConfiguration(stance, m, config, self._n_corner)
             for stance in (("left",), ("right",), ("left", "right"))
         }
-        self._ref_index = np.array([getattr(R, name) for name in TICK_REFERENCES], dtype=np.int64)
         self._params = parameters(
             mass_kg=m.mass_kg,
             gravity_z=m.gravity_z,
@@ -142,6 +139,19 @@ class WholeBodyController(LeafSystem):
             foot_radius_m=robot.foot_radius_m,
             joint_limit_s=JOINT_LIMIT_S,
             joint_limit_acc=JOINT_LIMIT_ACC,
+        )
+        self._arrays = tuple(
+            ControllerArrays(
+                np.array([getattr(R, name) for name in TICK_REFERENCES], dtype=np.int64),
+                self._params,
+                self._points,
+                self._q_target,
+                self._q_lower,
+                self._q_upper,
+                m.actuated_q.astype(np.int64),
+                np.array([self._knee.get(side, -1) for side in SIDES], dtype=np.int64),
+                swing_weights,
+            )
         )
         self._tau = np.zeros(n_u)
         self.qp_failures = 0
@@ -250,44 +260,7 @@ class WholeBodyController(LeafSystem):
         pose_l, jac_l, acc_l = m.foot_kinematics("left")
         pose_r, jac_r, acc_r = m.foot_kinematics("right")
         control_tick(
-            x,
-            r,
-            self._ref_index,
-            self._params,
-            mass_matrix,
-            cv,
-            pose_l,
-            jac_l,
-            acc_l,
-            pose_r,
-            jac_r,
-            acc_r,
-            conf.stance_sides,
-            conf.swing_sides,
-            conf.layout,
-            self._points,
-            self._q_target,
-            self._q_lower,
-            self._q_upper,
-            m.actuated_q,
-            m.actuated_rows,
-            buf.base_rows,
-            self._knee_act,
-            self._swing_weights,
-            buf.tau_limit,
-            buf.task_a,
-            buf.task_b,
-            buf.constraints,
-            buf.upper,
-            buf.torque_offset,
-            buf.p,
-            buf.q,
-            buf.regularization,
-            conf.contact_jacobian,
-            conf.stance_jacobian,
-            conf.stance_bias,
-            conf.stance_velocity,
-            conf.corners,
+            x, r, mass_matrix, cv, pose_l, jac_l, acc_l, pose_r, jac_r, acc_r, self._arrays, conf.arrays, buf.arrays
         )
         problem = buf.problem
         self.last_problem = problem

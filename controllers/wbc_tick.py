@@ -22,6 +22,7 @@ centre (:mod:`controllers.model`).
 
 from __future__ import annotations
 
+import collections
 import math
 
 import numba
@@ -180,6 +181,30 @@ LAYOUT = ("posture_row", "n_eq", "friction_row", "caps_row", "torque_row", "join
 """Row offsets of one configuration's QP, in the order of the int array :func:`control_tick` takes."""
 
 
+QpArrays = collections.namedtuple(
+    "QpArrays",
+    "constraints upper torque_offset p q task_a task_b regularization tau_limit base_rows actuated_rows",
+)
+"""The arrays of one configuration's QP the tick writes or reads, in this order (WbcQpBuffers.arrays).
+
+The compiled functions take these three layouts as plain tuples (``tuple(QpArrays(...))``): numba passes a plain
+tuple of arrays in about 0.4 µs more than the arrays one by one, a named tuple in about 2 µs more."""
+SupportArrays = collections.namedtuple(
+    "SupportArrays",
+    "stance_sides swing_sides layout contact_jacobian stance_jacobian stance_bias stance_velocity corners",
+)
+"""One set of support feet's indices, row layout (:data:`LAYOUT`) and contact buffers
+(controllers.wbc_configuration.SupportConfiguration.arrays)."""
+ControllerArrays = collections.namedtuple(
+    "ControllerArrays",
+    "ref_index parameters points q_target q_lower q_upper actuated_q knee_act swing_weights",
+)
+"""The controller's constants: :data:`TICK_REFERENCES`' indices into the references, :data:`TICK_PARAMETERS`, the
+sole-frame contact points (3, n_c), the posture target and joint limits of the actuated joints, their positions'
+indices in q, each leg's knee among them (-1: none) and the swing rows' weights (2, 6) of the centroidal and of the
+posture gait."""
+
+
 def parameters(**values) -> np.ndarray:
     """The float array of :data:`TICK_PARAMETERS` from keyword values (every name required)."""
     missing = set(TICK_PARAMETERS) - set(values)
@@ -325,34 +350,14 @@ def joint_acceleration_bounds(upper, row, ahead, lower_q, upper_q, horizon_s, ma
 
 
 @numba.njit(cache=True)
-def assemble_rows(
-    c,
-    upper,
-    torque_offset,
-    p,
-    q,
-    task_a,
-    task_b,
-    regularization,
-    tau_limit,
-    base_rows,
-    actuated_rows,
-    n_eq,
-    torque_row,
-    mass,
-    bias,
-    contact_jac,
-    stance_jac,
-    stance_bias,
-    stance_vel,
-    contact_gain,
-):
-    """Write the tick's constraint blocks (base dynamics, no-slip, torque limits) and the cost P, q.
+def assemble_rows(qp, n_eq, torque_row, mass, bias, contact_jac, stance_jac, stance_bias, stance_vel, contact_gain):
+    """Write the tick's constraint blocks (base dynamics, no-slip, torque limits) and the cost P, q into ``qp``.
 
     Base rows: [M_b, -J_c,b^T] x = -h_b. No-slip: J_s v_dot = -Jdot_s v - K J_s v. Torque rows:
     tau = [M_a, -J_c,a^T] x + h_a within +-tau_limit (both signs). Cost: P = 2 A^T A + diag(regularization),
     q = -2 A^T b.
     """
+    c, upper, torque_offset, p, q, task_a, task_b, regularization, tau_limit, base_rows, actuated_rows = qp
     nv = mass.shape[0]
     n3 = contact_jac.shape[0]
     nb = len(base_rows)
@@ -397,51 +402,16 @@ def load_share_mu(mu, share, floor_fraction, full_share):
 
 
 @numba.njit(cache=True)
-def control_tick(
-    x,
-    r,
-    ref_index,
-    prm,
-    mass,
-    cv,
-    pose_l,
-    jac_l,
-    acc_l,
-    pose_r,
-    jac_r,
-    acc_r,
-    stance_sides,
-    swing_sides,
-    rows,
-    points,
-    q_target,
-    q_lower,
-    q_upper,
-    actuated_q,
-    actuated_rows,
-    base_rows,
-    knee_act,
-    swing_weights,
-    tau_limit,
-    task_a,
-    task_b,
-    c,
-    upper,
-    torque_offset,
-    p,
-    q,
-    regularization,
-    contact_jac,
-    stance_jac,
-    stance_bias,
-    stance_vel,
-    corners,
-):
+def control_tick(x, r, mass, cv, pose_l, jac_l, acc_l, pose_r, jac_r, acc_r, const, conf, qp):
     """Fill one configuration's QP for the state ``x`` and references ``r`` (controllers.wbc_system, module text).
 
-    ``ref_index`` maps :data:`TICK_REFERENCES` into ``r``, ``prm`` is :data:`TICK_PARAMETERS`, ``rows``
-    :data:`LAYOUT`; ``swing_weights`` (2, 6) are the swing rows' weights of the centroidal and of the posture gait.
+    ``mass``, ``cv`` are M and C v; ``pose_*``, ``jac_*``, ``acc_*`` each sole frame's pose, spatial Jacobian and
+    bias; ``const`` the :class:`ControllerArrays`, ``conf`` the :class:`SupportArrays` of the support feet and
+    ``qp`` their :class:`QpArrays` (as plain tuples).
     """
+    ref_index, prm, points, q_target, q_lower, q_upper, actuated_q, knee_act, swing_weights = const
+    stance_sides, swing_sides, rows, contact_jac, stance_jac, stance_bias, stance_vel, corners = conf
+    task_a, task_b, c, upper, actuated_rows = qp[5], qp[6], qp[0], qp[1], qp[10]
     nv = mass.shape[0]
     nq = x.shape[0] - nv
     v = x[nq:]
@@ -588,28 +558,7 @@ def control_tick(
             for e in range(4):
                 c[row + e, col] = entry
     joint_acceleration_bounds(upper, joint_row, ahead, q_lower, q_upper, prm[_LIMIT_S], prm[_LIMIT_ACC])
-    assemble_rows(
-        c,
-        upper,
-        torque_offset,
-        p,
-        q,
-        task_a,
-        task_b,
-        regularization,
-        tau_limit,
-        base_rows,
-        actuated_rows,
-        n_eq,
-        rows[4],
-        mass,
-        bias,
-        contact_jac,
-        stance_jac,
-        stance_bias,
-        stance_vel,
-        prm[_GAIN],
-    )
+    assemble_rows(qp, n_eq, rows[4], mass, bias, contact_jac, stance_jac, stance_bias, stance_vel, prm[_GAIN])
 
 
 @numba.njit(cache=True)
