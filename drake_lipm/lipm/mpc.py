@@ -114,8 +114,7 @@ class LipmMpc:
             raise ValueError("the ZMP margin leaves no sole")
         self._half = half
         # the prediction rows the assembly reads, contiguous (the compiled matrix products need it)
-        self._rows = {f"{kind}_{name}": np.ascontiguousarray(m[name]) for kind, m in (("s", self._s), ("u", self._u))
-                      for name in ("zmp", "vel")}  # fmt: skip
+        self._rows = {"s_zmp": np.ascontiguousarray(self._s["zmp"]), "u_zmp": np.ascontiguousarray(self._u["zmp"])}
         weights = [math.sqrt(getattr(settings, f"weight_{name}")) for name in ("zmp", "velocity", "jerk", "step")]
         weights += [math.sqrt(settings.weight_step_lateral), math.sqrt(settings.weight_anchor)]
         self._assembly = np.array(
@@ -131,6 +130,8 @@ class LipmMpc:
         for k in range(n):
             k0 = min(k, n - w)
             self._average[k, k0 : k0 + w] = 1.0 / w
+        self._rows["avg_s_vel"] = self._average @ self._s["vel"]  # the averaged velocity's prediction
+        self._rows["avg_u_vel"] = self._average @ self._u["vel"]
 
     # ---------------------------------------------------------------- assembly
     def build(
@@ -184,8 +185,8 @@ class LipmMpc:
             self._assembly,
             rows["s_zmp"],
             rows["u_zmp"],
-            rows["s_vel"],
-            rows["u_vel"],
+            rows["avg_s_vel"],
+            rows["avg_u_vel"],
             self._average,
             LIFTED_FOOT_SLOTS,
         )

@@ -109,8 +109,8 @@ def assemble(
     prm,
     s_zmp,
     u_zmp,
-    s_vel,
-    u_vel,
+    avg_s_vel,
+    avg_u_vel,
     average,
     min_slots,
 ):
@@ -120,8 +120,9 @@ def assemble(
     absolute nominal places, ``step`` (m, 2) nominal displacements in the previous foot's frame. Support samples
     ``ia``, ``ib``, ``sb``; ``velocity`` and ``zmp_offset`` (N, 2). ``prm``: sample time, ZMP ratio z_c / g, the
     square-rooted weights of ZMP, velocity, jerk, step, lateral step and anchor, the sole's half sizes, the step box
-    and the lateral bounds (:data:`drake_lipm.lipm.mpc.ASSEMBLY_PARAMETERS`). The prediction matrices ``s_*``,
-    ``u_*`` and the velocity ``average`` are the MPC's; ``min_slots`` the lifted form's foothold slots.
+    and the lateral bounds (:data:`drake_lipm.lipm.mpc.ASSEMBLY_PARAMETERS`). The ZMP's prediction matrices
+    ``s_zmp``, ``u_zmp``, the velocity ``average`` and the averaged velocity's (``average`` times the velocity's
+    prediction matrices) are the MPC's; ``min_slots`` the lifted form's foothold slots.
     """
     t, ratio, w_z, w_v, w_j, w_s, w_l, w_a = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5], prm[6], prm[7]
     hx, hy, box, lat_min, lat_max = prm[8], prm[9], prm[10], prm[11], prm[12]
@@ -147,7 +148,7 @@ def assemble(
     sa = 1.0 - sb
     zmp0 = zmp_offset.copy()
     if not lifted:
-        zmp0 += s_zmp @ state
+        _add_product(s_zmp, state, zmp0)
     centre0 = np.empty((n, 2))
     for k in range(n):
         for d in range(2):
@@ -202,9 +203,11 @@ def assemble(
                 a_mat[k, col[foot]] -= w_z * w
                 a_mat[n + k, col[foot] + slots] -= w_z * w
     # the CoM velocity averaged over the window to the command (rows past the end repeat the last window)
-    vel0 = np.zeros((n, 2)) if lifted else average @ (s_vel @ state)
-    v_cmd = average @ velocity
-    avg_u = average @ u_vel
+    vel0 = np.zeros((n, 2))
+    if not lifted:
+        _add_product(avg_s_vel, state, vel0)
+    v_cmd = np.zeros((n, 2))
+    _add_product(average, velocity, v_cmd)
     for axis in range(2):
         j0 = jx if axis == 0 else jy
         for k in range(n):
@@ -213,7 +216,7 @@ def assemble(
                 if lifted:
                     a_mat[row, state_col(n, axis, j, 1)] = w_v * average[k, j]
                 else:
-                    a_mat[row, j0 + j] = w_v * avg_u[k, j]
+                    a_mat[row, j0 + j] = w_v * avg_u_vel[k, j]
             b_vec[row] = w_v * (v_cmd[k, axis] - vel0[k, axis])
     jerk = w_j / t if lifted else w_j
     for i in range(2 * n):
@@ -253,11 +256,48 @@ def assemble(
     for k in range(m, slots):  # unused slots of the lifted form: pinned at 0
         row = n_eq + n_zmp + 2 * k
         g[row, n_x + 2 * n + k], g[row + 1, n_x + 2 * n + slots + k] = 1.0, 1.0
-    p = 2.0 * (a_mat.T @ a_mat)
-    for i in range(n_var):
-        p[i, i] += 1e-9
-    q = -2.0 * (a_mat.T @ b_vec)
+    p, q = _gram(a_mat, b_vec)
     return p, q, g, upper, lower, slots
+
+
+@numba.njit(cache=True)
+def _add_product(a, b, out):
+    """Add a @ b to ``out``, for small matrices (loops: cheaper than a BLAS call at these sizes)."""
+    for i in range(a.shape[0]):
+        for j in range(b.shape[1]):
+            s = 0.0
+            for k in range(a.shape[1]):
+                s += a[i, k] * b[k, j]
+            out[i, j] += s
+
+
+@numba.njit(cache=True)
+def _gram(a_mat, b_vec):
+    """P = 2 A^T A + 1e-9 I and q = -2 A^T b, row by row over each row's nonzero columns (A is mostly zeros)."""
+    rows, n_var = a_mat.shape
+    p = np.zeros((n_var, n_var))
+    q = np.zeros(n_var)
+    nz = np.empty(n_var, dtype=np.int64)
+    for r in range(rows):
+        m = 0
+        for j in range(n_var):
+            if a_mat[r, j] != 0.0:
+                nz[m] = j
+                m += 1
+        br = b_vec[r]
+        for i in range(m):
+            ci = nz[i]
+            ai = a_mat[r, ci]
+            q[ci] += ai * br
+            for k in range(i, m):
+                p[ci, nz[k]] += ai * a_mat[r, nz[k]]
+    for i in range(n_var):
+        for k in range(i + 1, n_var):
+            p[i, k] *= 2.0
+            p[k, i] = p[i, k]
+        p[i, i] = 2.0 * p[i, i] + 1e-9
+        q[i] *= -2.0
+    return p, q
 
 
 @numba.njit(cache=True)

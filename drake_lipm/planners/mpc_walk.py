@@ -195,7 +195,8 @@ class MpcWalk:
         u = self.mpc.solve(qp, self.solver)
         solve_end = time.perf_counter()
         solution = self.mpc.solution(qp, u, state)
-        self.footholds[first + np.flatnonzero(feet.free)] = solution.footholds
+        for k, i in enumerate(i for i, f in enumerate(feet.free.tolist()) if f):  # one or two free footholds
+            self.footholds[first + i] = solution.footholds[k]
         self.solves += 1
         self.last_qp = qp
         self.timings_us.append(((time.perf_counter() - start) * 1e6, (solve_end - solve_start) * 1e6))
