@@ -276,6 +276,21 @@ class WholeBodyController(LeafSystem):
             forces[j * nc : (j + 1) * nc] = forces_qp[i * nc : (i + 1) * nc]
         return self._tau, solve_us, forces
 
+    def warm_up(self, context) -> None:
+        """Run one tick on ``context``'s inputs and forget it, before a timed loop.
+
+        A new process loads the compiled tick from numba's cache on its first call (about 0.5 s, and the LLVM
+        runtime's memory); this makes that happen here rather than inside the loop's first tick. The solver's
+        counters are left as they were.
+        """
+        counters = {key: value for key, value in vars(self._solver).items() if isinstance(value, int)}
+        try:
+            self.compute(self._state.Eval(context), self._refs.Eval(context), context.get_time())
+        except QpFailure:
+            pass  # the loop's first tick will meet it too, and count it
+        vars(self._solver).update(counters)
+        self.last_problem = self.last_solution = None
+
     def _update(self, context, discrete_state):
         t_start = time.perf_counter()
         x = self._state.Eval(context)

@@ -164,6 +164,8 @@ def _simulate(sim, duration_s: float, config: RunConfig, quiet: bool, label: str
     sim.plant.SetPositions(plant_context, sim.model, sim.q0)
     simulator.Initialize()
     sim.planner.prepare(sim.planner.GetMyContextFromRoot(context))
+    if hasattr(sim.controller, "warm_up"):  # the compiled tick loaded now, not in the loop's first tick
+        sim.controller.warm_up(sim.controller.GetMyContextFromRoot(context))
     if peak_mb is not None:
         peak_mb["before_loop"] = peak_rss_mb()
     chunk = min(0.05, duration_s)

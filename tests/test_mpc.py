@@ -173,6 +173,7 @@ def test_the_persistent_osqp_workspace_walks_like_daqp():
 
 def test_the_unconstrained_optimum_is_kept_only_where_it_meets_every_row_and_equals_daqps():
     walk = _walk(adapt=True)
+    assert walk.mpc.relaxed_solves == 0  # the walk's warm-up of the compiled code at construction is not counted
     rng = np.random.default_rng(4)
     relaxed = 0
     for t in np.arange(0.0, walk.duration_s, 0.25):

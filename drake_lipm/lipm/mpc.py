@@ -240,6 +240,13 @@ class LipmMpc:
             raise MpcInfeasible(f"LIPM MPC: {solver} returned a point violating a constraint by {violation:.2e}")
         return u
 
+    def warm_up(self, qp: MpcQp, state: np.ndarray) -> None:
+        """Run the compiled steps of a solve and of :meth:`solution` on ``qp`` and forget them (MpcWalk._warm_up)."""
+        relaxed = self.relaxed_solves
+        self._relaxed(qp)
+        self.relaxed_solves = relaxed
+        self.solution(qp, np.zeros(qp.n_var), state)
+
     def _relaxed(self, qp: MpcQp) -> bool:
         """Solve ``qp`` without its inequalities (condensed: unconstrained; lifted: its dynamics only).
 

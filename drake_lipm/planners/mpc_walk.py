@@ -87,6 +87,19 @@ class MpcWalk:
         _, self._nominal_com_vel, _, _ = lipm_from_zmp(centre, NOMINAL_DT_S, tc, centre[0])
         self.velocity_command = None
         """None (follow the nominal walk) or a function t -> commanded CoM velocity (2,) in the world."""
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Assemble, relax and predict one problem now, and keep nothing.
+
+        A new process loads the compiled MPC from numba's cache on its first call (about 0.5 s); that then happens
+        here, not inside a timed loop.
+        """
+        feet, support, velocity, _ = self.horizon(0.0)
+        state = np.zeros((3, 2))
+        for lifted in (False, True):
+            qp = self.mpc.build(state, feet, support, velocity, np.zeros((self.mpc.settings.horizon, 2)), lifted)
+            self.mpc.warm_up(qp, state)
 
     # ---------------------------------------------------------------- timeline
     @property
