@@ -27,6 +27,7 @@ import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from controllers.wbc_tick import com_terms, quaternion_rotation
+from drake_lipm.errors import StateNotFinite
 from drake_lipm.robot.description import RobotDescription, make_model_plant, nominal_positions
 
 
@@ -65,7 +66,9 @@ class RobotModel:
         self._v = self._x[self.nq :]
 
     def set_state(self, x: np.ndarray) -> None:
-        """Set q and v (the plant's state vector layout)."""
+        """Set q and v (the plant's state vector layout); raise :class:`StateNotFinite` for a diverged state."""
+        if not np.isfinite(x).all():
+            raise StateNotFinite("the plant state is not finite (the simulation diverged)")
         self.plant.SetPositionsAndVelocities(self.context, x)
         self._x = x
         self._v = x[self.nq :]

@@ -17,6 +17,13 @@ class DrakeLipmFailure(Exception):
     """Base class of the runtime failures: the input was valid, but the run could not go on."""
 
 
+class StateNotFinite(DrakeLipmFailure):
+    """A plant state with a NaN or an infinity reached a model (the simulation diverged).
+
+    Raised before Drake is handed the state: its ``SetPositions*`` stop the whole process on a non-finite value.
+    """
+
+
 class ConfigError(DrakeLipmError, ValueError):
     """A configuration key is unknown, or its value has the wrong type or is out of range."""
 

@@ -161,15 +161,16 @@ class MetricsLogger(LeafSystem):
         """
         t = context.get_time()
         x = self._state.Eval(context).copy()
+        if not np.isfinite(x).all():  # not recorded: its rows could not be derived (Drake stops on such a state)
+            if not self.stop_reason:
+                self.stop_reason = f"the simulation diverged: the plant state is not finite at t = {t:.3f} s"
+            return
         contacts = copy.copy(self._contacts.Eval(context))  # Eval returns the cache entry, reused next step
         r = self._references.Eval(context).copy() if self._references.HasValue(context) else None
         d = self._diagnostics.Eval(context)[:3].copy() if self._diagnostics.HasValue(context) else None
         self._raw.append((t, x, contacts, r, d))
         self._records += 1
         if self._records % FALL_CHECK_TICKS == 0 and not self.stop_reason:
-            if not np.isfinite(x).all():
-                self.stop_reason = f"the simulation diverged: the plant state is not finite at t = {t:.3f} s"
-                return
             plant, ctx = self._plant, self._context
             plant.SetPositions(ctx, x[: self._nq])
             com_z = plant.CalcCenterOfMassPositionInWorld(ctx)[2]

@@ -101,3 +101,23 @@ def test_the_ticks_task_rows_are_the_com_jacobian_the_corner_forces_moments_and_
         cfg.swing_kp * (target - pose[:, 3]) + cfg.swing_kd * (r[refs.SLICES["left_vel"]] - sole_v[3:]) - bias[3:]
     )
     assert np.allclose(tb[ROW_SWING + 3 : ROW_SWING + 6], math.sqrt(cfg.weight_swing) * expected, atol=1e-9)
+
+
+def test_a_diverged_state_raises_instead_of_reaching_drake_which_would_stop_the_process():
+    from controllers.wbc_system import WholeBodyController
+    from drake_lipm.errors import StateNotFinite
+    from drake_lipm.planners.model_queries import ModelQueries
+    from sims.settings import RunConfig
+
+    robot = load_robot("kajita_humanoid")
+    controller = WholeBodyController(robot, RunConfig().controller)
+    model = controller.model
+    x = np.concatenate([model.q_nominal, np.zeros(model.nv)])
+    x[model.nq + 3] = np.nan
+    with pytest.raises(StateNotFinite):
+        controller.compute(x, refs.empty())
+    queries = ModelQueries(robot)
+    queries.set_state(x)
+    queries.sole_pose("left")  # the positions are finite: the pose is read
+    with pytest.raises(StateNotFinite):
+        queries.set_velocities()

@@ -42,7 +42,7 @@ import math
 import numpy as np
 
 from drake_lipm.config import PlanningConfig
-from drake_lipm.errors import ConfigError
+from drake_lipm.errors import ConfigError, StateNotFinite
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
 from drake_lipm.lipm.footsteps import Footstep
 from drake_lipm.lipm.invariance import (
@@ -441,6 +441,8 @@ class InvariantPlanner(Planner):
         st = self.run_state(context)
         t = context.get_time()
         x = self.state_input.Eval(context)
+        if not np.isfinite(x).all():  # Drake would stop the process on it
+            raise StateNotFinite("the plant state is not finite (the simulation diverged)")
         self.plant.SetPositionsAndVelocities(self.context, x)
         if st.mode == "walk" and not st.events:  # the first tick: the other foot lifts off from rest
             self._begin_step(st, t, st.stance)

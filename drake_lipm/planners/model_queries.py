@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from drake_lipm.errors import StateNotFinite
 from drake_lipm.lipm.planar import yaw_of
 from drake_lipm.robot.description import RobotDescription, make_model_plant, nominal_positions
 
@@ -45,13 +46,19 @@ class ModelQueries:
 
     def _set_positions(self) -> None:
         if self._positions_stale:
-            self.plant.SetPositions(self.context, self._x[: self.nq])
+            q = self._x[: self.nq]
+            if not np.isfinite(q).all():  # Drake would stop the process on it
+                raise StateNotFinite("the plant state is not finite (the simulation diverged)")
+            self.plant.SetPositions(self.context, q)
             self._positions_stale = False
 
     def set_velocities(self) -> None:
         """Set the model's positions and velocities from this tick's state."""
         self._set_positions()
-        self.plant.SetVelocities(self.context, self._x[self.nq :])
+        v = self._x[self.nq :]
+        if not np.isfinite(v).all():
+            raise StateNotFinite("the plant state is not finite (the simulation diverged)")
+        self.plant.SetVelocities(self.context, v)
 
     def sole_pose(self, side: str) -> np.ndarray:
         """(x, y, yaw) of a sole frame in the world, m and rad."""
