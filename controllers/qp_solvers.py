@@ -17,7 +17,7 @@ import numpy as np
 
 from controllers.wbc_qp import NO_BOUND, QpFailure, WbcQp
 from drake_lipm.qp.backends import solve_daqp, solve_qpsolvers
-from drake_lipm.qp.kkt import equality_qp, rows_hold
+from drake_lipm.qp.kkt import relaxed_optimum, rows_hold
 from drake_lipm.qp.osqp_workspace import OsqpWorkspace
 
 SOLVERS = ("daqp", "osqp", "quadprog", "proxqp")
@@ -30,7 +30,7 @@ class DaqpSolver:
     relaxation that is feasible for the full problem is the full problem's optimum, so both are exact):
 
     * with ``equality_first``, the QP under its equalities alone, solved from its KKT system in compiled code
-      (:func:`drake_lipm.qp.kkt.equality_qp`): on most ticks no inequality is active, and this skips daqp's set-up;
+      (:func:`drake_lipm.qp.kkt.relaxed_optimum`): on most ticks no inequality is active, and this skips daqp's set-up;
     * with ``screen_torque_limits``, daqp without the torque- and joint-limit rows (the last rows of the
       problem); otherwise it solves again with every row. The limits are rarely active, and 48 fewer rows save a
       part of the solve.
@@ -62,14 +62,13 @@ class DaqpSolver:
 
     def solve(self, problem: WbcQp) -> np.ndarray:
         """Return x; raise QpFailure when daqp reports no optimum."""
-        c, n_rows, n_eq = problem.constraints, problem.constraints.shape[0], problem.n_eq
+        c, n_rows = problem.constraints, problem.constraints.shape[0]
         if self._equality_first:
-            x = np.empty(problem.n_var)
-            if (
-                equality_qp(problem.p, problem.q, c, problem.upper, n_eq, x)
-                and rows_hold(c, problem.upper, problem.upper, x, 0, n_eq, self.EQUALITY_TOLERANCE)
-                and rows_hold(c, problem.lower, problem.upper, x, n_eq, n_rows, self.INEQUALITY_TOLERANCE)
-            ):
+            x = relaxed_optimum(
+                problem.p, problem.q, c, problem.lower, problem.upper, problem.n_eq,
+                self.EQUALITY_TOLERANCE, self.INEQUALITY_TOLERANCE,
+            )  # fmt: skip
+            if x is not None:
                 self.equality_solves += 1
                 return x
         if not self._screen or problem.first_torque_row >= n_rows:

@@ -41,7 +41,7 @@ import math
 
 import numpy as np
 
-from controllers.wbc_tick import QpArrays, assemble_rows
+from controllers.wbc_tick import QpArrays, assemble_rows, torques
 from drake_lipm.errors import DrakeLipmFailure
 from drake_lipm.qp.backends import EQUALITY, NO_BOUND
 
@@ -250,8 +250,9 @@ class WbcQpBuffers:
 
 
 def solution_from_x(problem: WbcQp, x: np.ndarray) -> WbcSolution:
-    """Split a solver's x into accelerations and forces, and recover the torques."""
-    tau = problem.torque_rows @ x + problem.torque_offset
+    """Split a solver's x into accelerations and forces, and recover the torques (tau = torque_rows x + offset)."""
+    tau = np.empty(len(problem.torque_offset))
+    torques(problem.torque_rows, problem.torque_offset, x, tau)
     return WbcSolution(x[: problem.nv], x[problem.nv :].reshape(-1, 3), tau)
 
 

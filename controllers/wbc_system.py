@@ -48,8 +48,8 @@ from controllers.input_recorder import InputRecorder
 from controllers.model import RobotModel
 from controllers.qp_solvers import make_solver
 from controllers.wbc_configuration import SupportConfiguration
-from controllers.wbc_qp import QpFailure, WbcSolution
-from controllers.wbc_tick import TICK_REFERENCES, ControllerArrays, control_tick, load_share_mu, parameters, torques
+from controllers.wbc_qp import QpFailure, solution_from_x
+from controllers.wbc_tick import TICK_REFERENCES, ControllerArrays, control_tick, parameters
 from drake_lipm.busy import BusyTime
 from drake_lipm.config import ControllerConfig
 from drake_lipm.errors import ConfigError
@@ -108,7 +108,7 @@ class WholeBodyController(LeafSystem):
             stance: SupportConfiguration(stance, m, config, self._n_corner)
             for stance in (("left",), ("right",), ("left", "right"))
         }
-        self._params = parameters(
+        params = parameters(
             mass_kg=m.mass_kg,
             gravity_z=m.gravity_z,
             gravity_mps2=GRAVITY_MPS2,
@@ -143,7 +143,7 @@ class WholeBodyController(LeafSystem):
         self._arrays = tuple(
             ControllerArrays(
                 np.array([getattr(R, name) for name in TICK_REFERENCES], dtype=np.int64),
-                self._params,
+                params,
                 self._points,
                 self._q_target,
                 self._q_lower,
@@ -153,7 +153,6 @@ class WholeBodyController(LeafSystem):
                 swing_weights,
             )
         )
-        self._tau = np.zeros(n_u)
         self.qp_failures = 0
         self._consecutive_failures = 0
         self.failed_reason = ""
@@ -231,24 +230,12 @@ class WholeBodyController(LeafSystem):
         """qp_status, qp_solve_us, tick_us, desired corner forces."""
         return self.GetOutputPort("diagnostics")
 
-    @staticmethod
-    def load_share_mu(mu: float, share: float) -> float:
-        """The friction the QP may use on a support foot carrying ``share`` of the planned load.
-
-        A foot about to lift off or just landed carries little weight; letting the QP use the
-        whole cone there puts its tangential force at the edge of sliding while its normal force
-        changes fastest. So the pyramid is scaled from MU_FLOOR_FRACTION of ``mu`` at no load
-        up to the full ``mu`` at FULL_LOAD_SHARE of the load. In double support the lighter foot's
-        total normal force is also capped at LOAD_CAP_FACTOR times its planned share of the weight.
-        """
-        return load_share_mu(mu, share, MU_FLOOR_FRACTION, FULL_LOAD_SHARE)
-
     def compute(self, x: np.ndarray, r: np.ndarray, t_s: float = 0.0):
         """One control tick from state and references: (torque, solve_us, forces (2 n_c, 3)). Raises QpFailure.
 
         Nine model queries (M, C v, each foot's pose, Jacobian and bias), then one compiled call writes the
         configuration's QP (:func:`controllers.wbc_tick.control_tick`), the solver solves it, and the torques are
-        recovered. The returned torque and forces arrays are buffers, rewritten by the next tick.
+        recovered. The returned forces array is the configuration's buffer, rewritten by the next tick.
         """
         m = self._model
         m.set_state(x)
@@ -267,14 +254,12 @@ class WholeBodyController(LeafSystem):
         t0 = time.perf_counter()
         x_qp = self._solver.solve(problem)
         solve_us = (time.perf_counter() - t0) * 1e6
-        torques(problem.torque_rows, problem.torque_offset, x_qp, self._tau)
-        nv, nc = problem.nv, self._n_corner
-        forces_qp = x_qp[nv:].reshape(-1, 3)
-        self.last_solution = WbcSolution(x_qp[:nv], forces_qp, self._tau)
+        solution = self.last_solution = solution_from_x(problem, x_qp)
+        nc = self._n_corner
         forces = conf.forces  # zero rows on a foot that is not a support
         for j, i in conf.stance_slots:
-            forces[j * nc : (j + 1) * nc] = forces_qp[i * nc : (i + 1) * nc]
-        return self._tau, solve_us, forces
+            forces[j * nc : (j + 1) * nc] = solution.forces[i * nc : (i + 1) * nc]
+        return solution.tau, solve_us, forces
 
     def warm_up(self, context) -> None:
         """Run one tick on ``context``'s inputs and forget it, before a timed loop.

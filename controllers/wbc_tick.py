@@ -397,7 +397,13 @@ def assemble_rows(qp, n_eq, torque_row, mass, bias, contact_jac, stance_jac, sta
 
 @numba.njit(cache=True)
 def load_share_mu(mu, share, floor_fraction, full_share):
-    """The friction a support foot carrying ``share`` of the load may use (WholeBodyController.load_share_mu)."""
+    """The friction the QP may use on a support foot carrying ``share`` of the planned load.
+
+    A foot about to lift off or just landed carries little weight; letting the QP use the whole cone there puts its
+    tangential force at the edge of sliding while its normal force changes fastest. So the pyramid is scaled from
+    ``floor_fraction`` of ``mu`` at no load up to the full ``mu`` at ``full_share`` of the load
+    (controllers.wbc_system: MU_FLOOR_FRACTION, FULL_LOAD_SHARE).
+    """
     return mu * min(1.0, floor_fraction + (1.0 - floor_fraction) * max(0.0, share) / full_share)
 
 
@@ -418,8 +424,7 @@ def control_tick(x, r, mass, cv, pose_l, jac_l, acc_l, pose_r, jac_r, acc_r, con
     rk = np.empty(len(ref_index))
     for i in range(len(ref_index)):
         rk[i] = r[ref_index[i]]
-    posture_row, n_eq, friction_row, caps_row, joint_row = rows[0], rows[1], rows[2], rows[3], rows[5]
-    point_foot = rows[6] != 0
+    posture_row, n_eq, friction_row, caps_row, torque_row, joint_row, point_foot = rows
     n_c = points.shape[1]
 
     # the dynamics' bias with gravity: C v - tau_g, tau_g = g_z M[5] (controllers.model)
@@ -558,7 +563,7 @@ def control_tick(x, r, mass, cv, pose_l, jac_l, acc_l, pose_r, jac_r, acc_r, con
             for e in range(4):
                 c[row + e, col] = entry
     joint_acceleration_bounds(upper, joint_row, ahead, q_lower, q_upper, prm[_LIMIT_S], prm[_LIMIT_ACC])
-    assemble_rows(qp, n_eq, rows[4], mass, bias, contact_jac, stance_jac, stance_bias, stance_vel, prm[_GAIN])
+    assemble_rows(qp, n_eq, torque_row, mass, bias, contact_jac, stance_jac, stance_bias, stance_vel, prm[_GAIN])
 
 
 @numba.njit(cache=True)

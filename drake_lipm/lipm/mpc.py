@@ -44,7 +44,7 @@ from drake_lipm.lipm.mpc_problem import (
 )
 from drake_lipm.lipm.mpc_rows import assemble, predict
 from drake_lipm.qp.backends import solve_dense
-from drake_lipm.qp.kkt import equality_qp, rows_hold
+from drake_lipm.qp.kkt import relaxed_optimum
 from drake_lipm.qp.osqp_workspace import OsqpWorkspace
 
 LIFTED_FOOT_SLOTS = 4
@@ -112,7 +112,6 @@ class LipmMpc:
         )
         if np.any(half <= 0):
             raise ValueError("the ZMP margin leaves no sole")
-        self._half = half
         # the prediction rows the assembly reads, contiguous (the compiled matrix products need it)
         self._rows = {"s_zmp": np.ascontiguousarray(self._s["zmp"]), "u_zmp": np.ascontiguousarray(self._u["zmp"])}
         weights = [math.sqrt(getattr(settings, f"weight_{name}")) for name in ("zmp", "velocity", "jerk", "step")]
@@ -124,7 +123,6 @@ class LipmMpc:
         self._lifted_masks = None
         self.relaxed_solves = 0
         """Solves answered by the QP without its inequalities, because its optimum met them all (``daqp`` only)."""
-        self._relaxed_u = None
         w = max(1, min(settings.velocity_window, n))
         self._average = np.zeros((n, n))
         for k in range(n):
@@ -229,8 +227,9 @@ class LipmMpc:
                 if not ok or qp.violation(u) <= CONSTRAINT_TOLERANCE["osqp"]:
                     break
                 u, ok = self._osqp.solve(qp.p, qp.q, qp.g, qp.lower, qp.h)
-        elif solver == "daqp" and self._relaxed(qp):
-            return self._relaxed_u
+        elif solver == "daqp" and (u := self._relaxed(qp)) is not None:
+            self.relaxed_solves += 1
+            return u
         else:  # the lifted form's first n_states rows are its dynamics: equalities
             u, ok, _ = solve_dense(qp.p, qp.q, qp.g, qp.lower, qp.h, qp.n_states, solver)
         if not ok or not np.all(np.isfinite(u)):
@@ -242,27 +241,19 @@ class LipmMpc:
 
     def warm_up(self, qp: MpcQp, state: np.ndarray) -> None:
         """Run the compiled steps of a solve and of :meth:`solution` on ``qp`` and forget them (MpcWalk._warm_up)."""
-        relaxed = self.relaxed_solves
         self._relaxed(qp)
-        self.relaxed_solves = relaxed
         self.solution(qp, np.zeros(qp.n_var), state)
 
-    def _relaxed(self, qp: MpcQp) -> bool:
-        """Solve ``qp`` without its inequalities (condensed: unconstrained; lifted: its dynamics only).
+    @staticmethod
+    def _relaxed(qp: MpcQp):
+        """The optimum of ``qp`` without its inequalities if it meets every row, else None.
 
-        True, with the answer in ``_relaxed_u``, when that optimum meets every row: then it is the QP's optimum
-        (:mod:`drake_lipm.qp.kkt`). On the humanoid's pushed walk 148 of 150 updates are answered so.
+        Condensed: the unconstrained optimum; lifted: that of its dynamics only. Kept, it is the QP's optimum
+        (:func:`drake_lipm.qp.kkt.relaxed_optimum`). On the humanoid's pushed walk 148 of 150 updates are answered so.
         """
-        u = self._relaxed_u = np.empty(qp.n_var)
-        n_eq, rows = qp.n_states, len(qp.h)
-        if not (
-            equality_qp(qp.p, qp.q, qp.g, qp.h, n_eq, u)
-            and rows_hold(qp.g, qp.h, qp.h, u, 0, n_eq, CONSTRAINT_TOLERANCE["daqp"])
-            and rows_hold(qp.g, qp.lower, qp.h, u, n_eq, rows, RELAXED_TOLERANCE)
-        ):
-            return False
-        self.relaxed_solves += 1
-        return True
+        return relaxed_optimum(
+            qp.p, qp.q, qp.g, qp.lower, qp.h, qp.n_states, CONSTRAINT_TOLERANCE["daqp"], RELAXED_TOLERANCE
+        )
 
     def lifted_pattern(self):
         """(upper-triangular P mask, constraint mask) of every lifted problem: its structural nonzeros."""

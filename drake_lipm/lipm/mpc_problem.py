@@ -87,9 +87,6 @@ class MpcFeet:
     nominal_xy: np.ndarray
     step_xy: np.ndarray
 
-    def __len__(self) -> int:
-        return len(self.x_m)
-
 
 @dataclasses.dataclass(frozen=True)
 class SupportSample:
@@ -117,14 +114,6 @@ class MpcQp:
 
     input_scale: float = 1.0
     """The lifted form's inputs are jerk x sample time (acceleration steps, better scaled for OSQP)."""
-
-    def condensed_u(self, z: np.ndarray) -> np.ndarray:
-        """The [jerks, footholds] part of a solution (jerks in m/s^3 in both forms)."""
-        u = np.array(z[self.n_states :], dtype=float)
-        if self.n_states:
-            n_jerk = self.n_states // 3
-            u[:n_jerk] /= self.input_scale
-        return u
 
     def violation(self, u: np.ndarray) -> float:
         """Largest constraint violation at u (0 when feasible)."""

@@ -97,9 +97,9 @@ class MpcWalk:
         """
         feet, support, velocity, _ = self.horizon(0.0)
         state = np.zeros((3, 2))
-        for lifted in (False, True):
-            qp = self.mpc.build(state, feet, support, velocity, np.zeros((self.mpc.settings.horizon, 2)), lifted)
-            self.mpc.warm_up(qp, state)
+        zmp_offset = np.zeros((self.mpc.settings.horizon, 2))
+        qp = self.mpc.build(state, feet, support, velocity, zmp_offset, lifted=self.solver == "osqp")
+        self.mpc.warm_up(qp, state)
 
     # ---------------------------------------------------------------- timeline
     @property
@@ -144,13 +144,18 @@ class MpcWalk:
         a, b, s = np.where(stand, 0, a), np.where(stand, 1, b), np.where(stand, s_stand, s)
         return a, b, s
 
-    def scheduled_supports(self, times: np.ndarray):
-        """:meth:`supports` read from the schedule tabulated once on a 1 ms grid (times rounded to it)."""
+    def _schedule(self) -> tuple:
+        """The (a, b, s) arrays of :meth:`supports` tabulated once on a SUPPORT_DT_S grid, past the last horizon."""
         if self._support_table is None:
             horizon_s = (self.mpc.settings.horizon + 2) * self.mpc.settings.sample_s
             self._support_table = self.supports(np.arange(0.0, self.duration_s + horizon_s + 1.0, SUPPORT_DT_S))
-        index = np.minimum(np.rint(np.asarray(times) / SUPPORT_DT_S).astype(int), len(self._support_table[0]) - 1)
-        return tuple(column[index] for column in self._support_table)
+        return self._support_table
+
+    def scheduled_supports(self, times: np.ndarray):
+        """:meth:`supports` read from the schedule tabulated once on a 1 ms grid (times rounded to it)."""
+        table = self._schedule()
+        index = np.minimum(np.rint(np.asarray(times) / SUPPORT_DT_S).astype(int), len(table[0]) - 1)
+        return tuple(column[index] for column in table)
 
     def landed(self, t: float) -> int:
         """Index of the last foot that is on the ground (or has landed) at time t."""
@@ -170,11 +175,9 @@ class MpcWalk:
     def horizon(self, t: float):
         """(feet (:class:`MpcFeet`), support (a, b, s) arrays per sample, velocities, the walk's index of feet[0])."""
         n, dt = self.mpc.settings.horizon, self.mpc.settings.sample_s
-        if self._support_table is None:
-            self.scheduled_supports(np.zeros(1))  # tabulate the schedule
         n_adapt = self.n_feet if self.adapt_closing_step else self.n_feet - 1
         first, free, a, b, s, nominal_velocity = horizon_samples(
-            t, dt, n, *self._support_table, SUPPORT_DT_S, self._nominal_com_vel, NOMINAL_DT_S, self.adapt, n_adapt
+            t, dt, n, *self._schedule(), SUPPORT_DT_S, self._nominal_com_vel, NOMINAL_DT_S, self.adapt, n_adapt
         )
         first, end = int(first), int(first) + len(free)
         if self.frozen:

@@ -118,3 +118,19 @@ def equality_qp(p, q, c, upper, n_eq, x) -> bool:
         x[j] = -t
     _backward(factor, n, x)
     return True
+
+
+def relaxed_optimum(p, q, c, lower, upper, n_eq, equality_tolerance, inequality_tolerance):
+    """The QP's optimum if it is that of its first ``n_eq`` rows (equalities) alone, else None (module text).
+
+    The equality-only optimum is kept when its equality rows hold within ``equality_tolerance`` and every other row
+    within ``inequality_tolerance``; P or the Schur complement not positive definite also gives None.
+    """
+    x = np.empty(p.shape[0])
+    if (
+        equality_qp(p, q, c, upper, n_eq, x)
+        and rows_hold(c, upper, upper, x, 0, n_eq, equality_tolerance)
+        and rows_hold(c, lower, upper, x, n_eq, len(upper), inequality_tolerance)
+    ):
+        return x
+    return None
