@@ -115,6 +115,10 @@ class PlannerConfig:
     """Share of the sagittal orbital energy's error the invariant gait removes each step, by leaning the torso
     (in [0, 1]; 0 is the paper's fixed P, neutrally stable in the energy). The target is the energy of the 3D LIP's
     synchronized step of duration gait.single_support_s."""
+    invariant_turn_gain: float = 2.0
+    """The invariant gait turns each step's foot placement about the hip point by this times the walk's heading
+    change over the last stride (the torso's yaw between impacts of the same foot), toward the turn (in [0, 5]; 0 is
+    the paper's placement, whose heading rate decays only through the legs' coupling, 0.955 per stride)."""
     invariant_start_lean: float = 0.25
     """At rest the hip point stands this times (x0, y0) off the stance foot: how hard the walk from rest begins."""
     touchdown_height_m: float = 0.0
@@ -355,6 +359,7 @@ def _validate_planner(config: PlanningConfig, require) -> None:
         "must be in [0, 1.5] rad",
     )
     require("planner.invariant_energy_gain", 0.0 <= p.invariant_energy_gain <= 1.0, "must be in [0, 1]")
+    require("planner.invariant_turn_gain", 0.0 <= p.invariant_turn_gain <= 5.0, "must be in [0, 1]")
     require("planner.invariant_start_lean", 0.0 <= p.invariant_start_lean <= 1.0, "must be in [0, 1] (times x0)")
     require(
         "planner.momentum_model",

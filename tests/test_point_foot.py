@@ -109,14 +109,14 @@ def test_the_invariant_gait_needs_knees_and_a_reachable_placement():
 def test_razavi_biped_walks_from_rest_on_the_invariant_gait_without_slipping(tmp_path):
     from sims.run import run_scenario
 
-    result = run_scenario("invariant", "razavi_biped", tmp_path / "run", ["gait.steps=8"], quiet=True)
+    result = run_scenario("invariant", "razavi_biped", tmp_path / "run", ["gait.steps=12"], quiet=True)
     s = result.summary
     assert s["status"] == "ok", s["reason"]
-    assert s["steps_completed"] == 8 and s["qp_failures"] == 0 and s["underactuated_dofs"] == 3
+    assert s["steps_completed"] == 12 and s["qp_failures"] == 0 and s["underactuated_dofs"] == 3
     assert s["max_friction_ratio"] <= 1.0
     with open(tmp_path / "run" / "steps.csv") as handle:
         steps = list(csv.DictReader(handle))
-    assert len(steps) == 9  # the stance at rest and 8 steps
+    assert len(steps) == 13  # the stance at rest and 12 steps
     for row in steps[1:]:
         assert float(row["slip_m"]) < 5e-3, row
         landed = math.hypot(
@@ -130,18 +130,23 @@ def test_razavi_biped_walks_from_rest_on_the_invariant_gait_without_slipping(tmp
     com_z = np.array([float(r["com_z_m"]) for r in rows])
     assert com_z.min() > 0.9 * load_robot("razavi_biped").nominal_com_height_m  # it stayed up
     x = np.array([float(r["com_x_m"]) for r in rows])
-    assert x[-1] - x[0] > 8 * 0.05  # and went forward
+    assert x[-1] - x[0] > 12 * 0.05  # and went forward
     # the section coordinates at every impact (Proposition 14): the hip ahead of the stance foot, moving forward
     sections = result.planner.sections
-    assert len(sections) == 8
+    assert len(sections) == 12
     for section in sections[2:]:
         assert 0.0 < section.alpha < math.pi / 2 and section.gamma > 0.0 and section.v > 0.1
     # the energy feedback: from rest (E_x < 0 at the first impact) the sagittal orbital energy of the CoM reaches
-    # the synchronized LIP step's of gait.single_support_s within 5 % by step 8 (measured: 0.6 %)
+    # the synchronized LIP step's of gait.single_support_s within 5 % by step 12
     target = result.planner.settings.energy_target_jpkg
     errors = [abs(section.energy_jpkg - target) for section in sections[1:]]
     assert errors[-1] < 0.05 * target and errors[-1] < 0.2 * errors[0], errors
     assert all(abs(section.pitch_rad - 0.01) <= 0.2 + 1e-12 for section in sections)
+    # the turn feedback: the walk's heading change over a stride (the torso's yaw between impacts of the same foot)
+    # halves from impact 6 to impact 12 (measured 0.034 -> 0.018 rad; without the feedback, gain 0: 0.034 -> 0.032)
+    impacts = result.planner.last_run_state.impacts
+    stride = [abs(math.remainder(impacts[k][1] - impacts[k - 2][1], 2 * math.pi)) for k in range(2, len(impacts))]
+    assert stride[-1] < 0.7 * stride[3], stride
 
 
 def test_sim_foot_contact_point_puts_a_sole_robot_on_one_sphere_at_each_sole_centre():

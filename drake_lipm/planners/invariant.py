@@ -76,6 +76,8 @@ LEAN_SHARE = 0.5
 """Share of the step over which the torso moves (smoothly) to the step's pitch."""
 MAX_LEAN_CHANGE_RAD = 0.2
 """The energy feedback moves the torso's pitch at most this far from theta_p^d."""
+MAX_TURN_RAD = 0.1
+"""The turn feedback turns a step's placement at most this far about the hip point."""
 MIN_LEAN_LEVER_M = 0.005
 """A robot whose torso's lean moves its CoM less than this per rad cannot regulate its energy by leaning."""
 
@@ -105,6 +107,8 @@ class InvariantSettings:
     """E_x* of the synchronized 3D LIP step of duration gait.single_support_s, J/kg."""
     lean_m_per_rad: float = 0.0
     """How far the CoM moves forward per rad of torso pitch (the base and what is welded to it), m/rad."""
+    turn_gain: float = 0.0
+    """The placement's turn per rad of the heading change over the last stride (``planner.invariant_turn_gain``)."""
 
     @property
     def omega(self) -> float:
@@ -202,6 +206,7 @@ def invariant_settings(robot: RobotDescription, config: PlanningConfig) -> Invar
         energy_gain=p.invariant_energy_gain,
         energy_target_jpkg=synchronized_sagittal_energy(x0, omega, config.gait.single_support_s),
         lean_m_per_rad=lever,
+        turn_gain=p.invariant_turn_gain,
     )
 
 
@@ -305,6 +310,10 @@ class InvariantRunState(RunState):
     """Whether the swing foot has been off the ground (AIRBORNE_SHARE of the swing height) in this step."""
     last_tick: tuple | None = None
     """(t, swing foot's height, H from the stance foot, H's velocity, yaw, yaw rate) at the last tick of the step."""
+    turn_rad: float = 0.0
+    """This step's turn of the placement about the hip point (world, positive counter-clockwise): the turn feedback."""
+    impacts: list = dataclasses.field(default_factory=list)
+    """(t_s, torso yaw) at every impact (interpolated to the switching surface; the turn feedback's input)."""
     sections: list = dataclasses.field(default_factory=list)
     events: list = dataclasses.field(default_factory=list)
     """(t_s, kind, side, footstep index) of every lift-off and touchdown."""
@@ -486,6 +495,7 @@ class InvariantPlanner(Planner):
             f = (before[1] - height) / (before[1] - float(foot[2]))
         at = [b + f * (n - b) for b, n in zip(before, now)] if before is not None else list(now)
         coordinates = restricted_coordinates(at[2], at[3], at[4], at[5], st.stance)
+        st.impacts.append((float(at[0]), float(at[4])))
         st.sections.append(
             Section(float(at[0]), st.steps_taken + 1, st.stance, *coordinates, st.energy_jpkg, st.pitch_rad)
         )
@@ -512,6 +522,23 @@ class InvariantPlanner(Planner):
         before = st.pitch_rad if st.steps_taken > 0 else self.settings.pitch_rad
         st.pitch_rad, st.energy_jpkg = self._step_pitch(st, yaw)
         st.pitch_from_rad = before
+        st.turn_rad = self._step_turn(st)
+
+    def _step_turn(self, st: InvariantRunState) -> float:
+        """The placement's turn about H for the step that begins (world, rad, counter-clockwise): the turn feedback.
+
+        Not in the paper, whose heading theta_y is neutral (Proposition 23) and whose theta_y_dot settles only through
+        the legs' coupling. With point feet nothing takes a moment about the vertical within a step: the walk's
+        yaw momentum changes only at impacts, by where the new contact point is. The walk's heading change over the
+        last stride is the torso's yaw from the impact two before to this one (over a stride the step's own yaw
+        swing cancels), and the placement turns by ``turn_gain`` times it, toward the turn (measured on
+        razavi_biped: turned against it, the turn decays more slowly than with none). 0 until three impacts exist.
+        """
+        cfg = self.settings
+        if cfg.turn_gain <= 0.0 or len(st.impacts) < 3:
+            return 0.0
+        heading_change = math.remainder(st.impacts[-1][1] - st.impacts[-3][1], 2.0 * math.pi)
+        return min(MAX_TURN_RAD, max(-MAX_TURN_RAD, cfg.turn_gain * heading_change))
 
     def _step_pitch(self, st: InvariantRunState, yaw: float) -> tuple:
         """(torso pitch, E_x) for the step that begins.
@@ -596,7 +623,10 @@ class InvariantPlanner(Planner):
         px, py = to_frame_y(hip - stance_point, yaw, stance)
         vx, vy = to_frame_y(vel, yaw, stance)
         dw_dt = vx / (2.0 * cfg.x0_m * span * SETTLE_SHARE) if 0.0 <= w <= 1.0 else 0.0
-        target = np.array([2.0 * cfg.x0_m, self._predicted_y(px, py, vx, vy) + cfg.y0_m])
+        turn = (1.0 if stance == "right" else -1.0) * st.turn_rad  # mirrored with Y
+        c, s_ = math.cos(turn), math.sin(turn)
+        reach = np.array([c * cfg.x0_m - s_ * cfg.y0_m, s_ * cfg.x0_m + c * cfg.y0_m])
+        target = np.array([cfg.x0_m, self._predicted_y(px, py, vx, vy)]) + reach
         place = st.lift_offset + sigma * (target - st.lift_offset)
         rate = dsigma * dw_dt * (target - st.lift_offset)
         ox, oy = from_frame_y(place, yaw, stance)

@@ -60,6 +60,13 @@ def _backward(lower, n, y):
 
 
 @numba.njit(cache=True)
+def solve_factored(lower, n, y):
+    """Overwrite the vector y with (L L^T)^-1 y, L the Cholesky factor in the lower triangle of lower[:n, :n]."""
+    _forward(lower, n, y)
+    _backward(lower, n, y)
+
+
+@numba.njit(cache=True)
 def rows_hold(c, lower, upper, x, first_row, last_row, tolerance) -> bool:
     """True when lower[i] - tolerance <= c[i] x <= upper[i] + tolerance for every row first_row <= i < last_row.
 

@@ -27,9 +27,11 @@ locked yaw inertia I_z were measured (drake_lipm.planners.pattern.WalkingPattern
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from drake_lipm.errors import RobotModelError
+from drake_lipm.qp.kkt import cholesky_in_place, solve_factored
 from drake_lipm.robot.description import RobotDescription
 from drake_lipm.robot.momentum import nominal_model
 
@@ -45,6 +47,79 @@ LOWER_ATTEMPTS = 15
 """A pose out of reach is solved with the CoM lowered by LOWER_STEP_M up to this many times."""
 TASK_SIZE = 18
 """[w_pelvis (3); left sole (w, v) (6); right sole (w, v) (6); c_dot (3)]."""
+
+
+@numba.njit(cache=True)
+def posture_residual(pose_l, pose_r, com_now, rot_des, pos_des, com_des, err) -> float:
+    """Write the 15 residuals of :meth:`MomentumMap.solve_posture` into ``err``; return the largest magnitude.
+
+    ``pose_*``: each sole's 3 x 4 pose in the world; ``rot_des`` (2, 3, 3) and ``pos_des`` (2, 3) their targets,
+    ``com_now`` and ``com_des`` the CoM. Per sole the orientation error (the axial part of R R_des^T) and the
+    position error, then the CoM's (world frame).
+    """
+    r = np.empty((3, 3))
+    for side in range(2):
+        pose = pose_l if side == 0 else pose_r
+        for i in range(3):
+            for j in range(3):
+                r[i, j] = (
+                    pose[i, 0] * rot_des[side, j, 0]
+                    + pose[i, 1] * rot_des[side, j, 1]
+                    + pose[i, 2] * rot_des[side, j, 2]
+                )
+        o = 6 * side
+        err[o] = 0.5 * (r[2, 1] - r[1, 2])
+        err[o + 1] = 0.5 * (r[0, 2] - r[2, 0])
+        err[o + 2] = 0.5 * (r[1, 0] - r[0, 1])
+        for a in range(3):
+            err[o + 3 + a] = pose[a, 3] - pos_des[side, a]
+    for a in range(3):
+        err[12 + a] = com_now[a] - com_des[a]
+    largest = 0.0
+    for i in range(15):
+        largest = max(largest, abs(err[i]))
+    return largest
+
+
+@numba.njit(cache=True)
+def newton_step(q, err, jac_l, jac_r, jac_com, damping, max_step, work) -> bool:
+    """One damped Newton step on q (in place) from the residuals ``err`` (:func:`posture_residual`).
+
+    ``jac_*``: the soles' (6, nv) spatial Jacobians and the CoM's (3, nv), with respect to v. The unknowns are v[3:]
+    (the pelvis orientation is held: its angular velocity is 0), applied to q[4:] (the base position, then the
+    joints). The step solves (J^T J + damping I) s = -J^T e and is scaled down to at most ``max_step`` in any
+    entry. ``work``: a (15, 31) scratch array. False if J^T J + damping I is not positive definite.
+    """
+    jac = work[:, 16:]
+    for j in range(15):
+        for i in range(6):
+            jac[i, j] = jac_l[i, 3 + j]
+            jac[6 + i, j] = jac_r[i, 3 + j]
+        for i in range(3):
+            jac[12 + i, j] = jac_com[i, 3 + j]
+    normal = work[:, :15]
+    step = work[:, 15]
+    for a in range(15):
+        s = 0.0
+        for i in range(15):
+            s -= jac[i, a] * err[i]
+        step[a] = s
+        for b in range(a + 1):
+            s = 0.0
+            for i in range(15):
+                s += jac[i, a] * jac[i, b]
+            normal[a, b] = s
+        normal[a, a] += damping
+    if not cholesky_in_place(normal, 15):
+        return False
+    solve_factored(normal, 15, step)
+    largest = 1e-12
+    for i in range(15):
+        largest = max(largest, abs(step[i]))
+    scale = min(1.0, max_step / largest)
+    for i in range(15):
+        q[4 + i] += scale * step[i]
+    return True
 
 
 def _rot_z(yaw: float) -> np.ndarray:
@@ -97,6 +172,8 @@ class MomentumMap:
             [plant.GetJointByName(name, self.model).position_start() for name in robot.knee_joints], dtype=int
         )
         self._world = plant.world_frame()
+        self._work = np.zeros((15, 31))
+        self._err = np.zeros(15)
         self._soles = [plant.GetFrameByName(robot.feet[s].sole_frame, self.model) for s in ("left", "right")]
         self.q_nominal = plant.GetPositions(self.context)
         com = plant.CalcCenterOfMassPositionInWorld(self.context)
@@ -112,18 +189,6 @@ class MomentumMap:
             rows.append(plant.CalcJacobianSpatialVelocity(ctx, self._kv, frame, np.zeros(3), world, world))
         rows.append(plant.CalcJacobianCenterOfMassTranslationalVelocity(ctx, self._kv, world, world))
         return np.vstack(rows)
-
-    def _residual(self, com: np.ndarray, soles: list) -> np.ndarray:
-        """(15,) sole orientation and position errors (world frame) and the CoM error."""
-        plant, ctx = self.plant, self.context
-        out = np.empty(15)
-        for i, (frame, (rot_des, p_des)) in enumerate(zip(self._soles, soles)):
-            pose = frame.CalcPoseInWorld(ctx)
-            r = pose.rotation().matrix() @ rot_des.T
-            out[6 * i : 6 * i + 3] = 0.5 * np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
-            out[6 * i + 3 : 6 * i + 6] = pose.translation() - p_des
-        out[12:] = plant.CalcCenterOfMassPositionInWorld(ctx) - com
-        return out
 
     def solve_posture(self, q_guess: np.ndarray, com: np.ndarray, base_yaw: float, soles: list) -> np.ndarray:
         """Q with the pelvis upright at ``base_yaw``, the CoM at ``com`` and each sole at (yaw, position).
@@ -161,20 +226,31 @@ class MomentumMap:
         return q
 
     def _newton(self, q: np.ndarray, com: np.ndarray, targets: list) -> bool:
-        """Damped Newton steps on q (in place) toward the targets; True when they are met."""
-        plant, ctx = self.plant, self.context
-        for _ in range(NEWTON_ITERATIONS):
+        """Damped Newton steps on q (in place) toward the targets; True when they are met.
+
+        Each step: the residuals (:func:`posture_residual`) and, unless they are met, the Jacobians and one step
+        (:func:`newton_step`), both compiled.
+        """
+        plant, ctx, world, kv = self.plant, self.context, self._world, self._kv
+        rot_des = np.array([rot for rot, _ in targets])
+        pos_des = np.array([p for _, p in targets])
+        left, right = self._soles
+        zero, err = np.zeros(3), self._err
+        for it in range(NEWTON_ITERATIONS + 1):
             plant.SetPositions(ctx, q)
-            err = self._residual(com, targets)
-            if np.max(np.abs(err)) < NEWTON_TOLERANCE_M:
+            pose_l = left.CalcPoseInWorld(ctx).GetAsMatrix34()
+            pose_r = right.CalcPoseInWorld(ctx).GetAsMatrix34()
+            com_now = plant.CalcCenterOfMassPositionInWorld(ctx)
+            if posture_residual(pose_l, pose_r, com_now, rot_des, pos_des, com, err) < NEWTON_TOLERANCE_M:
                 return True
-            jac = self._jacobian()[3:, 3:]  # the pelvis orientation is fixed: its angular velocity is 0
-            step = np.linalg.solve(jac.T @ jac + NEWTON_DAMPING * np.eye(15), -jac.T @ err)
-            step *= min(1.0, MAX_STEP / max(np.max(np.abs(step)), 1e-12))
-            q[4:7] += step[:3]
-            q[7:] += step[3:]
-        plant.SetPositions(ctx, q)
-        return bool(np.max(np.abs(self._residual(com, targets))) < NEWTON_TOLERANCE_M)
+            if it == NEWTON_ITERATIONS:
+                return False
+            jac_l = plant.CalcJacobianSpatialVelocity(ctx, kv, left, zero, world, world)
+            jac_r = plant.CalcJacobianSpatialVelocity(ctx, kv, right, zero, world, world)
+            jac_com = plant.CalcJacobianCenterOfMassTranslationalVelocity(ctx, kv, world, world)
+            if not newton_step(q, err, jac_l, jac_r, jac_com, NEWTON_DAMPING, MAX_STEP, self._work):
+                return False
+        return False
 
     def momentum_matrix(self, q: np.ndarray) -> np.ndarray:
         """(3, 18) A with h_about_CoM = A [w_pelvis; V_left; V_right; c_dot] at posture q."""
