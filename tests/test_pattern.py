@@ -179,19 +179,31 @@ def test_pattern_agrees_with_drakes_zmp_planner():
     assert max(errors) < 0.01
 
 
-def test_counter_rotation_filter_matches_the_integration_it_stands_for():
+def test_counter_rotation_is_the_semi_implicit_euler_step_of_its_ode():
+    """Against the step matrix of semi-implicit Euler (exact) and against the ODE itself (solve_ivp, to O(dt))."""
+    from scipy.integrate import solve_ivp
+
     from drake_lipm.planners.heading import counter_rotation
 
-    u = np.random.default_rng(3).normal(size=3000)
+    u = np.sin(np.linspace(0.0, 9.0, 3000)) + 0.3
     dt, decay = 0.001, 0.3
     w = 1.0 / decay
-    angle, rate, expected = 0.02, -0.1, []
-    for ui in u:  # the semi-implicit Euler loop the filter replaces
-        acc = ui - 2 * w * rate - w * w * angle
-        expected.append((angle, rate, acc))
-        rate += acc * dt
-        angle += rate * dt
-    assert np.max(np.abs(counter_rotation(u, (0.02, -0.1), dt, decay) - np.array(expected))) < 1e-9
+    got = counter_rotation(u, (0.02, -0.1), dt, decay)
+    # x_k+1 = A x_k + B u_k: rate first (v' = v + dt (u - 2 w v - w^2 p)), then angle (p' = p + dt v')
+    a_mat = np.array([[1.0 - (w * dt) ** 2, dt * (1.0 - 2.0 * w * dt)], [-w * w * dt, 1.0 - 2.0 * w * dt]])
+    b_vec = np.array([dt * dt, dt])
+    x = np.array([0.02, -0.1])
+    for k, uk in enumerate(u):
+        np.testing.assert_allclose(got[k, :2], x, rtol=0, atol=1e-12)
+        assert abs(got[k, 2] - (uk - 2 * w * x[1] - w * w * x[0])) < 1e-12
+        x = a_mat @ x + b_vec * uk
+    # the ODE p'' = u - 2 w p' - w^2 p with u held over each sample
+    ode = solve_ivp(
+        lambda t, y: [y[1], u[min(int(t / dt), len(u) - 1)] - 2 * w * y[1] - w * w * y[0]],
+        (0.0, dt * (len(u) - 1)), [0.02, -0.1], t_eval=dt * np.arange(len(u)), max_step=dt, rtol=1e-9, atol=1e-12,
+    )  # fmt: skip
+    scale = np.max(np.abs(ode.y[0]))
+    assert np.max(np.abs(got[:, 0] - ode.y[0])) < 0.01 * scale
 
 
 def test_the_base_counter_rotates_so_the_stance_foot_is_asked_for_little_yaw_torque():

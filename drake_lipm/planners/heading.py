@@ -1,4 +1,4 @@
-"""The walking pattern's base heading and the base's counter-rotation about the vertical (pure numpy).
+"""The walking pattern's base heading and the base's counter-rotation about the vertical (numpy; one numba loop).
 
 The heading is a C2 spline through the double supports (:func:`base_heading`); the base counter-rotates
 against the legs' momentum about z and the planned ground force's yaw moment about the CoM
@@ -9,6 +9,7 @@ against the legs' momentum about z and the planned ground force's yaw moment abo
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from drake_lipm.lipm.planar import wrap_angle
@@ -118,26 +119,19 @@ def to_rest(state, t: np.ndarray, duration_s: float) -> np.ndarray:
 def counter_rotation(u: np.ndarray, start, dt_s: float, decay_s: float) -> np.ndarray:
     """(m, 3) angle, rate, acceleration of psi_dd = u - 2 w psi_d - w^2 psi, w = 1 / decay_s, from start.
 
-    Semi-implicit Euler at ``dt_s`` (rate first, then angle), evaluated as a linear filter (forced part)
-    plus the powers of the step matrix (free part) instead of a Python loop over the samples.
+    Semi-implicit Euler at ``dt_s`` (rate first, then angle), compiled (:func:`_semi_implicit`).
     """
-    from scipy.signal import lfilter, ss2tf
+    out = np.empty((len(u), 3))
+    start = np.asarray(start, dtype=float)
+    _semi_implicit(np.ascontiguousarray(u, dtype=float), start[0], start[1], dt_s, 1.0 / decay_s, out)
+    return out
 
-    w = 1.0 / decay_s
-    a_mat = np.array(
-        [[1.0 - w * w * dt_s * dt_s, dt_s * (1.0 - 2.0 * w * dt_s)], [-w * w * dt_s, 1.0 - 2.0 * w * dt_s]]
-    )
-    b_vec = np.array([[dt_s * dt_s], [dt_s]])
-    m = len(u)
-    states = np.empty((m, 2))
-    values, vectors = np.linalg.eig(a_mat)
-    powers = values[None, :] ** np.arange(m)[:, None]  # (m, 2)
-    coeffs = np.linalg.solve(vectors, np.asarray(start, dtype=float))
-    free = (powers * coeffs[None, :]) @ vectors.T
-    for row in range(2):
-        c_vec = np.zeros((1, 2))
-        c_vec[0, row] = 1.0
-        num, den = ss2tf(a_mat, b_vec, c_vec, np.zeros((1, 1)))
-        states[:, row] = np.real(free[:, row]) + lfilter(num[0], den, u)
-    acc = u - 2.0 * w * states[:, 1] - w * w * states[:, 0]
-    return np.column_stack([states, acc])
+
+@numba.njit(cache=True)
+def _semi_implicit(u, angle, rate, dt_s, w, out):
+    """out[k] = (psi, psi_d, psi_dd) at sample k from (angle, rate) at sample 0 (:func:`counter_rotation`)."""
+    for k in range(u.shape[0]):
+        acc = u[k] - 2.0 * w * rate - w * w * angle
+        out[k, 0], out[k, 1], out[k, 2] = angle, rate, acc
+        rate += dt_s * acc
+        angle += dt_s * rate
