@@ -22,6 +22,9 @@ mode (:data:`drake_lipm.planners.references.TASK_POSTURE`), for:
   pitch for the next step is theta_p^d plus the lean that removes a share of the error of the CoM's sagittal
   orbital energy E_x (:func:`drake_lipm.lipm.invariance.energy_feedback_offset`, the target the synchronized LIP
   step of ``gait.single_support_s``), reached by ``LEAN_SHARE`` of the step; on the target orbit the lean is 0;
+* the heading (not in the paper, whose theta_y is neutral, Proposition 23; ``planner.invariant_turn_gain``): at each
+  impact the step's placement offset (x0, y0) is turned about H by the gain times the walk's heading change over
+  the last stride (:meth:`InvariantPlanner._step_turn`); on a straight walk the turn is 0;
 * the support exchange when the swing foot's contact point reaches the ground (the switching surface z_F = 0,
   ``planner.touchdown_height_m``) after half the step, not at a time: the stance and swing legs swap there.
 
@@ -424,6 +427,7 @@ class InvariantPlanner(Planner):
         out["energy_gain"] = s.energy_gain
         out["energy_target_jpkg"] = s.energy_target_jpkg
         out["lean_m_per_rad"] = s.lean_m_per_rad
+        out["turn_gain"] = s.turn_gain
         if len(sections) >= 2:
             out["section_last"] = dataclasses.asdict(sections[-1])
             out["section_change_last"] = section_change(sections[-2], sections[-1])
