@@ -9,7 +9,12 @@ and the heading, Lemma 15 of Razavi et al.):
 * configuration: the joints, and for point feet the torso's roll and pitch in the yaw frame; the stance foot
   stays where it is (its sphere's centre, or its sole's pose) and the base follows from the legs;
 * velocity: the generalized velocity in the yaw frame, in an orthonormal basis of the velocities that keep the
-  stance foot still (the null space of its no-slip Jacobian): perturbing along them does not kick the contact.
+  stance foot still (the null space of its no-slip Jacobian): perturbing along them does not kick the contact;
+* the planner's memory (:meth:`drake_lipm.planners.base.Planner.section_memory`): what it decided at an impact and
+  uses after the next one (the invariant gait's torso pitch, placement turn, lift-off offset and the headings of
+  the last two impacts, relative to the heading now). The closed loop's state is the plant's and this: a map of
+  the plant's state alone, the memory held, has the plant block of the map's Jacobian, not the map's eigenvalues.
+  The placement and MPC planners report none (their memory is a whole plan, held).
 
 The map's point is the last section of the walk from rest at which the state has stopped changing (within
 ``--tolerance``), else the last one with two steps of the plan after it. Each coordinate is perturbed by
@@ -285,6 +290,16 @@ class Walker:
         out[:4] /= np.linalg.norm(out[:4])
         return out
 
+    def memory(self, x: np.ndarray) -> np.ndarray:
+        """The planner's section memory now (:meth:`drake_lipm.planners.base.Planner.section_memory`)."""
+        planner = self.sim.planner
+        return planner.section_memory(planner.GetMyContextFromRoot(self.context), self.geometry.yaw(x))
+
+    def set_memory(self, values, x: np.ndarray) -> None:
+        """Replace the planner's section memory (the stored headings relative to the state ``x``'s)."""
+        planner = self.sim.planner
+        planner.set_section_memory(planner.GetMyMutableContextFromRoot(self.context), values, self.geometry.yaw(x))
+
     def restart_from(self, saved_context, x: np.ndarray) -> None:
         """Continue from a copy of ``saved_context`` with the plant's state replaced by ``x``."""
         context = saved_context.Clone()
@@ -317,10 +332,16 @@ def _perturbation_batch(job: dict) -> list:
     saved = walker.context.Clone()
     geometry, basis, foot = walker.geometry, job["basis"], walker.foot
     other = walker.stance
+    n_plant = geometry.n_config + basis.shape[1]
+    m0 = walker.memory(x0)
     out = []
     for index, delta in job["perturbations"]:
-        x = x0 if index < 0 else geometry.perturbed(x0, foot, basis, index, delta)
+        x = x0 if index < 0 or index >= n_plant else geometry.perturbed(x0, foot, basis, index, delta)
         walker.restart_from(saved, x)
+        m = m0.copy()
+        if index >= n_plant:  # a perturbation of what the planner remembers
+            m[index - n_plant] += delta
+            walker.set_memory(m, x)
         first = walker.next_crossing(job["max_ticks"], other)  # the other foot lands: the stance on `foot` ends
         second = walker.next_crossing(job["max_ticks"], foot) if first is not None else None
         if second is None:
@@ -330,7 +351,9 @@ def _perturbation_batch(job: dict) -> list:
         x_next = walker.state_at_time(t_cross + job["lead_s"])
         r1 = geometry.restricted(first.state_at(first.fraction), foot)
         r2 = geometry.restricted(second.state_at(second.fraction), other)
-        out.append((index, delta, geometry.coordinates(x, basis), geometry.coordinates(x_next, basis), (r1, r2)))
+        now = np.concatenate([geometry.coordinates(x, basis), m])
+        later = np.concatenate([geometry.coordinates(x_next, basis), walker.memory(x_next)])
+        out.append((index, delta, now, later, (r1, r2)))
     return out
 
 
@@ -414,7 +437,8 @@ def poincare(
     walker.advance_to_tick(tick)
     x_point = walker.state()
     basis = geometry.velocity_basis(x_point, foot)
-    n = geometry.n_config + basis.shape[1]
+    n_memory = len(walker.memory(x_point))
+    n = geometry.n_config + basis.shape[1] + n_memory
     steps = (perturbation, -perturbation, 0.5 * perturbation, -0.5 * perturbation)
     perturbations = [(-1, 0.0)] + [(i, d) for d in steps for i in range(n)]
     job = {
@@ -452,7 +476,9 @@ def poincare(
             "point_change": float(changes[-1]),
             "tolerance": tolerance,
             "at_fixed_point": bool(changes[-1] < tolerance),
-            "coordinates": f"{geometry.n_config} configuration + {basis.shape[1]} velocity (module text)",
+            "coordinates": f"{geometry.n_config} configuration + {basis.shape[1]} velocity + {n_memory} planner memory "
+            "(module text)",
+            "memory_coordinates": list(getattr(planner, "MEMORY", ())) if n_memory else [],
             "sections_from_rest": [dict(zip(RESTRICTED, map(float, s))) for s in sections],
             "jobs": jobs,
             "rate_hz": 1.0 / walker.dt,

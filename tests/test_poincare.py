@@ -122,10 +122,32 @@ def test_poincare_on_a_short_invariant_walk_reports_the_return_map(tmp_path):
     r = poincare("invariant", "razavi_biped", out, ["gait.steps=8"], jobs=1, quiet=True, rate_hz=1000.0)
     saved = json.loads((out / "poincare.json").read_text())
     assert (out / "plots" / "poincare_sections.png").stat().st_size > 10_000
-    assert saved["status"] == "ok" and saved["dimension"] == 8 + 9  # roll, pitch, 6 joints; 12 - 3 velocities
-    assert len(saved["eigenvalues"]) == 17 and len(saved["restricted"]["eigenvalues"]) == 4
+    # roll, pitch, 6 joints; 12 - 3 velocities; the planner's memory (InvariantPlanner.MEMORY)
+    assert saved["status"] == "ok" and saved["dimension"] == 8 + 9 + 8
+    assert saved["memory_coordinates"][0] == "pitch_rad" and len(saved["memory_coordinates"]) == 8
+    assert len(saved["eigenvalues"]) == 25 and len(saved["restricted"]["eigenvalues"]) == 4
     magnitudes = [e["magnitude"] for e in saved["eigenvalues"]]
     assert magnitudes == sorted(magnitudes, reverse=True) and saved["dominant_magnitude"] == magnitudes[0]
     assert saved["halving"]["perturbation"] == pytest.approx(0.5 * saved["perturbation"])
     assert len(saved["sections_from_rest"]) == saved["sections_walked"] >= 2
     assert r["rate_hz"] == pytest.approx(1000.0)
+
+
+def test_the_invariant_planners_memory_is_read_and_written_in_the_context_it_belongs_to():
+    """Set memory reads back (the stored headings relative to the heading given); the saved context is untouched."""
+    from sims.poincare import Walker
+
+    walker = Walker(
+        "invariant", "razavi_biped", ["gait.steps=6", "controller.period_s=0.001", "sim.time_step_s=0.001"], "left"
+    )
+    assert walker.next_crossing(4000) is not None and walker.next_crossing(4000) is not None
+    x = walker.state()
+    saved = walker.context.Clone()
+    before = walker.memory(x)
+    assert len(before) == 8 and np.all(np.isfinite(before)) and before[6] != 0.0  # two impacts behind
+    changed = before + np.arange(1, 9) * 1e-3
+    walker.restart_from(saved, x)
+    walker.set_memory(changed, x)
+    np.testing.assert_allclose(walker.memory(x), changed, rtol=0, atol=1e-12)
+    walker.restart_from(saved, x)
+    np.testing.assert_allclose(walker.memory(x), before, rtol=0, atol=0)  # the saved context kept its own

@@ -204,6 +204,22 @@ class Planner(LeafSystem):
         """The generalized positions the simulation starts from, or None for the robot's nominal posture."""
         return None
 
+    def section_memory(self, context, yaw_rad: float) -> np.ndarray:
+        """The numbers this planner carries from one step to the next, for a return map (none by default).
+
+        A return map of the closed loop is a map of the plant's state and of what the controllers remember: a
+        quantity decided at one impact and used after a later one (a step's torso pitch, a stored heading).
+        ``yaw_rad``: the robot's heading now (a stored heading is given relative to it, so that the memory is
+        as blind to the heading as the plant's section coordinates). Planners whose memory is a whole plan
+        (placement, MPC) report none: their maps are of the plant's state with the plan held.
+        """
+        return np.zeros(0)
+
+    def set_section_memory(self, context, values, yaw_rad: float) -> None:
+        """Replace the memory :meth:`section_memory` reports in ``context``'s run state (a perturbed start)."""
+        if len(values):
+            raise NotImplementedError(f"{type(self).__name__} reports no section memory")
+
     @property
     def finished(self) -> bool:
         """True when the planner's walk is over before ``duration_s`` (the run then ends)."""

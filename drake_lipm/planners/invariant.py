@@ -435,6 +435,32 @@ class InvariantPlanner(Planner):
             out["section_change_same_foot_last"] = section_change(sections[-3], sections[-1])
         return out
 
+    MEMORY = ("pitch_rad", "pitch_from_rad", "turn_rad", "lift_offset_x_m", "lift_offset_y_m", "s_lift",
+              "previous_impact_yaw_rad", "last_impact_yaw_rad")  # fmt: skip
+    """What :meth:`section_memory` reports, in order: the step's torso pitch and the one it ramps from, the
+    placement's turn, the swing foot's lift-off offset and progress (decided at the impact, used until
+    SETTLE_SHARE), and the torso's yaw at the last two impacts relative to now (the turn feedback's input)."""
+
+    def section_memory(self, context, yaw_rad: float) -> np.ndarray:
+        """The step's decisions and the stored headings (:data:`MEMORY`) in ``context``'s run state."""
+        st = self.run_state(context)
+        yaws = [math.remainder(y - yaw_rad, 2.0 * math.pi) for _, y in st.impacts[-2:]]
+        yaws = [0.0] * (2 - len(yaws)) + yaws
+        lift = st.lift_offset
+        return np.array([st.pitch_rad, st.pitch_from_rad, st.turn_rad, lift[0], lift[1], st.s_lift, *yaws])
+
+    def set_section_memory(self, context, values, yaw_rad: float) -> None:
+        """Write :data:`MEMORY` into ``context``'s run state (the stored headings relative to ``yaw_rad``)."""
+        st = self.run_state(context)
+        v = [float(x) for x in values]
+        if len(v) != len(self.MEMORY):
+            raise ValueError(f"section memory has {len(self.MEMORY)} entries, not {len(v)}")
+        st.pitch_rad, st.pitch_from_rad, st.turn_rad = v[0], v[1], v[2]
+        st.lift_offset = np.array(v[3:5])
+        st.s_lift = v[5]
+        if len(st.impacts) >= 2:
+            st.impacts[-2:] = [(t, yaw_rad + y) for (t, _), y in zip(st.impacts[-2:], v[6:8])]
+
     # ---------------------------------------------------------------- kinematics
     def _yaw(self) -> float:
         r = self._base.EvalPoseInWorld(self.context).rotation().matrix()
