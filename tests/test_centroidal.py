@@ -96,3 +96,32 @@ def test_a_planned_swing_has_the_momentum_of_its_finite_differenced_postures():
         plant.SetVelocities(ctx, v)
         truth = plant.CalcSpatialMomentumInWorldAboutPoint(ctx, [mm.model], plant.CalcCenterOfMassPositionInWorld(ctx))
         assert np.abs(pat.momentum[k, :2] - truth.rotational()[:2]).max() < 0.03 * peak, (t, pat.momentum[k], truth)
+
+
+def test_the_compiled_newton_step_is_the_damped_least_squares_step_and_a_nan_is_never_met():
+    """newton_step against numpy's solve of (J^T J + d I) s = -J^T e; posture_residual against rotations."""
+    from drake_lipm.robot.centroidal import MAX_STEP, NEWTON_DAMPING, newton_step, posture_residual
+
+    rng = np.random.default_rng(7)
+    jac_l, jac_r, jac_com = rng.normal(size=(6, 18)), rng.normal(size=(6, 18)), rng.normal(size=(3, 18))
+    err = 1e-3 * rng.normal(size=15)
+    q = np.zeros(19)
+    assert newton_step(q, err, jac_l, jac_r, jac_com, NEWTON_DAMPING, MAX_STEP, np.zeros((15, 31)))
+    jac = np.vstack([jac_l, jac_r, jac_com])[:, 3:]
+    expected = np.linalg.solve(jac.T @ jac + NEWTON_DAMPING * np.eye(15), -jac.T @ err)
+    np.testing.assert_allclose(q[4:], expected * min(1.0, MAX_STEP / np.max(np.abs(expected))), rtol=1e-9, atol=1e-14)
+    np.testing.assert_array_equal(q[:4], 0.0)  # the pelvis orientation is held
+
+    def rot_z(a):
+        return np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
+
+    pose_l, pose_r = np.hstack([rot_z(0.01), [[1.0], [2.0], [3.0]]]), np.hstack([rot_z(-0.02), [[0.0], [0.0], [0.0]]])
+    rot_des, pos_des = np.array([np.eye(3), np.eye(3)]), np.array([[1.0, 2.0, 3.001], [0.0, 0.0, 0.0]])
+    out = np.zeros(15)
+    largest = posture_residual(pose_l, pose_r, np.zeros(3), rot_des, pos_des, np.array([0.0, 0.0, 0.002]), out)
+    np.testing.assert_allclose(out[2], np.sin(0.01), rtol=1e-12)  # a yaw of 0.01 rad: axial part sin(0.01) about z
+    np.testing.assert_allclose(out[8], -np.sin(0.02), rtol=1e-12)
+    assert out[5] == pytest.approx(-0.001) and out[14] == pytest.approx(-0.002)
+    assert largest == pytest.approx(np.sin(0.02))
+    com_nan = np.array([np.nan, 0.0, 0.0])
+    assert posture_residual(pose_l, pose_r, com_nan, rot_des, pos_des, np.zeros(3), out) == np.inf

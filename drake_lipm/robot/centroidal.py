@@ -53,6 +53,8 @@ TASK_SIZE = 18
 def posture_residual(pose_l, pose_r, com_now, rot_des, pos_des, com_des, err) -> float:
     """Write the 15 residuals of :meth:`MomentumMap.solve_posture` into ``err``; return the largest magnitude.
 
+    Infinity when a residual is not a number (a NaN never counts as met).
+
     ``pose_*``: each sole's 3 x 4 pose in the world; ``rot_des`` (2, 3, 3) and ``pos_des`` (2, 3) their targets,
     ``com_now`` and ``com_des`` the CoM. Per sole the orientation error (the axial part of R R_des^T) and the
     position error, then the CoM's (world frame).
@@ -77,7 +79,10 @@ def posture_residual(pose_l, pose_r, com_now, rot_des, pos_des, com_des, err) ->
         err[12 + a] = com_now[a] - com_des[a]
     largest = 0.0
     for i in range(15):
-        largest = max(largest, abs(err[i]))
+        e = abs(err[i])
+        if e != e:
+            return np.inf
+        largest = max(largest, e)
     return largest
 
 
