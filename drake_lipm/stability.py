@@ -32,12 +32,13 @@ def central_difference_jacobian(plus_next: np.ndarray, minus_next: np.ndarray, d
 def eigen_summary(jacobian: np.ndarray) -> list:
     """The eigenvalues of a square Jacobian, largest magnitude first: dicts of real, imag, magnitude, angle_rad."""
     values = np.linalg.eigvals(np.asarray(jacobian, dtype=float))
-    order = np.argsort(-np.abs(values), kind="stable")
+    magnitudes = _magnitudes(values)
+    order = np.argsort(-magnitudes, kind="stable")
     return [
         {
             "real": float(values[i].real),
             "imag": float(values[i].imag),
-            "magnitude": float(abs(values[i])),
+            "magnitude": float(magnitudes[i]),
             "angle_rad": float(np.angle(values[i])),
         }
         for i in order
@@ -61,7 +62,16 @@ def restricted_jacobian(r_now: np.ndarray, r_next: np.ndarray, r_base_now: np.nd
 
 def dominant_magnitude(jacobian: np.ndarray) -> float:
     """The spectral radius: the largest eigenvalue magnitude."""
-    return float(np.max(np.abs(np.linalg.eigvals(np.asarray(jacobian, dtype=float)))))
+    return float(np.max(_magnitudes(np.linalg.eigvals(np.asarray(jacobian, dtype=float)))))
+
+
+def _magnitudes(values) -> np.ndarray:
+    """|lambda| of each eigenvalue, computed one way for every caller.
+
+    numpy's and Python's complex abs can differ in the last bit, and the summary's order and the dominant
+    magnitude must agree exactly.
+    """
+    return np.array([abs(complex(v)) for v in np.atleast_1d(values)], dtype=float)
 
 
 def null_space_basis(matrix: np.ndarray, tol: float = 1e-9) -> np.ndarray:
