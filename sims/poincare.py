@@ -478,7 +478,7 @@ def poincare(
             "at_fixed_point": bool(changes[-1] < tolerance),
             "coordinates": f"{geometry.n_config} configuration + {basis.shape[1]} velocity + {n_memory} planner memory "
             "(module text)",
-            "memory_coordinates": list(getattr(planner, "MEMORY", ())) if n_memory else [],
+            "memory_coordinates": list(planner.MEMORY),
             "sections_from_rest": [dict(zip(RESTRICTED, map(float, s))) for s in sections],
             "jobs": jobs,
             "rate_hz": 1.0 / walker.dt,

@@ -204,6 +204,9 @@ class Planner(LeafSystem):
         """The generalized positions the simulation starts from, or None for the robot's nominal posture."""
         return None
 
+    MEMORY: tuple = ()
+    """The names of what :meth:`section_memory` reports, in its order (none by default)."""
+
     def section_memory(self, context, yaw_rad: float) -> np.ndarray:
         """The numbers this planner carries from one step to the next, for a return map (none by default).
 
