@@ -146,8 +146,8 @@ def test_razavi_biped_walks_from_rest_on_the_invariant_gait_without_slipping(tmp
     assert all(abs(section.pitch_rad - 0.01) <= 0.2 + 1e-12 for section in sections)
     # the turn feedback: the walk's heading change over a stride (the torso's yaw between impacts of the same foot)
     # halves from impact 6 to impact 12 (measured 0.034 -> 0.018 rad; without the feedback, gain 0: 0.034 -> 0.032)
-    impacts = result.planner.last_run_state.impacts
-    stride = [abs(math.remainder(impacts[k][1] - impacts[k - 2][1], 2 * math.pi)) for k in range(2, len(impacts))]
+    yaws = result.planner.last_run_state.impact_yaws
+    stride = [abs(math.remainder(yaws[k] - yaws[k - 2], 2 * math.pi)) for k in range(2, len(yaws))]
     assert stride[-1] < 0.7 * stride[3], stride
 
 

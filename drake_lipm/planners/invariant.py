@@ -315,8 +315,8 @@ class InvariantRunState(RunState):
     """(t, swing foot's height, H from the stance foot, H's velocity, yaw, yaw rate) at the last tick of the step."""
     turn_rad: float = 0.0
     """This step's turn of the placement about the hip point (world, positive counter-clockwise): the turn feedback."""
-    impacts: list = dataclasses.field(default_factory=list)
-    """(t_s, torso yaw) at every impact (interpolated to the switching surface; the turn feedback's input)."""
+    impact_yaws: list = dataclasses.field(default_factory=list)
+    """The torso's yaw at every impact (interpolated to the switching surface; the turn feedback's input), rad."""
     sections: list = dataclasses.field(default_factory=list)
     events: list = dataclasses.field(default_factory=list)
     """(t_s, kind, side, footstep index) of every lift-off and touchdown."""
@@ -444,7 +444,7 @@ class InvariantPlanner(Planner):
     def section_memory(self, context, yaw_rad: float) -> np.ndarray:
         """The step's decisions and the stored headings (:data:`MEMORY`) in ``context``'s run state."""
         st = self.run_state(context)
-        yaws = [math.remainder(y - yaw_rad, 2.0 * math.pi) for _, y in st.impacts[-2:]]
+        yaws = [math.remainder(y - yaw_rad, 2.0 * math.pi) for y in st.impact_yaws[-2:]]
         yaws = [0.0] * (2 - len(yaws)) + yaws
         lift = st.lift_offset
         return np.array([st.pitch_rad, st.pitch_from_rad, st.turn_rad, lift[0], lift[1], st.s_lift, *yaws])
@@ -458,8 +458,8 @@ class InvariantPlanner(Planner):
         st.pitch_rad, st.pitch_from_rad, st.turn_rad = v[0], v[1], v[2]
         st.lift_offset = np.array(v[3:5])
         st.s_lift = v[5]
-        if len(st.impacts) >= 2:
-            st.impacts[-2:] = [(t, yaw_rad + y) for (t, _), y in zip(st.impacts[-2:], v[6:8])]
+        if len(st.impact_yaws) >= 2:
+            st.impact_yaws[-2:] = [yaw_rad + y for y in v[6:8]]
 
     # ---------------------------------------------------------------- kinematics
     def _yaw(self) -> float:
@@ -525,7 +525,7 @@ class InvariantPlanner(Planner):
             f = (before[1] - height) / (before[1] - float(foot[2]))
         at = [b + f * (n - b) for b, n in zip(before, now)] if before is not None else list(now)
         coordinates = restricted_coordinates(at[2], at[3], at[4], at[5], st.stance)
-        st.impacts.append((float(at[0]), float(at[4])))
+        st.impact_yaws.append(float(at[4]))
         st.sections.append(
             Section(float(at[0]), st.steps_taken + 1, st.stance, *coordinates, st.energy_jpkg, st.pitch_rad)
         )
@@ -565,9 +565,9 @@ class InvariantPlanner(Planner):
         razavi_biped: turned against it, the turn decays more slowly than with none). 0 until three impacts exist.
         """
         cfg = self.settings
-        if cfg.turn_gain <= 0.0 or len(st.impacts) < 3:
+        if cfg.turn_gain <= 0.0 or len(st.impact_yaws) < 3:
             return 0.0
-        heading_change = math.remainder(st.impacts[-1][1] - st.impacts[-3][1], 2.0 * math.pi)
+        heading_change = math.remainder(st.impact_yaws[-1] - st.impact_yaws[-3], 2.0 * math.pi)
         return min(MAX_TURN_RAD, max(-MAX_TURN_RAD, cfg.turn_gain * heading_change))
 
     def _step_pitch(self, st: InvariantRunState, yaw: float) -> tuple:

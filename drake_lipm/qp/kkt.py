@@ -116,8 +116,7 @@ def equality_qp(p, q, c, upper, n_eq, x) -> bool:
             s[e, f] = t
     if not cholesky_in_place(s, n_eq):
         return False
-    _forward(s, n_eq, lam)
-    _backward(s, n_eq, lam)
+    solve_factored(s, n_eq, lam)
     for j in range(n):  # x = -L^-T (w + Y^T lam)
         t = w[j]
         for e in range(n_eq):
