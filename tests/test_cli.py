@@ -165,6 +165,10 @@ BAD_INPUTS = [
     (["run", "stepping", "--set", "planner.kind=mpx"], "planner.kind"),
     (["run", "stepping", "--set", "gait.lateral_beta=0.3"], "gait.lateral_beta"),
     (["run", "stepping", "--set", "gait.turn_per_step_rad=0.1"], "gait.turn_per_step_rad"),
+    (
+        ["run", "invariant", "--robot", "razavi_biped", "--set", "planner.invariant_turn_gain=6"],
+        "planner.invariant_turn_gain",
+    ),
     (["run", "stand", "--set", "nokey"], "KEY=VALUE"),
     (["run", "forward", "--set", "gait.com_height_m=5"], "beyond kajita_humanoid's reach"),
     (["run", "stepping", "--robot", "meltran_v", "--set", "gait.com_height_m=5"], "beyond meltran_v's reach"),
