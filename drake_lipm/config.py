@@ -359,7 +359,7 @@ def _validate_planner(config: PlanningConfig, require) -> None:
         "must be in [0, 1.5] rad",
     )
     require("planner.invariant_energy_gain", 0.0 <= p.invariant_energy_gain <= 1.0, "must be in [0, 1]")
-    require("planner.invariant_turn_gain", 0.0 <= p.invariant_turn_gain <= 5.0, "must be in [0, 1]")
+    require("planner.invariant_turn_gain", 0.0 <= p.invariant_turn_gain <= 5.0, "must be in [0, 5]")
     require("planner.invariant_start_lean", 0.0 <= p.invariant_start_lean <= 1.0, "must be in [0, 1] (times x0)")
     require(
         "planner.momentum_model",

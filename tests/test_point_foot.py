@@ -102,7 +102,7 @@ def test_the_invariant_gait_needs_knees_and_a_reachable_placement():
         run_scenario("invariant", "razavi_biped", overrides=["planner.invariant_x0_m=0.95"], quiet=True)
     with pytest.raises(ConfigError, match="planner.invariant_energy_gain"):
         run_scenario("invariant", "razavi_biped", overrides=["planner.invariant_energy_gain=1.5"], quiet=True)
-    with pytest.raises(ConfigError, match="planner.invariant_turn_gain"):
+    with pytest.raises(ConfigError, match=r"planner.invariant_turn_gain: must be in \[0, 5\]"):
         run_scenario("invariant", "razavi_biped", overrides=["planner.invariant_turn_gain=-1"], quiet=True)
     with pytest.raises(ConfigError, match="point feet.*use invariant"):  # a ZMP planner needs soles
         run_scenario("forward", "razavi_biped", overrides=["planner.kind=placement"], quiet=True)
