@@ -23,6 +23,9 @@ import numpy as np
 
 from sims.outputs import csv_cell
 
+_NUMBER_TYPES = {float, int, np.float64, np.int64, np.int32}
+"""Cells written as %.9g in one pass (csv_cell formats a float so and writes an int's str; a float32's str differs)."""
+_INT_TYPES = {int, np.int64, np.int32}
 SCRATCH_PREFIX = ".columns-"
 """Prefix of the scratch folder of the binary columns (removed by :meth:`TimeseriesStore.discard`)."""
 
@@ -47,6 +50,12 @@ class TimeseriesStore:
         self._writer.writerow(self.columns)
         self._files = [open(self._folder / f"{i}.f64", "wb") for i in range(len(self.columns))]
         self._length = 0  # rows appended so far
+        # one line's format: %.9g for a number (csv_cell's), %s for a text column's value; "nan" cells then empty
+        cells = ["%s" if j in self._text else "%.9g" for j in range(len(self.columns))]
+        self._template = ",".join(cells) + "\r\n"  # the csv writer's line end
+        names = [v for values in self._names.values() for v in values]
+        self._quoted = any(v in ("", "nan") or any(c in v for c in ',"\r\n') for v in names)
+        """Whether a text value would be quoted or emptied (then every row goes through the csv writer)."""
 
     def __len__(self) -> int:
         return self._length
@@ -60,13 +69,60 @@ class TimeseriesStore:
         """Append rows (lists in column order) to the CSV and to every column's file."""
         if not rows:
             return
-        writer, number = self._writer, self._number
-        for row in rows:
-            writer.writerow([csv_cell(v) for v in row])
-        data = np.array([[number(j, v) for j, v in enumerate(row)] for row in rows], dtype=np.float64)
+        data = self._numbers(rows)
+        if data is not None:  # numbers, empty cells and the text columns' values: the whole batch at once
+            self._csv.write(self._csv_text(data))
+        else:
+            writer, number = self._writer, self._number
+            for row in rows:
+                writer.writerow([csv_cell(v) for v in row])
+            data = np.array([[number(j, v) for j, v in enumerate(row)] for row in rows], dtype=np.float64)
         for j, handle in enumerate(self._files):
             np.ascontiguousarray(data[:, j]).tofile(handle)
         self._length += len(rows)
+
+    def _numbers(self, rows):
+        """The rows as float64 (n, columns), by column; None if a cell is other than a number below 1e9 in
+        magnitude (where %.9g and str of an int agree), an empty cell or its text column's value."""
+        cells = np.array(rows, dtype=object)
+        if cells.ndim != 2 or cells.shape[1] != len(self.columns) or self._quoted:
+            return None
+        data = np.empty(cells.shape)
+        for j in range(cells.shape[1]):
+            column = cells[:, j]
+            if j in self._text:
+                lookup = self._text[j]
+                if not all(isinstance(v, str) and v in lookup for v in column):
+                    return None
+                data[:, j] = [lookup[v] for v in column]
+                continue
+            kinds = set(map(type, column))
+            if not all(k in _NUMBER_TYPES or k is str or k is type(None) for k in kinds):
+                return None
+            if str in kinds or type(None) in kinds:
+                empty = np.fromiter((v is None or v == "" for v in column), bool, len(column))
+                if any(isinstance(v, str) for v in column[~empty]):  # text csv_cell writes as it is
+                    return None
+                values = np.full(len(column), math.nan)
+                values[~empty] = column[~empty].astype(np.float64)
+            else:
+                values = column.astype(np.float64)
+            if any(k in _INT_TYPES for k in kinds) and np.any(np.abs(values[np.isfinite(values)]) >= 1e9):
+                return None
+            data[:, j] = values
+        return data
+
+    def _csv_text(self, data) -> str:
+        """The CSV lines of ``data`` as :func:`sims.outputs.csv_cell` and the csv writer write them."""
+        lines = data.tolist()
+        for j, names in self._names.items():
+            for line in lines:
+                line[j] = names[int(line[j])]
+        template = self._template
+        text = "\n" + "".join([template % tuple(line) for line in lines])
+        for cell, empty in ((",nan,", ",,"), (",nan,", ",,"), (",nan\r", ",\r"), ("\nnan,", "\n,"), ("\nnan\r", "\n\r")):
+            text = text.replace(cell, empty)  # twice for ",nan,nan,": neighbours share a comma
+        return text[1:]
 
     def close(self) -> None:
         """Finish the CSV and the column files (the columns stay readable until :meth:`discard`)."""

@@ -50,6 +50,26 @@ def test_store_writes_the_csv_of_write_csv_and_gives_back_every_column(tmp_path)
     assert (tmp_path / "timeseries.csv").exists()
 
 
+@pytest.mark.parametrize(
+    "rows",
+    [
+        [[math.nan, 1.0, 2, PHASE_NAMES[0], ""], [0.1, math.inf, -3, PHASE_NAMES[1], -math.inf]],  # NaN first, inf
+        [[1e-300, -0.0, 0, PHASE_NAMES[2], np.float64(2.5)], [0.2, None, np.int64(7), PHASE_NAMES[0], None]],
+        [[0.0, math.nan, 1, PHASE_NAMES[1], math.nan]],  # neighbouring empty cells at a line's end
+        [[0.0, 1.0, 12345678901, PHASE_NAMES[0], ""]],  # an int %.9g would round: the csv writer's path
+        [[0.0, 1.0, True, PHASE_NAMES[0], ""]],  # a bool: the csv writer's path
+        [[0.0, np.float32(1.1), 1, PHASE_NAMES[0], "3.50"]],  # a float32's str, a text cell: as they are
+    ],
+)
+def test_store_writes_every_kind_of_cell_as_write_csv_does(tmp_path, rows):
+    store = TimeseriesStore(tmp_path / "timeseries.csv", COLUMNS, {"phase": PHASE_NAMES})
+    store.append(rows)
+    store.close()
+    write_csv(tmp_path / "oracle.csv", COLUMNS, rows)
+    assert (tmp_path / "timeseries.csv").read_bytes() == (tmp_path / "oracle.csv").read_bytes()
+    store.discard()
+
+
 def test_the_logger_streams_its_rows_in_batches_and_keeps_none_of_them(tmp_path):
     robot = load_robot("kajita_humanoid")
     config = RunConfig()
