@@ -82,8 +82,11 @@ class TimeseriesStore:
         self._length += len(rows)
 
     def _numbers(self, rows):
-        """The rows as float64 (n, columns), by column; None if a cell is other than a number below 1e9 in
-        magnitude (where %.9g and str of an int agree), an empty cell or its text column's value."""
+        """The rows as float64 (n, columns), converted by column; None if a cell is something else.
+
+        Accepted: numbers below 1e9 in magnitude (where %.9g and an int's str agree), empty cells, and a text
+        column's values.
+        """
         cells = np.array(rows, dtype=object)
         if cells.ndim != 2 or cells.shape[1] != len(self.columns) or self._quoted:
             return None
@@ -120,8 +123,9 @@ class TimeseriesStore:
                 line[j] = names[int(line[j])]
         template = self._template
         text = "\n" + "".join([template % tuple(line) for line in lines])
-        for cell, empty in ((",nan,", ",,"), (",nan,", ",,"), (",nan\r", ",\r"), ("\nnan,", "\n,"), ("\nnan\r", "\n\r")):
-            text = text.replace(cell, empty)  # twice for ",nan,nan,": neighbours share a comma
+        nan_cells = ((",nan,", ",,"), (",nan,", ",,"), (",nan\r", ",\r"), ("\nnan,", "\n,"), ("\nnan\r", "\n\r"))
+        for cell, empty in nan_cells:  # ",nan," twice: in ",nan,nan," neighbours share a comma
+            text = text.replace(cell, empty)
         return text[1:]
 
     def close(self) -> None:
