@@ -315,6 +315,7 @@ class WalkingPattern:
             else:
                 getattr(self, name)[window] = value
         self._set_momentum(k_from, h, hdot)
+        self._matrix_cache = self._feet_velocity_cache = None  # for the passes only: every build starts without them
 
     def _set_momentum(self, k: int, h: np.ndarray, hdot: np.ndarray) -> None:
         """Store the legs' planned momentum from sample k on, and let the base counter-rotate about z.

@@ -70,9 +70,11 @@ def plan_with_pitch_share(build, mu: float, target_demand: float, share_max: flo
     demand_0 = max_horizontal_acc_mps2(upright) / (mu * g)
     if demand_0 <= target_demand or share_max <= 0.0:
         return upright, 0.0
+    del upright  # one plan at a time: a long walk's plan is tens of MB, and its build several times that
     pitched = build(share_max)
     demand_max = max_horizontal_acc_mps2(pitched) / (mu * g)
     if demand_max >= target_demand or demand_max >= demand_0:
         return pitched, share_max
+    del pitched
     share = share_max * (demand_0 - target_demand) / (demand_0 - demand_max)
     return build(share), share

@@ -207,6 +207,7 @@ def plan_walk(robot: RobotDescription, config: PlanningConfig, queries: ModelQue
         if margin >= 0.0:
             break
         lowered = dataclasses.replace(gait, com_height_m=gait.com_height_m + margin - KNEE_HEIGHT_SAFETY_M)
+        pattern = None  # freed before the lowered plan's build (one plan at a time)
         pattern, share, final_yaw, gait, command = _walk(robot, config, lowered, queries, momentum)
     return WalkPlan(
         gait,
