@@ -119,6 +119,10 @@ class PlannerConfig:
     """The invariant gait turns each step's foot placement about the hip point by this times the walk's heading
     change over the last stride (the torso's yaw between impacts of the same foot), toward the turn (in [0, 5]; 0 is
     the paper's placement, whose heading rate decays only through the legs' coupling, 0.955 per stride)."""
+    invariant_turn_rate_gain_s: float = 0.2
+    """The invariant gait's turn adds this times the sum of the torso's yaw rates at the last two impacts, s (twice
+    the walk's turning rate there: the step's own yaw swing, alternating from foot to foot, cancels in the sum);
+    in [0, 1]; 0: the heading change alone."""
     invariant_start_lean: float = 0.25
     """At rest the hip point stands this times (x0, y0) off the stance foot: how hard the walk from rest begins."""
     touchdown_height_m: float = 0.0
@@ -360,6 +364,7 @@ def _validate_planner(config: PlanningConfig, require) -> None:
     )
     require("planner.invariant_energy_gain", 0.0 <= p.invariant_energy_gain <= 1.0, "must be in [0, 1]")
     require("planner.invariant_turn_gain", 0.0 <= p.invariant_turn_gain <= 5.0, "must be in [0, 5]")
+    require("planner.invariant_turn_rate_gain_s", 0.0 <= p.invariant_turn_rate_gain_s <= 1.0, "must be in [0, 1] s")
     require("planner.invariant_start_lean", 0.0 <= p.invariant_start_lean <= 1.0, "must be in [0, 1] (times x0)")
     require(
         "planner.momentum_model",
@@ -370,7 +375,7 @@ def _validate_planner(config: PlanningConfig, require) -> None:
 
 def _validate_controller(config: PlanningConfig, require) -> None:
     c = config.controller
-    require("controller.period_s", 1e-4 <= c.period_s <= 0.05, "must be in [1e-4, 0.05] s")
+    require("controller.period_s", 2e-5 <= c.period_s <= 0.05, "must be in [2e-5, 0.05] s")
     require("controller.mu", c.mu > 0.0, "mu must be > 0")
     require("controller.max_failed_ticks", c.max_failed_ticks >= 0, "must be >= 0")
     require("controller.joint_kp", c.joint_kp >= 0.0, "must be >= 0")

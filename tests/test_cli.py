@@ -169,6 +169,11 @@ BAD_INPUTS = [
         ["run", "invariant", "--robot", "razavi_biped", "--set", "planner.invariant_turn_gain=6"],
         "planner.invariant_turn_gain",
     ),
+    (
+        ["run", "invariant", "--robot", "razavi_biped", "--set", "planner.invariant_turn_rate_gain_s=-0.1"],
+        "planner.invariant_turn_rate_gain_s",
+    ),
+    (["run", "invariant", "--robot", "razavi_biped", "--set", "controller.period_s=0.00001"], "controller.period_s"),
     (["run", "stand", "--set", "nokey"], "KEY=VALUE"),
     (["run", "forward", "--set", "gait.com_height_m=5"], "beyond kajita_humanoid's reach"),
     (["run", "stepping", "--robot", "meltran_v", "--set", "gait.com_height_m=5"], "beyond meltran_v's reach"),

@@ -123,9 +123,9 @@ def test_poincare_on_a_short_invariant_walk_reports_the_return_map(tmp_path):
     saved = json.loads((out / "poincare.json").read_text())
     assert (out / "plots" / "poincare_sections.png").stat().st_size > 10_000
     # roll, pitch, 6 joints; 12 - 3 velocities; the planner's memory (InvariantPlanner.MEMORY)
-    assert saved["status"] == "ok" and saved["dimension"] == 8 + 9 + 8
-    assert saved["memory_coordinates"][0] == "pitch_rad" and len(saved["memory_coordinates"]) == 8
-    assert len(saved["eigenvalues"]) == 25 and len(saved["restricted"]["eigenvalues"]) == 4
+    assert saved["status"] == "ok" and saved["dimension"] == 8 + 9 + 9
+    assert saved["memory_coordinates"][0] == "pitch_rad" and len(saved["memory_coordinates"]) == 9
+    assert len(saved["eigenvalues"]) == 26 and len(saved["restricted"]["eigenvalues"]) == 4
     magnitudes = [e["magnitude"] for e in saved["eigenvalues"]]
     assert magnitudes == sorted(magnitudes, reverse=True) and saved["dominant_magnitude"] == magnitudes[0]
     assert saved["halving"]["perturbation"] == pytest.approx(0.5 * saved["perturbation"])
@@ -144,8 +144,9 @@ def test_the_invariant_planners_memory_is_read_and_written_in_the_context_it_bel
     x = walker.state()
     saved = walker.context.Clone()
     before = walker.memory(x)
-    assert len(before) == 8 and np.all(np.isfinite(before)) and before[6] != 0.0  # two impacts behind
-    changed = before + np.arange(1, 9) * 1e-3
+    assert len(before) == 9 and np.all(np.isfinite(before)) and before[6] != 0.0  # two impacts behind
+    assert before[8] != 0.0  # the last impact's yaw rate
+    changed = before + np.arange(1, 10) * 1e-3
     walker.restart_from(saved, x)
     walker.set_memory(changed, x)
     np.testing.assert_allclose(walker.memory(x), changed, rtol=0, atol=1e-12)

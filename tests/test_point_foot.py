@@ -104,18 +104,40 @@ def test_the_invariant_gait_needs_knees_and_a_reachable_placement():
         run_scenario("invariant", "razavi_biped", overrides=["planner.invariant_energy_gain=1.5"], quiet=True)
     with pytest.raises(ConfigError, match=r"planner.invariant_turn_gain: must be in \[0, 5\]"):
         run_scenario("invariant", "razavi_biped", overrides=["planner.invariant_turn_gain=-1"], quiet=True)
+    with pytest.raises(ConfigError, match=r"planner.invariant_turn_rate_gain_s: must be in \[0, 1\] s"):
+        run_scenario("invariant", "razavi_biped", overrides=["planner.invariant_turn_rate_gain_s=2"], quiet=True)
     with pytest.raises(ConfigError, match="point feet.*use invariant"):  # a ZMP planner needs soles
         run_scenario("forward", "razavi_biped", overrides=["planner.kind=placement"], quiet=True)
+
+
+def test_settled_steps_are_where_each_coordinates_same_foot_change_stays_below_the_tolerance():
+    from drake_lipm.planners.invariant import Section, settled_steps
+
+    def sections(alphas):
+        return [Section(0.01 * i, i + 1, ("right", "left")[i % 2], a, 0.1, 0.0, 0.4) for i, a in enumerate(alphas)]
+
+    # step 3 changed 0.1 from step 1; from step 4 on every change from two impacts before is below 1e-3
+    walk = [0.0, 0.5, 0.1, 0.5, 0.1005, 0.5003, 0.1002, 0.5001]
+    assert settled_steps(sections(walk)) == {"alpha": 4, "gamma": 3, "yaw_rate": 3, "v": 3}
+    assert settled_steps(sections(walk + [0.2]))["alpha"] is None  # the last change is not below it
+    assert settled_steps(sections(walk), tolerance=2.5e-4)["alpha"] == 8 and settled_steps(sections(walk[:2])) == {
+        "alpha": None,
+        "gamma": None,
+        "yaw_rate": None,
+        "v": None,
+    }
 
 
 def test_razavi_biped_walks_from_rest_on_the_invariant_gait_without_slipping(tmp_path):
     from sims.run import run_scenario
 
-    result = run_scenario("invariant", "razavi_biped", tmp_path / "run", ["gait.steps=12"], quiet=True)
+    at_4khz = ["controller.period_s=0.00025", "sim.time_step_s=0.00025"]  # the scenario's 20 kHz takes 5 times longer
+    result = run_scenario("invariant", "razavi_biped", tmp_path / "run", ["gait.steps=12", *at_4khz], quiet=True)
     s = result.summary
     assert s["status"] == "ok", s["reason"]
     assert s["steps_completed"] == 12 and s["qp_failures"] == 0 and s["underactuated_dofs"] == 3
     assert s["max_friction_ratio"] <= 1.0
+    assert set(s["section_settled_step_by_coordinate"]) == {"alpha", "gamma", "yaw_rate", "v"}
     with open(tmp_path / "run" / "steps.csv") as handle:
         steps = list(csv.DictReader(handle))
     assert len(steps) == 13  # the stance at rest and 12 steps

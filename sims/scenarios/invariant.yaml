@@ -5,7 +5,8 @@ goal: every step taken; the section coordinates (alpha, gamma, theta_y_dot, v) c
 config:
   gait: {steps: 44}
   planner: {kind: invariant}
-  # 4 kHz: the impact is nearly grazing (the swing foot comes down with H, about 0.05 m/s), so at 1 kHz a tick's
-  # shift of the support exchange moves the next impact's alpha by up to 4e-3 rad, above the convergence it measures
-  controller: {kind: wbc, period_s: 0.00025}
-  sim: {time_step_s: 0.00025}
+  # 20 kHz: the impact is nearly grazing (the swing foot comes down with H, about 0.05-0.09 m/s), so where in a tick
+  # the impact falls moves the next impact's alpha: by up to 4e-3 rad at 1 kHz, 2e-3 at 4 kHz, 1e-3 at 10 kHz and
+  # 8e-4 at 20 kHz, the first rate at which every section coordinate settles below 1e-3 by step 30 (docs/limits.md)
+  controller: {kind: wbc, period_s: 0.00005}
+  sim: {time_step_s: 0.00005}
