@@ -374,6 +374,7 @@ class WalkingPattern:
         h, hdot = trunk_pitch(self, k, *self._momentum(self.com[k:end], self.com_vel[k:end], k, until))
         self.zmp_lipm[k:end] = self.zmp_ref[k:end] - zmp_shift_m(hdot, self.mass_kg)
         self._set_momentum(k, h, hdot)
+        self._matrix_cache = self._feet_velocity_cache = None  # one pass: nothing to reuse (as after a build)
 
     def replan(self, t_s: float, footsteps: list, com_now_xy) -> None:
         """Replace the footsteps and recompute every reference from ``t_s`` on, the CoM starting at ``com_now_xy``.
