@@ -131,3 +131,41 @@ def test_scenario_plan_reproduces_the_cycle_and_its_open_loop_playback_falls_at_
     with pytest.raises(ConfigError, match="duong_biped"):
         run_scenario("plan", "razavi_biped", tmp_path / "other", [], quiet=True)
     assert not (tmp_path / "other").exists()
+
+
+def test_the_sole_variant_keeps_the_papers_masses_and_walks_its_gait_with_the_mpc(tmp_path):
+    """duong_biped_soles: the same legs and masses plus hip yaws, ankles and soles; the paper's L_s, T_s and T_D."""
+    import csv
+
+    from sims.run import run_scenario
+
+    tips, soles = load_robot("duong_biped"), load_robot("duong_biped_soles")
+    (plant_t, _), (plant_s, model_s) = make_model_plant(tips), make_model_plant(soles)
+    assert plant_s.num_velocities() == 18 and plant_s.num_actuators() == 12 and not soles.point_feet
+    for name in ("body", "l_thigh", "r_thigh", "l_foot", "r_foot"):  # the mass where the paper's text puts it
+        a, b = plant_t.GetBodyByName(name), plant_s.GetBodyByName(name)
+        assert b.default_mass() == a.default_mass() and np.allclose(b.default_com(), a.default_com())
+    context = plant_s.CreateDefaultContext()
+    assert plant_s.CalcTotalMass(context) == pytest.approx(7.3, abs=1e-12)
+    plant_s.SetPositions(context, nominal_positions(plant_s, model_s, soles))
+    assert plant_s.CalcCenterOfMassPositionInWorld(context)[2] == pytest.approx(soles.nominal_com_height_m, abs=1e-4)
+
+    out = tmp_path / "walk"
+    result = run_scenario("forward", "duong_biped_soles", out, ["gait.steps=3", "planner.final_stand_s=0.5"], quiet=True)
+    s = result.summary
+    assert s["status"] == "ok" and s["steps_completed"] == 4 and s["qp_failures"] == 0 and s["mpc_failures"] == 0
+    assert s["max_friction_ratio"] <= 1.0 and s["max_slip_m"] < 5e-4
+    with open(out / "steps.csv") as handle:
+        steps = list(csv.DictReader(handle))
+    for row in steps:  # every foot where planned, and the soles held the robot's yaw
+        dx = float(row["touchdown_x_m"]) - float(row["planned_x_m"])
+        dy = float(row["touchdown_y_m"]) - float(row["planned_y_m"])
+        assert math.hypot(dx, dy) < 5e-3 and abs(float(row["slip_yaw_rad"])) < 1e-3, row
+    xs = [float(row["touchdown_x_m"]) for row in steps]
+    assert np.diff(xs[1:4]) == pytest.approx([0.09, 0.09], abs=0.005)  # the paper's L_s
+    with open(out / "timeseries.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    single = [r for r in rows if r["phase"].startswith("ss")]
+    assert len(single) > 0.7 * len(rows)  # 2 s single phases, 0.186 s double ones
+    assert max(abs(float(r["com_z_m"]) - soles.nominal_com_height_m) for r in rows) < 0.01
+    assert abs(s["heading_error_rad"]) < 1e-3

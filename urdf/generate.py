@@ -357,3 +357,4 @@ if __name__ == "__main__":
     generate_compact.write_compact()
     generate_razavi.write_razavi()
     generate_duong.write_duong()
+    generate_duong.write_duong_soles()

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 
-from generate import HERE, _box_inertia, _header, _inertial, _rod_inertia, _three_joint_leg
+from generate import HERE, _box_inertia, _foot_collisions, _header, _inertial, _joint, _rod_inertia, _three_joint_leg
 
 D = dict(
     l1=0.175,  # stance shank (tip to knee)
@@ -39,6 +39,13 @@ D = dict(
     mu=0.5,
 )
 D_LIMITS = dict(hip_roll=(-0.5, 0.5, 20.0), hip_pitch=(-1.6, 1.6, 20.0), knee=(0.0, 2.4, 20.0))
+# The sole variant (duong_biped_soles): the same robot with an ankle (pitch, then roll) at each tip and a small
+# flat sole below it. The sole is sized from the robot, not tuned: its length is the paper's step length L_s
+# (so that the ZMP can travel under the CoM the whole step, as the paper's 2 s single phase needs), its width
+# half the hip spacing (the soles clear each other at the nominal step width l6), the ankle a tenth of the
+# shank above the sole.
+S = dict(sole_length=0.09, sole_width=0.05, ankle_height=0.0175, corner_radius=0.003)
+S_LIMITS = dict(hip_yaw=(-0.8, 0.8, 20.0), ankle_pitch=(-1.0, 1.0, 20.0), ankle_roll=(-0.5, 0.5, 20.0))
 MASSLESS = (0.0, (0.0, 0.0, 0.0))
 
 
@@ -113,5 +120,51 @@ def write_duong():
     )
 
 
+def write_duong_soles():
+    """Write urdf/duong_biped_soles.urdf: duong_biped with a hip yaw, ankles and flat soles (the tip's mass in the foot)."""
+    out = _header("duong_biped_soles")
+    mass, com_z, inertia = body_inertial()
+    out += f'  <link name="body">\n{_inertial(mass, (0, 0, com_z), *inertia)}  </link>\n'
+    h = S["ankle_height"]
+    for side, sgn in (("l", 1), ("r", -1)):
+        for link in ("hip_yaw_link", "hip", "shank", "ankle"):
+            out += f'  <link name="{side}_{link}">\n{_inertial(MASSLESS[0], (0, 0, 0), *MASSLESS[1])}  </link>\n'
+        out += (
+            f'  <link name="{side}_thigh">\n'
+            f"{_inertial(D['m_knee'], (0, 0, -D['l2']), *_sphere_inertia(D['m_knee'], D['point_radius']))}"
+            "  </link>\n"
+        )
+        out += (
+            f'  <link name="{side}_foot">\n'
+            f"{_inertial(D['m_tip'], (0, 0, 0), *_sphere_inertia(D['m_tip'], D['point_radius']))}"
+            f"{_foot_collisions(S['sole_length'], S['sole_width'], -h, S['corner_radius'], D['mu'])}"
+            "  </link>\n"
+        )
+        lo, hi, effort = S_LIMITS["hip_yaw"]
+        yaw_link = f"{side}_hip_yaw_link"
+        out += _joint(
+            f"{side}_hip_yaw", "revolute", "body", yaw_link, (0, sgn * D["l6"] / 2, 0), (0, 0, 1), lo, hi, effort, 10.0
+        )
+        leg = _three_joint_leg(side, yaw_link, (0, 0, 0), (0, 0, 0), D["l2"], D["l1"], D_LIMITS, 10.0)
+        out += leg.split(f'  <joint name="{side}_ankle" type="fixed">')[0]  # the ankles below replace the weld
+        for name, parent, child, xyz, axis in (
+            ("ankle_pitch", f"{side}_shank", f"{side}_ankle", (0, 0, -D["l1"]), (0, 1, 0)),
+            ("ankle_roll", f"{side}_ankle", f"{side}_foot", (0, 0, 0), (1, 0, 0)),
+        ):
+            lo, hi, effort = S_LIMITS[name]
+            out += _joint(f"{side}_{name}", "revolute", parent, child, xyz, axis, lo, hi, effort, 10.0)
+    out += "</robot>\n"
+    (HERE / "duong_biped_soles.urdf").write_text(out)
+    knee = D["knee"]
+    hip = hip_height(knee) + h
+    legs = 2 * (D["m_tip"] * h + D["m_knee"] * (hip - D["l2"] * math.cos(hip_pitch_for_knee(knee))))
+    com = (legs + mass * (hip + com_z)) / (mass + 2 * (D["m_tip"] + D["m_knee"]))
+    print(
+        f"duong_biped_soles: hip height {hip:.6f} m, CoM height {com:.6f} m, ankle pitch "
+        f"{-(hip_pitch_for_knee(knee) + knee):.6f} rad"
+    )
+
+
 if __name__ == "__main__":
     write_duong()
+    write_duong_soles()

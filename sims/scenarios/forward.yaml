@@ -18,3 +18,10 @@ robots:
     planner: {kind: invariant, invariant_x0_m: 0.045}
     controller: {period_s: 0.00025}
     sim: {time_step_s: 0.00025}
+  # Its sole variant (hip yaws, ankles, 0.09 x 0.05 m soles): the paper's own gait, L_s = 0.09 m, T_s = 2 s and
+  # the double phase T_D = 0.186 s it implies (drake_lipm.lipm.duong), under the LIPM MPC, which moves the ZMP in
+  # the sole all through the 10.7 time constants of each single phase (the placement planner corrects only at
+  # lift-off and falls after 3 steps at T_s = 2 s; it walks at 0.4-0.8 s)
+  duong_biped_soles:
+    gait: {step_length_m: 0.09, single_support_s: 2.0, double_support_s: 0.186}
+    planner: {kind: mpc}
