@@ -151,7 +151,8 @@ def test_the_sole_variant_keeps_the_papers_masses_and_walks_its_gait_with_the_mp
     assert plant_s.CalcCenterOfMassPositionInWorld(context)[2] == pytest.approx(soles.nominal_com_height_m, abs=1e-4)
 
     out = tmp_path / "walk"
-    result = run_scenario("forward", "duong_biped_soles", out, ["gait.steps=3", "planner.final_stand_s=0.5"], quiet=True)
+    overrides = ["gait.steps=3", "planner.final_stand_s=0.5"]
+    result = run_scenario("forward", "duong_biped_soles", out, overrides, quiet=True)
     s = result.summary
     assert s["status"] == "ok" and s["steps_completed"] == 4 and s["qp_failures"] == 0 and s["mpc_failures"] == 0
     assert s["max_friction_ratio"] <= 1.0 and s["max_slip_m"] < 5e-4

@@ -121,7 +121,7 @@ def write_duong():
 
 
 def write_duong_soles():
-    """Write urdf/duong_biped_soles.urdf: duong_biped with a hip yaw, ankles and flat soles (the tip's mass in the foot)."""
+    """Write urdf/duong_biped_soles.urdf: duong_biped with hip yaws, ankles and soles (the tip's mass in the foot)."""
     out = _header("duong_biped_soles")
     mass, com_z, inertia = body_inertial()
     out += f'  <link name="body">\n{_inertial(mass, (0, 0, com_z), *inertia)}  </link>\n'
