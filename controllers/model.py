@@ -19,6 +19,10 @@ A point foot (sidecar ``feet.type: point``) touches the ground at the lowest poi
 straight below the sole frame (the sphere's centre) whatever the foot's orientation: :meth:`corner_positions`
 and :meth:`corner_jacobian` are of the foot's material point there at this instant, so a stance foot's no-slip
 condition J v = 0 is the rolling sphere's (its contact point does not slide) and not a weld.
+
+The tick's nine quantities (M, C v, each sole frame's pose, Jacobian and bias) come from the compiled kinematic
+tree (:meth:`RobotModel.tick_queries`, :mod:`controllers.rigid_body`), not through Drake's bindings; the Drake
+context is brought up to the state set last only when one of its own queries is asked for.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 
+from controllers.rigid_body import tree_dynamics, tree_from_plant, tree_work
 from controllers.wbc_tick import com_terms, quaternion_rotation
 from drake_lipm.errors import StateNotFinite
 from drake_lipm.robot.description import RobotDescription, make_model_plant, nominal_positions
@@ -38,9 +43,10 @@ class RobotModel:
         self.robot = robot
         self.plant, self.model = make_model_plant(robot)
         plant = self.plant
-        self.context = plant.CreateDefaultContext()
+        self._context = plant.CreateDefaultContext()
+        self._synced = True
         self.nq, self.nv = plant.num_positions(), plant.num_velocities()
-        self.mass_kg = plant.CalcTotalMass(self.context)
+        self.mass_kg = plant.CalcTotalMass(self._context)
         joints = [plant.get_joint_actuator(i).joint() for i in plant.GetJointActuatorIndices(self.model)]
         self.actuated_rows = np.array([j.velocity_start() for j in joints])
         self.actuated_q = np.array([j.position_start() for j in joints])
@@ -64,14 +70,38 @@ class RobotModel:
         """Rows of one stance foot's no-slip condition: the contact point's (point) or the sole's spatial velocity."""
         self._x = np.concatenate([self.q_nominal, np.zeros(self.nv)])
         self._v = self._x[self.nq :]
+        self.tree = tree_from_plant(plant, self.model, (self.soles["left"], self.soles["right"]))
+        """The kinematic tree, compiled (:mod:`controllers.rigid_body`)."""
+        self._tree = tuple(self.tree)
+        self._work = tuple(tree_work(self.tree))
+        nv = self.nv
+        self._tick_out = (np.zeros((nv, nv)), np.zeros(nv), np.zeros((2, 3, 4)), np.zeros((2, 6, nv)), np.zeros((2, 6)))
+
+    @property
+    def context(self):
+        """The Drake model's context, at the state set last."""
+        if not self._synced:
+            self.plant.SetPositionsAndVelocities(self._context, self._x)
+            self._synced = True
+        return self._context
 
     def set_state(self, x: np.ndarray) -> None:
         """Set q and v (the plant's state vector layout); raise :class:`StateNotFinite` for a diverged state."""
         if not np.isfinite(x).all():
             raise StateNotFinite("the plant state is not finite (the simulation diverged)")
-        self.plant.SetPositionsAndVelocities(self.context, x)
         self._x = x
         self._v = x[self.nq :]
+        self._synced = False
+
+    def tick_queries(self) -> tuple:
+        """(M, C v, pose_l, J_l, bias_l, pose_r, J_r, bias_r) at the state set last, from the compiled tree.
+
+        The sole frames' pose [R | p] (3 x 4), spatial Jacobian [w; v] (6 x nv) and bias acceleration J_dot v (6),
+        as :meth:`foot_kinematics` gives them through Drake. The arrays are buffers, rewritten by the next call.
+        """
+        mass_matrix, cv, poses, jacobians, biases = self._tick_out
+        tree_dynamics(self._x, self._tree, self._work, mass_matrix, cv, poses, jacobians, biases)
+        return mass_matrix, cv, poses[0], jacobians[0], biases[0], poses[1], jacobians[1], biases[1]
 
     def mass_and_bias(self):
         """(M, C v) at the state set last."""

@@ -233,19 +233,18 @@ class WholeBodyController(LeafSystem):
     def compute(self, x: np.ndarray, r: np.ndarray, t_s: float = 0.0):
         """One control tick from state and references: (torque, solve_us, forces (2 n_c, 3)). Raises QpFailure.
 
-        Nine model queries (M, C v, each foot's pose, Jacobian and bias), then one compiled call writes the
+        Nine model quantities (M, C v, each foot's pose, Jacobian and bias) from one call of the compiled kinematic
+        tree (:meth:`controllers.model.RobotModel.tick_queries`), then one compiled call writes the
         configuration's QP (:func:`controllers.wbc_tick.control_tick`), the solver solves it, and the torques are
         recovered. The returned forces array is the configuration's buffer, rewritten by the next tick.
         """
         m = self._model
         m.set_state(x)
-        mass_matrix, cv = m.mass_and_bias()
+        mass_matrix, cv, pose_l, jac_l, acc_l, pose_r, jac_r, acc_r = m.tick_queries()
         left, right = r[self._i_stance[0]] > 0.5, r[self._i_stance[1]] > 0.5
         stance = ("left",) if left and not right else ("right",) if right and not left else SIDES
         conf = self._configurations[stance]
         buf = conf.buffers
-        pose_l, jac_l, acc_l = m.foot_kinematics("left")
-        pose_r, jac_r, acc_r = m.foot_kinematics("right")
         control_tick(
             x, r, mass_matrix, cv, pose_l, jac_l, acc_l, pose_r, jac_r, acc_r, self._arrays, conf.arrays, buf.arrays
         )

@@ -1,0 +1,75 @@
+"""The compiled kinematic tree (controllers.rigid_body) against Drake's own queries, on every shipped robot."""
+
+import numpy as np
+import pytest
+from pydrake.multibody.tree import JacobianWrtVariable
+
+from controllers.model import RobotModel
+from controllers.rigid_body import tree_from_plant
+from drake_lipm.robot.description import list_robots, load_robot
+
+
+def _random_state(model, rng):
+    q = model.q_nominal.copy()
+    q[7:] += rng.normal(0.0, 0.3, model.nq - 7)
+    quaternion = rng.normal(size=4)
+    q[:4] = quaternion / np.linalg.norm(quaternion)
+    q[4:7] = rng.normal(0.0, 1.0, 3)
+    return np.concatenate([q, rng.normal(0.0, 1.5, model.nv)])
+
+
+@pytest.mark.parametrize("name", list_robots())
+def test_mass_matrix_bias_and_sole_kinematics_equal_drakes(name):
+    model = RobotModel(load_robot(name))
+    plant, world = model.plant, model.plant.world_frame()
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        x = _random_state(model, rng)
+        model.set_state(x)
+        mass_matrix, cv, *feet = model.tick_queries()
+        ctx = model.context  # synced to x on first use
+        assert np.array_equal(plant.GetPositionsAndVelocities(ctx), x)
+        drake_m, drake_cv = plant.CalcMassMatrix(ctx), plant.CalcBiasTerm(ctx)
+        assert np.allclose(mass_matrix, drake_m, rtol=0.0, atol=1e-11 * np.abs(drake_m).max())
+        assert np.allclose(cv, drake_cv, rtol=0.0, atol=1e-11 * max(1.0, np.abs(drake_cv).max()))
+        for side, (pose, jac, bias) in zip(("left", "right"), (feet[:3], feet[3:])):
+            frame = model.soles[side]
+            drake_jac = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, frame, np.zeros(3), world, world)
+            drake_bias = plant.CalcBiasSpatialAcceleration(
+                ctx, JacobianWrtVariable.kV, frame, np.zeros(3), world, world
+            ).get_coeffs()
+            assert np.allclose(pose, frame.CalcPoseInWorld(ctx).GetAsMatrix34(), rtol=0.0, atol=1e-12)
+            assert np.allclose(jac, drake_jac, rtol=0.0, atol=1e-12)
+            assert np.allclose(bias, drake_bias, rtol=0.0, atol=1e-11 * max(1.0, np.abs(drake_bias).max()))
+
+
+def test_the_finite_difference_of_the_sole_velocity_is_its_bias_when_v_dot_is_zero():
+    """An oracle of its own: d/dt (J v) along the motion with v_dot = 0 (the state moved by q_dot dt) is J_dot v."""
+    model = RobotModel(load_robot("kajita_humanoid"))
+    plant = model.plant
+    x = _random_state(model, np.random.default_rng(3))
+    dt = 1e-6
+    velocities = []
+    for sign in (-1.0, 1.0):
+        ctx = plant.CreateDefaultContext()
+        plant.SetPositionsAndVelocities(ctx, x)
+        q = x[: model.nq] + sign * dt * plant.MapVelocityToQDot(ctx, x[model.nq :])
+        moved = np.concatenate([q, x[model.nq :]])
+        model.set_state(moved)
+        _, _, _, jac, *_ = model.tick_queries()
+        velocities.append(jac @ x[model.nq :])
+    model.set_state(x)
+    *_, bias_l, _, _, _ = model.tick_queries()
+    assert np.allclose((velocities[1] - velocities[0]) / (2 * dt), bias_l, atol=1e-5)
+
+
+def test_a_joint_kind_it_does_not_compute_is_an_error():
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.multibody.tree import BallRpyJoint, SpatialInertia
+
+    plant = MultibodyPlant(0.0)
+    body = plant.AddRigidBody("ball", SpatialInertia.SolidSphereWithMass(1.0, 0.1))
+    plant.AddJoint(BallRpyJoint("socket", plant.world_frame(), body.body_frame(), 0.0))
+    plant.Finalize()
+    with pytest.raises(ValueError, match="ball_rpy"):
+        tree_from_plant(plant, body.model_instance(), (body.body_frame(), body.body_frame()))
