@@ -21,7 +21,7 @@ and :meth:`corner_jacobian` are of the foot's material point there at this insta
 condition J v = 0 is the rolling sphere's (its contact point does not slide) and not a weld.
 
 The tick's nine quantities (M, C v, each sole frame's pose, Jacobian and bias) come from the compiled kinematic
-tree (:meth:`RobotModel.tick_queries`, :mod:`controllers.rigid_body`), not through Drake's bindings; the Drake
+tree (:meth:`RobotModel.tick_queries`, :mod:`drake_lipm.robot.rigid_body`), not through Drake's bindings; the Drake
 context is brought up to the state set last only when one of its own queries is asked for.
 """
 
@@ -30,10 +30,10 @@ from __future__ import annotations
 import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from controllers.rigid_body import tree_dynamics, tree_from_plant, tree_work
 from controllers.wbc_tick import com_terms, quaternion_rotation
 from drake_lipm.errors import StateNotFinite
 from drake_lipm.robot.description import RobotDescription, make_model_plant, nominal_positions
+from drake_lipm.robot.rigid_body import tree_dynamics, tree_from_plant, tree_work
 
 
 class RobotModel:
@@ -71,7 +71,7 @@ class RobotModel:
         self._x = np.concatenate([self.q_nominal, np.zeros(self.nv)])
         self._v = self._x[self.nq :]
         self.tree = tree_from_plant(plant, self.model, (self.soles["left"], self.soles["right"]))
-        """The kinematic tree, compiled (:mod:`controllers.rigid_body`)."""
+        """The kinematic tree, compiled (:mod:`drake_lipm.robot.rigid_body`)."""
         self._tree = tuple(self.tree)
         self._work = tuple(tree_work(self.tree))
         nv = self.nv

@@ -1,12 +1,12 @@
-"""The compiled kinematic tree (controllers.rigid_body) against Drake's own queries, on every shipped robot."""
+"""The compiled kinematic tree (drake_lipm.robot.rigid_body) against Drake's own queries, on every shipped robot."""
 
 import numpy as np
 import pytest
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from controllers.model import RobotModel
-from controllers.rigid_body import tree_from_plant
 from drake_lipm.robot.description import list_robots, load_robot
+from drake_lipm.robot.rigid_body import tree_from_plant
 
 
 def _random_state(model, rng):

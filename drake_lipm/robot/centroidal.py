@@ -34,6 +34,7 @@ from drake_lipm.errors import RobotModelError
 from drake_lipm.qp.kkt import cholesky_in_place, solve_factored
 from drake_lipm.robot.description import RobotDescription
 from drake_lipm.robot.momentum import nominal_model
+from drake_lipm.robot.rigid_body import tree_dynamics, tree_from_plant, tree_work
 
 NEWTON_ITERATIONS = 6
 NEWTON_TOLERANCE_M = 1e-5
@@ -150,9 +151,6 @@ class MomentumMap:
         return self
 
     def __init__(self, robot: RobotDescription):
-        from pydrake.multibody.tree import JacobianWrtVariable
-
-        self._kv = JacobianWrtVariable.kV
         self.robot = robot
         self.plant, self.model, self.context = nominal_model(robot)
         plant = self.plant
@@ -176,24 +174,44 @@ class MomentumMap:
         self._knees = np.array(
             [plant.GetJointByName(name, self.model).position_start() for name in robot.knee_joints], dtype=int
         )
-        self._world = plant.world_frame()
         self._work = np.zeros((15, 31))
         self._err = np.zeros(15)
         self._soles = [plant.GetFrameByName(robot.feet[s].sole_frame, self.model) for s in ("left", "right")]
         self.q_nominal = plant.GetPositions(self.context)
+        self._mass_kg = plant.CalcTotalMass(self.context)
+        tree = tree_from_plant(plant, self.model, tuple(self._soles))
+        self._tree, self._tree_work = tuple(tree), tuple(tree_work(tree))
+        nq = plant.num_positions()
+        self._nq = nq
+        self._x = np.zeros(nq + self.nv)  # at rest: only the positions matter
+        self._tree_out = (
+            np.zeros((self.nv, self.nv)),
+            np.zeros(self.nv),
+            np.zeros((2, 3, 4)),
+            np.zeros((2, 6, self.nv)),
+            np.zeros((2, 6)),
+        )
         com = plant.CalcCenterOfMassPositionInWorld(self.context)
         self._base_from_com = self.q_nominal[4:7] - com
         """The pelvis origin relative to the CoM at the nominal posture, heading frame (a first guess)."""
 
     # ------------------------------------------------------------------ kinematics
-    def _jacobian(self) -> np.ndarray:
-        """(18, 18) task Jacobian at the context's posture: pelvis w, left sole [w; v], right sole [w; v], CoM."""
-        plant, ctx, world = self.plant, self.context, self._world
-        rows = [np.eye(3, self.nv)]
-        for frame in self._soles:
-            rows.append(plant.CalcJacobianSpatialVelocity(ctx, self._kv, frame, np.zeros(3), world, world))
-        rows.append(plant.CalcJacobianCenterOfMassTranslationalVelocity(ctx, self._kv, world, world))
-        return np.vstack(rows)
+    def _kinematics(self, q: np.ndarray) -> tuple:
+        """(M, CoM, sole poses (2, 3, 4), sole Jacobians (2, 6, 18)) at posture q, from the compiled tree.
+
+        The CoM and its Jacobian follow from M by the floating-base identities (controllers.model): the CoM is
+        p_Bo + (M[2, 4], M[0, 5], M[1, 3]) / m and J_com = M[3:6] / m.
+        """
+        self._x[: self._nq] = q
+        mass_matrix, cv, poses, jacobians, biases = self._tree_out
+        tree_dynamics(self._x, self._tree, self._tree_work, mass_matrix, cv, poses, jacobians, biases)
+        m = self._mass_kg
+        com = q[4:7] + np.array([mass_matrix[2, 4], mass_matrix[0, 5], mass_matrix[1, 3]]) / m
+        return mass_matrix, com, poses, jacobians
+
+    def _jacobian(self, mass_matrix: np.ndarray, jacobians: np.ndarray) -> np.ndarray:
+        """(18, 18) task Jacobian: pelvis w, left sole [w; v], right sole [w; v], CoM."""
+        return np.vstack([np.eye(3, self.nv), jacobians[0], jacobians[1], mass_matrix[3:6] / self._mass_kg])
 
     def solve_posture(self, q_guess: np.ndarray, com: np.ndarray, base_yaw: float, soles: list) -> np.ndarray:
         """Q with the pelvis upright at ``base_yaw``, the CoM at ``com`` and each sole at (yaw, position).
@@ -236,36 +254,27 @@ class MomentumMap:
         Each step: the residuals (:func:`posture_residual`) and, unless they are met, the Jacobians and one step
         (:func:`newton_step`), both compiled.
         """
-        plant, ctx, world, kv = self.plant, self.context, self._world, self._kv
         rot_des = np.array([rot for rot, _ in targets])
         pos_des = np.array([p for _, p in targets])
-        left, right = self._soles
-        zero, err = np.zeros(3), self._err
+        err = self._err
         for it in range(NEWTON_ITERATIONS + 1):
-            plant.SetPositions(ctx, q)
-            pose_l = left.CalcPoseInWorld(ctx).GetAsMatrix34()
-            pose_r = right.CalcPoseInWorld(ctx).GetAsMatrix34()
-            com_now = plant.CalcCenterOfMassPositionInWorld(ctx)
-            if posture_residual(pose_l, pose_r, com_now, rot_des, pos_des, com, err) < NEWTON_TOLERANCE_M:
+            mass_matrix, com_now, poses, jacobians = self._kinematics(q)
+            if posture_residual(poses[0], poses[1], com_now, rot_des, pos_des, com, err) < NEWTON_TOLERANCE_M:
                 return True
             if it == NEWTON_ITERATIONS:
                 return False
-            jac_l = plant.CalcJacobianSpatialVelocity(ctx, kv, left, zero, world, world)
-            jac_r = plant.CalcJacobianSpatialVelocity(ctx, kv, right, zero, world, world)
-            jac_com = plant.CalcJacobianCenterOfMassTranslationalVelocity(ctx, kv, world, world)
-            if not newton_step(q, err, jac_l, jac_r, jac_com, NEWTON_DAMPING, MAX_STEP, self._work):
+            jac_com = mass_matrix[3:6] / self._mass_kg
+            if not newton_step(q, err, jacobians[0], jacobians[1], jac_com, NEWTON_DAMPING, MAX_STEP, self._work):
                 return False
         return False
 
     def momentum_matrix(self, q: np.ndarray) -> np.ndarray:
         """(3, 18) A with h_about_CoM = A [w_pelvis; V_left; V_right; c_dot] at posture q."""
-        plant, ctx = self.plant, self.context
-        plant.SetPositions(ctx, q)
-        mass_matrix = plant.CalcMassMatrix(ctx)
-        arm = plant.CalcCenterOfMassPositionInWorld(ctx) - q[4:7]
+        mass_matrix, com, _, jacobians = self._kinematics(np.asarray(q, dtype=float))
+        arm = com - q[4:7]
         skew = np.array([[0.0, -arm[2], arm[1]], [arm[2], 0.0, -arm[0]], [-arm[1], arm[0], 0.0]])
         h_rows = mass_matrix[:3] - skew @ mass_matrix[3:6]
-        return np.linalg.solve(self._jacobian().T, h_rows.T).T
+        return np.linalg.solve(self._jacobian(mass_matrix, jacobians).T, h_rows.T).T
 
     # ------------------------------------------------------------------ along a plan
     def matrices(self, com: np.ndarray, base_yaw: np.ndarray, sole_yaw: list, sole_pos: list) -> np.ndarray:
