@@ -73,3 +73,29 @@ def test_a_joint_kind_it_does_not_compute_is_an_error():
     plant.Finalize()
     with pytest.raises(ValueError, match="ball_rpy"):
         tree_from_plant(plant, body.model_instance(), (body.body_frame(), body.body_frame()))
+
+
+def test_an_actuators_reflected_inertia_is_on_the_diagonal_as_drake_adds_it(tmp_path):
+    """A user's URDF may give its motors rotor inertia and gear ratios: Drake's M has them, so must the tree's."""
+    from drake_lipm.robot.description import urdf_dir
+
+    source = urdf_dir() / "kajita_humanoid.urdf"
+    text = source.read_text().replace(
+        '<actuator name="l_knee_motor"><mechanicalReduction>1</mechanicalReduction>',
+        '<actuator name="l_knee_motor"><mechanicalReduction>1</mechanicalReduction>'
+        '<drake:rotor_inertia value="0.002"/><drake:gear_ratio value="50"/>',
+    )
+    assert text != source.read_text()
+    (tmp_path / "geared.urdf").write_text(text)
+    sidecar = (
+        (urdf_dir() / "kajita_humanoid.yaml").read_text().replace("urdf: kajita_humanoid.urdf", "urdf: geared.urdf")
+    )
+    (tmp_path / "geared.yaml").write_text(sidecar)
+    model = RobotModel(load_robot(str(tmp_path / "geared.yaml")))
+    knee = model.plant.GetJointByName("l_knee").velocity_start()
+    assert model.tree.reflected[knee] == pytest.approx(0.002 * 50**2)
+    x = _random_state(model, np.random.default_rng(5))
+    model.set_state(x)
+    mass_matrix = model.tick_queries()[0]
+    drake_m = model.plant.CalcMassMatrix(model.context)
+    assert drake_m[knee, knee] > 5.0 and np.allclose(mass_matrix, drake_m, rtol=0.0, atol=1e-11 * np.abs(drake_m).max())
