@@ -27,6 +27,8 @@ locked yaw inertia I_z were measured (drake_lipm.planners.pattern.WalkingPattern
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
@@ -128,15 +130,85 @@ def newton_step(q, err, jac_l, jac_r, jac_com, damping, max_step, work) -> bool:
     return True
 
 
+@numba.njit(cache=True)
+def posture_kinematics(q, x, tree, tree_work_, out, mass_kg, com):
+    """The compiled tree at posture q, at rest, into ``out`` (M, C v, poses, Jacobians, biases); the CoM into ``com``.
+
+    The CoM is p_Bo + (M[2, 4], M[0, 5], M[1, 3]) / m (the floating-base identity of controllers.model).
+    """
+    mass_matrix, cv, poses, jacobians, biases = out
+    for i in range(q.shape[0]):
+        x[i] = q[i]
+    tree_dynamics(x, tree, tree_work_, mass_matrix, cv, poses, jacobians, biases)
+    com[0] = q[4] + mass_matrix[2, 4] / mass_kg
+    com[1] = q[5] + mass_matrix[0, 5] / mass_kg
+    com[2] = q[6] + mass_matrix[1, 3] / mass_kg
+
+
+@numba.njit(cache=True)
+def newton_solve(q, com_des, rot_des, pos_des, x, tree, tree_work_, out, mass_kg, err, work, prm) -> bool:
+    """Damped Newton steps on q (in place) toward the soles' and the CoM's targets; True when they are met.
+
+    Each step: the tree's kinematics (:func:`posture_kinematics`), the residuals (:func:`posture_residual`) and,
+    unless they are met, one :func:`newton_step`. ``prm``: (iterations, tolerance, damping, max_step).
+    """
+    iterations, tolerance, damping, max_step = int(prm[0]), prm[1], prm[2], prm[3]
+    mass_matrix, poses, jacobians = out[0], out[2], out[3]
+    nv = mass_matrix.shape[0]
+    com = np.empty(3)
+    jac_com = np.empty((3, nv))
+    for it in range(iterations + 1):
+        posture_kinematics(q, x, tree, tree_work_, out, mass_kg, com)
+        if posture_residual(poses[0], poses[1], com, rot_des, pos_des, com_des, err) < tolerance:
+            return True
+        if it == iterations:
+            return False
+        for r in range(3):
+            for c in range(nv):
+                jac_com[r, c] = mass_matrix[3 + r, c] / mass_kg
+        if not newton_step(q, err, jacobians[0], jacobians[1], jac_com, damping, max_step, work):
+            return False
+    return False
+
+
+@numba.njit(cache=True)
+def momentum_matrix_at(q, x, tree, tree_work_, out, mass_kg, result) -> None:
+    """(3, 18) A = H J^-1 at posture q into ``result`` (:meth:`MomentumMap.momentum_matrix`)."""
+    mass_matrix, jacobians = out[0], out[3]
+    nv = mass_matrix.shape[0]
+    com = np.empty(3)
+    posture_kinematics(q, x, tree, tree_work_, out, mass_kg, com)
+    ax, ay, az = com[0] - q[4], com[1] - q[5], com[2] - q[6]
+    h_rows = np.empty((nv, 3))  # H^T: the angular momentum about the CoM, L_Bo - arm x P
+    for c in range(nv):
+        px, py, pz = mass_matrix[3, c], mass_matrix[4, c], mass_matrix[5, c]
+        h_rows[c, 0] = mass_matrix[0, c] - (ay * pz - az * py)
+        h_rows[c, 1] = mass_matrix[1, c] - (az * px - ax * pz)
+        h_rows[c, 2] = mass_matrix[2, c] - (ax * py - ay * px)
+    task_t = np.zeros((nv, nv))  # J^T: pelvis w, left sole [w; v], right sole [w; v], CoM
+    for c in range(nv):
+        if c < 3:
+            task_t[c, c] = 1.0
+        for r in range(6):
+            task_t[c, 3 + r] = jacobians[0, r, c]
+            task_t[c, 9 + r] = jacobians[1, r, c]
+        for r in range(3):
+            task_t[c, 15 + r] = mass_matrix[3 + r, c] / mass_kg
+    solved = np.linalg.solve(task_t, h_rows)
+    for r in range(3):
+        for c in range(nv):
+            result[r, c] = solved[c, r]
+
+
 def _rot_z(yaw: float) -> np.ndarray:
     c, s = np.cos(yaw), np.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def _quaternion_wxyz(rot: np.ndarray) -> np.ndarray:
-    from pydrake.math import RotationMatrix
-
-    return RotationMatrix(rot).ToQuaternion().wxyz()
+def _yaw_quaternion(yaw: float) -> np.ndarray:
+    """(w, x, y, z) of the rotation by ``yaw`` about z, in Drake's canonical form (w >= 0)."""
+    w, z = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    return np.array([w, 0.0, 0.0, z]) if w >= 0.0 else np.array([-w, 0.0, 0.0, -z])
 
 
 class MomentumMap:
@@ -184,7 +256,8 @@ class MomentumMap:
         nq = plant.num_positions()
         self._nq = nq
         self._x = np.zeros(nq + self.nv)  # at rest: only the positions matter
-        self._tree_out = (
+        self._newton_prm = np.array([NEWTON_ITERATIONS, NEWTON_TOLERANCE_M, NEWTON_DAMPING, MAX_STEP], dtype=float)
+        self._tree_out = (  # M, C v, sole poses, sole Jacobians, sole biases
             np.zeros((self.nv, self.nv)),
             np.zeros(self.nv),
             np.zeros((2, 3, 4)),
@@ -197,21 +270,12 @@ class MomentumMap:
 
     # ------------------------------------------------------------------ kinematics
     def _kinematics(self, q: np.ndarray) -> tuple:
-        """(M, CoM, sole poses (2, 3, 4), sole Jacobians (2, 6, 18)) at posture q, from the compiled tree.
-
-        The CoM and its Jacobian follow from M by the floating-base identities (controllers.model): the CoM is
-        p_Bo + (M[2, 4], M[0, 5], M[1, 3]) / m and J_com = M[3:6] / m.
-        """
-        self._x[: self._nq] = q
-        mass_matrix, cv, poses, jacobians, biases = self._tree_out
-        tree_dynamics(self._x, self._tree, self._tree_work, mass_matrix, cv, poses, jacobians, biases)
-        m = self._mass_kg
-        com = q[4:7] + np.array([mass_matrix[2, 4], mass_matrix[0, 5], mass_matrix[1, 3]]) / m
-        return mass_matrix, com, poses, jacobians
-
-    def _jacobian(self, mass_matrix: np.ndarray, jacobians: np.ndarray) -> np.ndarray:
-        """(18, 18) task Jacobian: pelvis w, left sole [w; v], right sole [w; v], CoM."""
-        return np.vstack([np.eye(3, self.nv), jacobians[0], jacobians[1], mass_matrix[3:6] / self._mass_kg])
+        """(M, CoM, sole poses (2, 3, 4), sole Jacobians (2, 6, 18)) at posture q, from the compiled tree."""
+        com = np.empty(3)
+        posture_kinematics(
+            np.asarray(q, dtype=float), self._x, self._tree, self._tree_work, self._tree_out, self._mass_kg, com
+        )
+        return self._tree_out[0], com, self._tree_out[2], self._tree_out[3]
 
     def solve_posture(self, q_guess: np.ndarray, com: np.ndarray, base_yaw: float, soles: list) -> np.ndarray:
         """Q with the pelvis upright at ``base_yaw``, the CoM at ``com`` and each sole at (yaw, position).
@@ -224,7 +288,7 @@ class MomentumMap:
         and the planner lowers such a plan's CoM plane anyway (drake_lipm.robot.reach).
         """
         q = np.array(q_guess, dtype=float)
-        q[:4] = _quaternion_wxyz(_rot_z(base_yaw))
+        q[:4] = _yaw_quaternion(base_yaw)
         targets = [(_rot_z(yaw), np.asarray(p, dtype=float)) for yaw, p in soles]
         com = np.array(com, dtype=float)
         for attempt in range(LOWER_ATTEMPTS + 1):
@@ -244,37 +308,25 @@ class MomentumMap:
     def first_guess(self, com: np.ndarray, base_yaw: float) -> np.ndarray:
         """The nominal posture with the pelvis turned to ``base_yaw`` and placed for the CoM at ``com``."""
         q = self.q_nominal.copy()
-        q[:4] = _quaternion_wxyz(_rot_z(base_yaw))
+        q[:4] = _yaw_quaternion(base_yaw)
         q[4:7] = np.asarray(com, dtype=float) + _rot_z(base_yaw) @ self._base_from_com
         return q
 
     def _newton(self, q: np.ndarray, com: np.ndarray, targets: list) -> bool:
-        """Damped Newton steps on q (in place) toward the targets; True when they are met.
-
-        Each step: the residuals (:func:`posture_residual`) and, unless they are met, the Jacobians and one step
-        (:func:`newton_step`), both compiled.
-        """
+        """Damped Newton steps on q (in place) toward the targets; True when they are met (:func:`newton_solve`)."""
         rot_des = np.array([rot for rot, _ in targets])
         pos_des = np.array([p for _, p in targets])
-        err = self._err
-        for it in range(NEWTON_ITERATIONS + 1):
-            mass_matrix, com_now, poses, jacobians = self._kinematics(q)
-            if posture_residual(poses[0], poses[1], com_now, rot_des, pos_des, com, err) < NEWTON_TOLERANCE_M:
-                return True
-            if it == NEWTON_ITERATIONS:
-                return False
-            jac_com = mass_matrix[3:6] / self._mass_kg
-            if not newton_step(q, err, jacobians[0], jacobians[1], jac_com, NEWTON_DAMPING, MAX_STEP, self._work):
-                return False
-        return False
+        return newton_solve(
+            q, com, rot_des, pos_des, self._x, self._tree, self._tree_work, self._tree_out, self._mass_kg, self._err,
+            self._work, self._newton_prm,
+        )  # fmt: skip
 
     def momentum_matrix(self, q: np.ndarray) -> np.ndarray:
         """(3, 18) A with h_about_CoM = A [w_pelvis; V_left; V_right; c_dot] at posture q."""
-        mass_matrix, com, _, jacobians = self._kinematics(np.asarray(q, dtype=float))
-        arm = com - q[4:7]
-        skew = np.array([[0.0, -arm[2], arm[1]], [arm[2], 0.0, -arm[0]], [-arm[1], arm[0], 0.0]])
-        h_rows = mass_matrix[:3] - skew @ mass_matrix[3:6]
-        return np.linalg.solve(self._jacobian(mass_matrix, jacobians).T, h_rows.T).T
+        result = np.empty((3, TASK_SIZE))
+        q = np.asarray(q, dtype=float)
+        momentum_matrix_at(q, self._x, self._tree, self._tree_work, self._tree_out, self._mass_kg, result)
+        return result
 
     # ------------------------------------------------------------------ along a plan
     def matrices(self, com: np.ndarray, base_yaw: np.ndarray, sole_yaw: list, sole_pos: list) -> np.ndarray:
