@@ -170,3 +170,61 @@ def test_the_sole_variant_keeps_the_papers_masses_and_walks_its_gait_with_the_mp
     assert len(single) > 0.7 * len(rows)  # 2 s single phases, 0.186 s double ones
     assert max(abs(float(r["com_z_m"]) - soles.nominal_com_height_m) for r in rows) < 0.01
     assert abs(s["heading_error_rad"]) < 1e-3
+
+
+def _scissor_yaw(name: str, x0_m: float, samples: int = 500) -> tuple:
+    """Free flight, no gravity: the hip pitches move the tips 2 x0 apart and back past each other, the base follows
+    from zero spatial momentum (no ground moment). Returns (the base's yaw change, the largest momentum met)."""
+    robot = load_robot(name)
+    plant, model = make_model_plant(robot)
+    ctx = plant.CreateDefaultContext()
+    q = nominal_positions(plant, model, robot)
+    nv = plant.num_velocities()
+    joints = [plant.GetJointByName(f"{side}_hip_pitch") for side in ("l", "r")]
+    plant.SetPositions(ctx, q)
+    hip_z = plant.GetBodyByName(robot.base_body).EvalPoseInWorld(ctx).translation()[2]
+    tip_z = plant.GetFrameByName(robot.feet["left"].sole_frame).CalcPoseInWorld(ctx).translation()[2]
+    theta = math.atan2(x0_m, hip_z - tip_z)
+    q[joints[0].position_start()] += theta
+    q[joints[1].position_start()] -= theta
+
+    def velocity(q, t):
+        rate = -theta * math.pi * math.sin(math.pi * t)  # one leg from +theta to -theta in 1 s, the other back
+        v = np.zeros(nv)
+        v[joints[0].velocity_start()], v[joints[1].velocity_start()] = rate, -rate
+        plant.SetPositions(ctx, q)
+        mass = plant.CalcMassMatrix(ctx)
+        v[:6] = np.linalg.solve(mass[:6, :6], -mass[:6, 6:] @ v[6:])  # the base's rows: spatial momentum zero
+        plant.SetVelocities(ctx, v)
+        return plant.MapVelocityToQDot(ctx, v)
+
+    def yaw(q):
+        w, x, y, z = q[:4]
+        return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+    start, largest, dt = yaw(q), 0.0, 1.0 / samples
+    for k in range(samples):  # the midpoint rule
+        middle = q + 0.5 * dt * velocity(q, k * dt)
+        middle[:4] /= np.linalg.norm(middle[:4])
+        q = q + dt * velocity(middle, (k + 0.5) * dt)
+        q[:4] /= np.linalg.norm(q[:4])
+        com = plant.CalcCenterOfMassPositionInWorld(ctx)
+        momentum = plant.CalcSpatialMomentumInWorldAboutPoint(ctx, com)
+        largest = max(
+            largest, float(np.abs(momentum.rotational()).max()), float(np.abs(momentum.translational()).max())
+        )
+    return yaw(q) - start, largest
+
+
+def test_on_point_tips_a_step_of_its_heavy_legs_turns_duongs_robot_half_a_radian():
+    """docs/limits.md: with no moment about the vertical (a point tip) the legs' scissor turns the whole robot.
+
+    Drake's own momentum (zero throughout, checked) is the oracle: at the paper's step (x0 = L_s / 2) the robot turns
+    by half a radian, against 0.06 rad on Razavi's biped at x0 = 0.1 m, whose legs are light against its torso.
+    """
+    duong, momentum = _scissor_yaw("duong_biped", 0.045)
+    assert momentum < 1e-9
+    assert 0.45 < abs(duong) < 0.56
+    assert abs(_scissor_yaw("duong_biped", 0.02)[0]) == pytest.approx(abs(duong) * 0.02 / 0.045, rel=0.1)
+    razavi, _ = _scissor_yaw("razavi_biped", 0.1)
+    assert abs(razavi) < 0.1
