@@ -269,14 +269,6 @@ class MomentumMap:
         """The pelvis origin relative to the CoM at the nominal posture, heading frame (a first guess)."""
 
     # ------------------------------------------------------------------ kinematics
-    def _kinematics(self, q: np.ndarray) -> tuple:
-        """(M, CoM, sole poses (2, 3, 4), sole Jacobians (2, 6, 18)) at posture q, from the compiled tree."""
-        com = np.empty(3)
-        posture_kinematics(
-            np.asarray(q, dtype=float), self._x, self._tree, self._tree_work, self._tree_out, self._mass_kg, com
-        )
-        return self._tree_out[0], com, self._tree_out[2], self._tree_out[3]
-
     def solve_posture(self, q_guess: np.ndarray, com: np.ndarray, base_yaw: float, soles: list) -> np.ndarray:
         """Q with the pelvis upright at ``base_yaw``, the CoM at ``com`` and each sole at (yaw, position).
 
