@@ -166,6 +166,22 @@ def test_swing_starts_and_ends_at_rest_and_reaches_its_apex():
     assert z[0] > 0 and dz[0] < 0
 
 
+def test_one_swing_sample_is_the_trajectorys_sample_bit_for_bit():
+    """swing_sample (a planner's one sample a tick, floats) against swing_trajectory (arrays), over random swings."""
+    from drake_lipm.lipm.swing import swing_sample
+
+    rng = np.random.default_rng(0)
+    for _ in range(500):
+        start, end = rng.normal(size=3), rng.normal(size=3)
+        yaw0, yaw1 = rng.normal(size=2) * 3.0
+        duration, height, fraction = rng.uniform(0.2, 2.0), rng.uniform(0.01, 0.1), rng.uniform(0.5, 1.0)
+        t = rng.uniform(-0.1, duration + 0.1)  # before, inside and after the swing
+        arrays = swing_trajectory(start, end, yaw0, yaw1, duration, height, t, fraction)
+        sample = swing_sample(start, end, yaw0, yaw1, duration, height, t, fraction)
+        for a, b in zip(arrays, sample):
+            assert np.array_equal(np.ravel(a), np.ravel(b))
+
+
 def test_pattern_agrees_with_drakes_zmp_planner():
     from pydrake.planning import ZmpPlanner
     from pydrake.trajectories import PiecewisePolynomial

@@ -99,3 +99,21 @@ def test_an_actuators_reflected_inertia_is_on_the_diagonal_as_drake_adds_it(tmp_
     mass_matrix = model.tick_queries()[0]
     drake_m = model.plant.CalcMassMatrix(model.context)
     assert drake_m[knee, knee] > 5.0 and np.allclose(mass_matrix, drake_m, rtol=0.0, atol=1e-11 * np.abs(drake_m).max())
+
+
+@pytest.mark.parametrize("name", ["kajita_humanoid", "meltran_v", "razavi_biped"])
+def test_the_com_and_its_velocity_equal_drakes(name):
+    from drake_lipm.robot.rigid_body import tree_com, tree_work
+
+    model = RobotModel(load_robot(name))
+    plant = model.plant
+    tree = tree_from_plant(plant, model.model, (model.soles["left"], model.soles["right"]))
+    work = tuple(tree_work(tree))
+    com, vcom = np.zeros(3), np.zeros(3)
+    for seed in range(3):
+        x = _random_state(model, np.random.default_rng(seed))
+        tree_com(x, tuple(tree), work, com, vcom)
+        ctx = plant.CreateDefaultContext()
+        plant.SetPositionsAndVelocities(ctx, x)
+        assert np.allclose(com, plant.CalcCenterOfMassPositionInWorld(ctx), rtol=0.0, atol=1e-13)
+        assert np.allclose(vcom, plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx), rtol=0.0, atol=1e-12)

@@ -83,3 +83,54 @@ def swing_trajectory(
     acc[:, 2] += ddz / duration_s**2
     dyaw = float(wrap_angle(yaw_end - yaw_start))
     return pos, vel, acc, yaw_start + s * dyaw, ds / t_h * dyaw, dds / t_h**2 * dyaw
+
+
+def swing_sample(
+    start,
+    end,
+    yaw_start: float,
+    yaw_end: float,
+    duration_s: float,
+    height_m: float,
+    t_s: float,
+    horizontal_fraction: float = 0.8,
+):
+    """:func:`swing_trajectory` at one time, in floats: (pos (3,), vel (3,), acc (3,), yaw, yaw rate, yaw acc).
+
+    The same expressions in the same order on Python floats, for a planner that needs one sample a tick (the
+    array version costs about 110 µs a call on small arrays, this one a few).
+    """
+    t = float(t_s)
+    u = t / duration_s
+    t_h = horizontal_fraction * duration_s
+    uq = min(max(t / t_h, 0.0), 1.0)
+    s = uq**3 * (10.0 - 15.0 * uq + 6.0 * uq * uq)
+    ds = 30.0 * uq * uq * (1.0 - uq) ** 2
+    dds = 60.0 * uq * (1.0 - uq) * (1.0 - 2.0 * uq)
+    a, b = LIFT_POWERS
+    uc = min(max(u, 0.0), 1.0)
+    u_peak = a / (a + b)
+    scale = height_m / (u_peak**a * (1.0 - u_peak) ** b)
+    v = 1.0 - uc
+    z = scale * uc**a * v**b
+    dz = scale * uc ** (a - 1) * v ** (b - 1) * (a * v - b * uc)
+    ddz = scale * (
+        a * (a - 1) * uc ** (a - 2) * v**b
+        - 2 * a * b * uc ** (a - 1) * v ** (b - 1)
+        + b * (b - 1) * uc**a * v ** (b - 2)
+    )
+    if not 0.0 < t < t_h:
+        ds = dds = 0.0
+    if not 0.0 < u < 1.0:
+        dz = ddz = 0.0
+    pos, vel, acc = np.empty(3), np.empty(3), np.empty(3)
+    for i in range(3):
+        d = float(end[i]) - float(start[i])
+        pos[i] = float(start[i]) + s * d
+        vel[i] = ds / t_h * d
+        acc[i] = dds / t_h**2 * d
+    pos[2] += z
+    vel[2] += dz / duration_s
+    acc[2] += ddz / duration_s**2
+    dyaw = float(wrap_angle(yaw_end - yaw_start))
+    return pos, vel, acc, yaw_start + s * dyaw, ds / t_h * dyaw, dds / t_h**2 * dyaw

@@ -63,7 +63,7 @@ from drake_lipm.lipm.stepping import (
     stop_targets,
     support_duration_s,
 )
-from drake_lipm.lipm.swing import swing_trajectory
+from drake_lipm.lipm.swing import swing_sample
 from drake_lipm.planners import references as refs
 from drake_lipm.planners.base import Planner, RunState
 from drake_lipm.planners.model_queries import ModelQueries
@@ -376,7 +376,7 @@ class EnergyStepPlanner(Planner):
     def _swing_refs(self, tau: float):
         """The swing sole's references ``tau`` after lift-off; past the planned touchdown it keeps descending."""
         ss = self._st.ss
-        pos, vel, acc, yaw, yaw_rate, yaw_acc = swing_trajectory(
+        pos, vel, acc, yaw, yaw_rate, yaw_acc = swing_sample(
             ss["start"],
             ss["target"],
             ss["start_yaw"],
@@ -386,6 +386,5 @@ class EnergyStepPlanner(Planner):
             min(tau, ss["duration"]),
             self.config.gait.swing_horizontal_fraction,
         )
-        pos, vel, acc = pos[0], vel[0], acc[0]
         descend_late(pos, vel, tau - ss["duration"])  # not down yet: keep descending
-        return pos, vel, acc, float(yaw[0]), float(yaw_rate[0]), float(yaw_acc[0])
+        return pos, vel, acc, float(yaw), float(yaw_rate), float(yaw_acc)

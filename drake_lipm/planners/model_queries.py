@@ -2,7 +2,9 @@
 
 A planner never reads the simulator's plant context: it owns a model plant (from the robot description)
 and a context of its own, set from the ``state`` input. Positions are set only where a tick first reads
-kinematics, velocities only where it reads a velocity, so a tick that needs neither costs nothing.
+kinematics, velocities only where it reads a velocity, so a tick that needs neither costs nothing. The CoM and its
+velocity come from the compiled kinematic tree (:func:`drake_lipm.robot.rigid_body.tree_com`), both in one call
+a tick.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import numpy as np
 from drake_lipm.errors import StateNotFinite
 from drake_lipm.lipm.planar import yaw_of
 from drake_lipm.robot.description import RobotDescription, make_model_plant, nominal_positions
+from drake_lipm.robot.rigid_body import tree_com, tree_from_plant, tree_work
 
 LANDING_HEIGHT_M = 0.002
 """A sole whose centre is higher than this is not landing, whatever its lowest corner (a toe that scuffs)."""
@@ -39,10 +42,14 @@ class ModelQueries:
         self._points = robot.contact_points_m.T.copy()
         self._x = None
         self._positions_stale = False
+        tree = tree_from_plant(plant, self.model, (self._soles["left"], self._soles["right"]))
+        self._tree, self._tree_work = tuple(tree), tuple(tree_work(tree))
+        self._com, self._com_velocity = np.zeros(3), np.zeros(3)
+        self._com_stale = True
 
     def set_state(self, x: np.ndarray) -> None:
         """This tick's plant state [q; v]; the model is updated lazily, where a query first needs it."""
-        self._x, self._positions_stale = x, True
+        self._x, self._positions_stale, self._com_stale = x, True, True
 
     def _set_positions(self) -> None:
         if self._positions_stale:
@@ -75,12 +82,23 @@ class ModelQueries:
             return math.inf
         return float((pose[2, :3] @ self._points).min()) + float(pose[2, 3])
 
+    def _com_state(self) -> None:
+        if self._com_stale:
+            if not np.isfinite(self._x).all():
+                raise StateNotFinite("the plant state is not finite (the simulation diverged)")
+            tree_com(self._x, self._tree, self._tree_work, self._com, self._com_velocity)
+            self._com_stale = False
+
     def com_m(self) -> np.ndarray:
         """(3,) CoM position in the world."""
-        self._set_positions()
-        return self.plant.CalcCenterOfMassPositionInWorld(self.context)
+        if self._x is None:  # before the first state: the initial positions
+            return self.plant.CalcCenterOfMassPositionInWorld(self.context)
+        self._com_state()
+        return self._com.copy()
 
     def com_velocity_mps(self) -> np.ndarray:
-        """(3,) CoM velocity in the world (sets the velocities)."""
-        self.set_velocities()
-        return self.plant.CalcCenterOfMassTranslationalVelocityInWorld(self.context)
+        """(3,) CoM velocity in the world."""
+        if self._x is None:
+            return np.zeros(3)
+        self._com_state()
+        return self._com_velocity.copy()

@@ -227,16 +227,12 @@ def _spatial_inertia(mass, com_w, inertia_w, out):
 
 
 @numba.njit(cache=True)
-def tree_dynamics(x, tree, work, mass_matrix, cv, poses, jacobians, biases):
-    """M, C v and both sole frames' pose (2, 3, 4), spatial Jacobian (2, 6, nv) and bias (2, 6) at the state ``x``.
-
-    ``tree`` and ``work`` are the plain tuples of a :class:`TreeArrays` and its :class:`TreeWork`; the outputs are
-    written in place (module text).
-    """
+def _forward(x, tree, work):
+    """Every body's pose, spatial velocity and bias acceleration, and every dof's motion subspace, into ``work``."""
     parent, kind, x_pf, x_mb, axis, q_start, v_start, n_dof, mass, com, inertia, reflected, foot_body, x_bs = tree
     pose, vel, acc, subspace, dof_body, composite, force = work
     nb = parent.shape[0]
-    nv = mass_matrix.shape[0]
+    nv = subspace.shape[0]
     nq = x.shape[0] - nv
     q = x[:nq]
     v = x[nq:]
@@ -249,15 +245,10 @@ def tree_dynamics(x, tree, work, mass_matrix, cv, poses, jacobians, biases):
     s = np.empty(6)
     sq = np.empty(6)
     tmp = np.empty(6)
-    h = np.empty(6)
-    r_w = np.empty((3, 3))
     a = np.empty(3)
     w = np.empty(3)
     lin = np.empty(3)
     e = np.empty(3)
-    c_w = np.empty(3)
-    f = np.empty(6)
-    vp = np.empty(3)
     # positions, velocities and bias accelerations, root to leaves
     for i in range(nb):
         p = parent[i]
@@ -308,6 +299,27 @@ def tree_dynamics(x, tree, work, mass_matrix, cv, poses, jacobians, biases):
             _cross(lin, w, tmp, 0)
             for k in range(3):
                 acc[i, 3 + k] += tmp[k]
+
+
+@numba.njit(cache=True)
+def tree_dynamics(x, tree, work, mass_matrix, cv, poses, jacobians, biases):
+    """M, C v and both sole frames' pose (2, 3, 4), spatial Jacobian (2, 6, nv) and bias (2, 6) at the state ``x``.
+
+    ``tree`` and ``work`` are the plain tuples of a :class:`TreeArrays` and its :class:`TreeWork`; the outputs are
+    written in place (module text).
+    """
+    parent, kind, x_pf, x_mb, axis, q_start, v_start, n_dof, mass, com, inertia, reflected, foot_body, x_bs = tree
+    pose, vel, acc, subspace, dof_body, composite, force = work
+    nb = parent.shape[0]
+    nv = mass_matrix.shape[0]
+    _forward(x, tree, work)
+    tmp = np.empty(6)
+    h = np.empty(6)
+    r_w = np.empty((3, 3))
+    c_w = np.empty(3)
+    f = np.empty(6)
+    vp = np.empty(3)
+    for i in range(nb):
         # the body's spatial inertia about the world origin
         rot = pose[i]
         for r in range(3):
@@ -391,3 +403,33 @@ def tree_dynamics(x, tree, work, mass_matrix, cv, poses, jacobians, biases):
         for r in range(3):
             biases[side, r] = av[r]
             biases[side, 3 + r] = av[3 + r] + tmp[r] + tmp[3 + r]
+
+
+@numba.njit(cache=True)
+def tree_com(x, tree, work, com_out, vcom_out) -> None:
+    """The CoM's position and velocity in the world at the state ``x`` into ``com_out`` and ``vcom_out`` (3,)."""
+    mass, com = tree[8], tree[9]
+    pose, vel = work[0], work[1]
+    _forward(x, tree, work)
+    total = 0.0
+    for a in range(3):
+        com_out[a] = 0.0
+        vcom_out[a] = 0.0
+    for i in range(mass.shape[0]):
+        m = mass[i]
+        if m == 0.0:
+            continue
+        total += m
+        c = np.empty(3)
+        for r in range(3):
+            c[r] = pose[i, r, 0] * com[i, 0] + pose[i, r, 1] * com[i, 1] + pose[i, r, 2] * com[i, 2] + pose[i, r, 3]
+        w0, w1, w2 = vel[i, 0], vel[i, 1], vel[i, 2]
+        com_out[0] += m * c[0]
+        com_out[1] += m * c[1]
+        com_out[2] += m * c[2]
+        vcom_out[0] += m * (vel[i, 3] + w1 * c[2] - w2 * c[1])  # v_O + w x c
+        vcom_out[1] += m * (vel[i, 4] + w2 * c[0] - w0 * c[2])
+        vcom_out[2] += m * (vel[i, 5] + w0 * c[1] - w1 * c[0])
+    for a in range(3):
+        com_out[a] /= total
+        vcom_out[a] /= total
