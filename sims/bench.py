@@ -169,14 +169,41 @@ def measure_mpc(steps: int = 10) -> dict:
         walk.timings_us.clear()
         walk.footholds[:] = [[f.x_m, f.y_m] for f in footsteps]
         simulate_ideal_lipm(walk, (0.0, 0.0), push=(np.array([100.0, 0.0]), 2.2, 0.2), mass_kg=mass_kg)
-    ticks = np.array([t for t, _ in walk.timings_us])
-    solves = np.array([s for _, s in walk.timings_us])
+    ticks = np.array([t for t, _, _ in walk.timings_us])
+    solves = np.array([s for _, s, _ in walk.timings_us])
+    single = [walk.support_at(t).a == walk.support_at(t).b for _, _, t in walk.timings_us]
+    by_phase = _phase_medians(ticks, single)
     return {
         "mpc_solve_us_median": float(np.median(solves)),
         "mpc_tick_us_median": float(np.median(ticks)),
+        "mpc_tick_us_median_ds": by_phase["ds"],
+        "mpc_tick_us_median_ss": by_phase["ss"],
         "mpc_n_var": int(walk.last_qp.n_var) if walk.last_qp is not None else None,
         "mpc_updates": int(len(ticks)),
         "mpc_solver": walk.solver,
+    }
+
+
+def measure_mpc_in_loop(steps: int = 10) -> dict:
+    """The MPC planner's update as the simulator pays it (its horizon, assembly, solve and footholds), by phase.
+
+    The humanoid's forward walk with ``planner.kind=mpc``; each update's phase is the pattern's at its time.
+    """
+    from sims.run import run_scenario
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = run_scenario(
+            "forward", "kajita_humanoid", Path(tmp) / "mpc", [f"gait.steps={steps}", "planner.kind=mpc"], quiet=True
+        )
+    planner = out.planner
+    pattern = planner.timed_walk.pattern
+    phases = [int(pattern.phase[pattern.index(t)]) for t in planner.last_run_state.solve_times_s]
+    by_phase = _phase_medians(planner.solve_us, phases)
+    return {
+        "mpc_update_in_sim_us_median": float(np.median(planner.solve_us)),
+        "mpc_update_in_sim_us_median_ds": by_phase["ds"],
+        "mpc_update_in_sim_us_median_ss": by_phase["ss"],
+        "mpc_realtime_factor": out.summary["realtime_factor"],
     }
 
 
@@ -312,7 +339,7 @@ def measure(steps: int = 10) -> dict:
     ticks, solves, phases, torques = replay_ticks("kajita_humanoid", config, inputs, with_torques=True)
     by_phase = _phase_medians(ticks, phases)
     plant = measure_plant("kajita_humanoid", config, inputs, torques)
-    mpc = measure_mpc(steps)
+    mpc = {**measure_mpc(steps), **measure_mpc_in_loop(steps)}
     loop = _median_parts(loop_parts)
     wall = loop.pop("wall")
     loop.pop("plant_and_framework")

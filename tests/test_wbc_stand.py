@@ -54,8 +54,11 @@ def test_bench_prints_the_documented_figures_as_json():
     assert figures["n_var"] == 42 and figures["n_eq"] == 18 and figures["n_in"] == 5 * 8 + 24 + 2 + 24
     assert figures["qp_failures"] == 0 and figures["status"] == "ok"
     assert figures["wbc_tick_us_median"] > figures["wbc_qp_solve_us_median"] > 0
-    for phase in ("ds", "ss"):  # the ticks by phase, replayed and in the loop
+    for phase in ("ds", "ss"):  # the ticks by phase, replayed and in the loop; the MPC's updates too
         assert figures[f"wbc_tick_us_median_{phase}"] > 0 and figures[f"wbc_tick_in_sim_us_median_{phase}"] > 0
+        assert figures[f"mpc_tick_us_median_{phase}"] > 0 and figures[f"mpc_update_in_sim_us_median_{phase}"] > 0
+    assert figures["mpc_update_in_sim_us_median"] > figures["mpc_solve_us_median"] > 0
+    assert figures["mpc_realtime_factor"] > 0
     assert figures["machine"]["nproc"] >= 1 and isinstance(figures["machine"]["cpu_model"], str)
     assert 0.0 < figures["wbc_equality_solve_share"] < 1.0  # the KKT step answers some ticks, daqp the others
     # the loop's breakdown adds up to its wall time; the plant is timed under every approximation

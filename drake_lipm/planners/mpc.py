@@ -68,6 +68,8 @@ class MpcRunState(RunState):
     events_seen: int = 0
     solve_us: list = dataclasses.field(default_factory=list)
     """Wall time of every MPC update (assembly + solve), us."""
+    solve_times_s: list = dataclasses.field(default_factory=list)
+    """The simulated time of each of ``solve_us``'s updates, s."""
     failures: int = 0
     consecutive_failures: int = 0
     dcm_error_m: float = 0.0
@@ -235,6 +237,7 @@ class MpcPlanner(PatternReadouts, Planner):
         st.plan = (t, state, solution.jerk[0])
         self._move_footholds(st, t)
         st.solve_us.append((time.perf_counter() - start) * 1e6)
+        st.solve_times_s.append(t)
 
     def _move_footholds(self, st: MpcRunState, t: float) -> None:
         walk, pat, swings = st.walk, st.timed.pattern, st.timed.swings

@@ -63,7 +63,8 @@ class MpcWalk:
         self.last_qp = None
         self._support_table = None
         self.timings_us = []
-        """(tick, solve) wall times of every :meth:`plan`, us: the tick is horizon + assembly + solve."""
+        """(tick, solve, t) of every :meth:`plan`: wall times in us (the tick is horizon + assembly + solve) and the
+        walk's time t in s."""
         self.frozen = set()
         """Indices of footholds kept fixed even if not yet landed (a swing too far along to retarget)."""
         self.adapt_closing_step = True
@@ -215,7 +216,7 @@ class MpcWalk:
             self.footholds[first + i] = solution.footholds[k]
         self.solves += 1
         self.last_qp = qp
-        self.timings_us.append(((time.perf_counter() - start) * 1e6, (solve_end - solve_start) * 1e6))
+        self.timings_us.append(((time.perf_counter() - start) * 1e6, (solve_end - solve_start) * 1e6, t))
         return solution, feet, first
 
 
