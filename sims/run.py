@@ -200,7 +200,19 @@ def _simulate(sim, duration_s: float, config: RunConfig, quiet: bool, label: str
 
 
 def peak_rss_mb() -> float | None:
-    """The process's peak resident memory so far, MB (None where the platform does not say)."""
+    """The process's peak resident memory so far, MB (None where the platform does not say).
+
+    On Linux the high-water mark of the process's own memory (``VmHWM`` in /proc/self/status): ``getrusage``'s
+    ``ru_maxrss`` survives exec, so a process started by a large one (``drake-lipm bench``'s walks in fresh
+    processes) would report its parent's size at the fork as its own peak.
+    """
+    try:
+        with open("/proc/self/status") as handle:
+            for line in handle:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0  # kB
+    except OSError:
+        pass
     try:
         import resource
     except ImportError:  # not on Windows

@@ -85,3 +85,14 @@ def test_bench_scaling_runs_each_walk_in_a_fresh_process_and_reports_its_growth(
     before, loop = figures["scaling_peak_rss_before_loop_mb"], figures["scaling_loop_peak_rss_growth_mb"]
     assert all(50 < b <= r for b, r in zip(before, rss))  # the built diagram's peak, at most the whole run's
     assert all(0.0 <= g < 50.0 for g in loop)  # the loop streams its rows: it adds little to the build's peak
+
+
+def test_a_fresh_process_reports_its_own_peak_memory_not_its_parents():
+    """bench's walks run in fresh processes started by a large one: getrusage's ru_maxrss survives exec, VmHWM not."""
+    import numpy as np
+
+    ballast = np.ones(30_000_000)  # 240 MB in this process
+    child = "import sys; sys.path.insert(0, %r); from sims.run import peak_rss_mb; print(peak_rss_mb())" % str(REPO)
+    out = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert out.returncode == 0, out.stderr
+    assert float(out.stdout.strip()) < 200.0 < ballast.nbytes / 2**20
