@@ -5,7 +5,8 @@ M, the bias C v, and each sole frame's pose, spatial Jacobian and bias accelerat
 bindings those are nine queries and a context update, about 60-90 µs a tick; the same arithmetic on a tree of a
 dozen bodies, compiled, is about 10 µs (docs/performance.md). The planner's posture solves
 (:mod:`drake_lipm.robot.centroidal`) use it too, at rest (v = 0), for the soles' poses and Jacobians and, through
-the floating-base identities, the CoM and its Jacobian. :func:`tree_from_plant` reads the tree once from the
+the floating-base identities, the CoM and its Jacobian; the planners read the CoM and its velocity from
+:func:`tree_com`, which runs only the forward pass. :func:`tree_from_plant` reads the tree once from the
 controller's own MultibodyPlant (joints, their frames and axes, the bodies' spatial inertias, the actuators'
 reflected inertias, the sole frames) and :func:`tree_dynamics` computes the nine quantities in Drake's
 conventions: v = [w_WB, v_WBo, joints] for the quaternion floating base, Jacobians and biases of a frame's origin
