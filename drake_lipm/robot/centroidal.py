@@ -253,9 +253,7 @@ class MomentumMap:
         self._mass_kg = plant.CalcTotalMass(self.context)
         tree = tree_from_plant(plant, self.model, tuple(self._soles))
         self._tree, self._tree_work = tuple(tree), tuple(tree_work(tree))
-        nq = plant.num_positions()
-        self._nq = nq
-        self._x = np.zeros(nq + self.nv)  # at rest: only the positions matter
+        self._x = np.zeros(plant.num_positions() + self.nv)  # at rest: only the positions matter
         self._newton_prm = np.array([NEWTON_ITERATIONS, NEWTON_TOLERANCE_M, NEWTON_DAMPING, MAX_STEP], dtype=float)
         self._tree_out = (  # M, C v, sole poses, sole Jacobians, sole biases
             np.zeros((self.nv, self.nv)),
