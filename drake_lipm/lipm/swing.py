@@ -18,7 +18,11 @@ from drake_lipm.lipm.planar import wrap_angle
 
 def quintic_blend(u):
     """(s, ds/du, d2s/du2) of the rest-to-rest quintic for u in [0, 1] (clipped outside)."""
-    u = np.clip(u, 0.0, 1.0)
+    return _quintic(np.clip(u, 0.0, 1.0))
+
+
+def _quintic(u):
+    """:func:`quintic_blend` of an array or a float already within [0, 1]."""
     s = u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
     ds = 30.0 * u * u * (1.0 - u) ** 2
     dds = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u)
@@ -37,8 +41,12 @@ ground, and a slightly tilted foot then slams in (7.7 mm slip on 0.25 m steps)."
 
 def lift_profile(u, height_m: float):
     """(z, dz/du, d2z/du2) of the lift h u^a (1-u)^b / peak for u in [0, 1] (zero outside); the apex is h."""
+    return _lift(np.clip(u, 0.0, 1.0), height_m)
+
+
+def _lift(u, height_m: float):
+    """:func:`lift_profile` of an array or a float already within [0, 1]."""
     a, b = LIFT_POWERS
-    u = np.clip(u, 0.0, 1.0)
     u_peak = a / (a + b)
     scale = height_m / (u_peak**a * (1.0 - u_peak) ** b)
     v = 1.0 - u
@@ -97,28 +105,14 @@ def swing_sample(
 ):
     """:func:`swing_trajectory` at one time, in floats: (pos (3,), vel (3,), acc (3,), yaw, yaw rate, yaw acc).
 
-    The same expressions in the same order on Python floats, for a planner that needs one sample a tick (the
-    array version costs about 110 µs a call on small arrays, this one a few).
+    The same expressions (:func:`_quintic`, :func:`_lift`) on Python floats, for a planner that needs one sample a
+    tick (the array version costs about 110 µs a call on small arrays, this one a few).
     """
     t = float(t_s)
     u = t / duration_s
     t_h = horizontal_fraction * duration_s
-    uq = min(max(t / t_h, 0.0), 1.0)
-    s = uq**3 * (10.0 - 15.0 * uq + 6.0 * uq * uq)
-    ds = 30.0 * uq * uq * (1.0 - uq) ** 2
-    dds = 60.0 * uq * (1.0 - uq) * (1.0 - 2.0 * uq)
-    a, b = LIFT_POWERS
-    uc = min(max(u, 0.0), 1.0)
-    u_peak = a / (a + b)
-    scale = height_m / (u_peak**a * (1.0 - u_peak) ** b)
-    v = 1.0 - uc
-    z = scale * uc**a * v**b
-    dz = scale * uc ** (a - 1) * v ** (b - 1) * (a * v - b * uc)
-    ddz = scale * (
-        a * (a - 1) * uc ** (a - 2) * v**b
-        - 2 * a * b * uc ** (a - 1) * v ** (b - 1)
-        + b * (b - 1) * uc**a * v ** (b - 2)
-    )
+    s, ds, dds = _quintic(min(max(t / t_h, 0.0), 1.0))
+    z, dz, ddz = _lift(min(max(u, 0.0), 1.0), height_m)
     if not 0.0 < t < t_h:
         ds = dds = 0.0
     if not 0.0 < u < 1.0:
