@@ -413,6 +413,7 @@ def tree_com(x, tree, work, com_out, vcom_out) -> None:
     pose, vel = work[0], work[1]
     _forward(x, tree, work)
     total = 0.0
+    c = np.empty(3)
     for a in range(3):
         com_out[a] = 0.0
         vcom_out[a] = 0.0
@@ -421,7 +422,6 @@ def tree_com(x, tree, work, com_out, vcom_out) -> None:
         if m == 0.0:
             continue
         total += m
-        c = np.empty(3)
         for r in range(3):
             c[r] = pose[i, r, 0] * com[i, 0] + pose[i, r, 1] * com[i, 1] + pose[i, r, 2] * com[i, 2] + pose[i, r, 3]
         w0, w1, w2 = vel[i, 0], vel[i, 1], vel[i, 2]
