@@ -40,8 +40,9 @@ class SupportConfiguration:
             rows_per_foot=model.stance_rows,
         )
         a = buf.task_a
-        # a point foot cannot hold a moment about the vertical: the torso's yaw is left free (Razavi et al. Lemma 15)
-        weight_yaw = 0.0 if model.point_feet else config.weight_base
+        # a point foot cannot hold a moment about the vertical: on one, the torso's yaw is left free (Razavi et al.
+        # Lemma 15); two apart hold one by their friction forces, so a double support on point feet tracks the yaw
+        weight_yaw = 0.0 if model.point_feet and len(stance) < 2 else config.weight_base
         a[ROW_BASE : ROW_BASE + 3, :3] = np.diag(np.sqrt([config.weight_base_tilt] * 2 + [weight_yaw]))
         a[self.posture_row + np.arange(n_u), model.actuated_rows] = math.sqrt(config.weight_posture)
         self.contact_jacobian = np.zeros((3 * n_c, nv))

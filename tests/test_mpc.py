@@ -197,3 +197,42 @@ def test_the_unconstrained_optimum_is_kept_only_where_it_meets_every_row_and_equ
     qp.q[0] = np.nan  # a broken problem is not answered by the relaxation
     with pytest.raises(MpcInfeasible):
         walk.mpc.solve(qp, "daqp")
+
+
+def _segment_distance(point, a, b) -> float:
+    d = b - a
+    s = np.clip(np.dot(point - a, d) / np.dot(d, d), 0.0, 1.0)
+    return float(np.linalg.norm(point - (a + s * d)))
+
+
+def test_on_point_feet_the_zmp_is_the_contact_in_single_support_and_between_the_contacts_in_double_support():
+    """Point feet (soles of zero size, no margin): the ZMP rows pin the ZMP on the stance contact, and in a double
+    support on two contacts already down they leave it anywhere on the segment between them. The closed loop on the
+    ideal LIPM, from rest, walks to the end of the plan with every planned ZMP there (geometry is the oracle)."""
+    gait = GaitParameters(8, 0.1, 0.2, 0.0, 0.3, 0.2, 0.9)
+    plan = plan_footsteps(gait, (0.0, 0.0, 0.0), 0.3)
+    footsteps = closing_footstep(plan.footsteps, 0.2, 0.5, 0.3)
+    settings = MpcSettings(com_height_m=0.9, sole_length_m=0.0, sole_width_m=0.0, zmp_margin_m=0.0)
+    walk = MpcWalk(LipmMpc(settings), footsteps, WalkTiming(0.3, 0.2, 0.3, 0.0), adapt=True)
+    # at rest right above the feet no ZMP between them moves the CoM forward (an equilibrium): start 1 cm ahead
+    state, t, on_segment, moved = np.array([[0.01, 0.0], [0.0, 0.0], [0.0, 0.0]]), 0.0, 0, 0.0
+    while t < walk.duration_s - 1e-9:
+        solution, feet, first = walk.plan(t, state)
+        assert walk.last_qp.violation(solution.u) <= 1e-7
+        times = t + settings.sample_s * np.arange(1, settings.horizon + 1)
+        a, b, s = walk.supports(times)
+        landed = walk.landed(t)
+        for k, zmp in enumerate(solution.zmp):
+            pa, pb = walk.footholds[a[k]], walk.footholds[b[k]]
+            if a[k] == b[k]:
+                assert np.linalg.norm(zmp - pa) < 1e-6
+            elif max(a[k], b[k]) <= landed:  # both down: on the segment, not only at its scheduled point
+                assert _segment_distance(zmp, pa, pb) < 1e-6
+                moved = max(moved, float(np.linalg.norm(zmp - ((1 - s[k]) * pa + s[k] * pb))))
+                on_segment += 1
+        state = np.array([solution.com[0], solution.com_vel[0], solution.com_acc[0]])
+        t += settings.sample_s
+    assert on_segment > 20 and moved > 0.01  # the double supports used the segment's freedom
+    # the walk reached its last footholds with the CoM between them
+    last = walk.footholds[-2:]
+    assert _segment_distance(state[0], *last) < 0.1 and state[0][0] > 0.5, (state, walk.footholds)

@@ -106,7 +106,7 @@ def test_the_invariant_gait_needs_knees_and_a_reachable_placement():
         run_scenario("invariant", "razavi_biped", overrides=["planner.invariant_turn_gain=-1"], quiet=True)
     with pytest.raises(ConfigError, match=r"planner.invariant_turn_rate_gain_s: must be in \[0, 1\] s"):
         run_scenario("invariant", "razavi_biped", overrides=["planner.invariant_turn_rate_gain_s=2"], quiet=True)
-    with pytest.raises(ConfigError, match="point feet.*use invariant"):  # a ZMP planner needs soles
+    with pytest.raises(ConfigError, match="point feet.*use invariant or mpc"):  # this ZMP planner needs soles
         run_scenario("forward", "razavi_biped", overrides=["planner.kind=placement"], quiet=True)
 
 
@@ -209,3 +209,52 @@ def test_sim_foot_contact_point_puts_a_sole_robot_on_one_sphere_at_each_sole_cen
         assert min(np.linalg.norm(p - c) for c in centres) < 1e-3
     with pytest.raises(ConfigError, match="sim.foot_contact"):
         resolve_config(load_scenario("invariant"), sole_robot.name, ["sim.foot_contact=corners"])
+
+
+def test_razavi_biped_walks_on_its_point_feet_under_the_lipm_mpc_and_stops_when_its_closing_step_lands(tmp_path):
+    """planner.kind=mpc on point feet: the ZMP pinned on the stance contact, free between the two contacts of a
+    double support (which also holds the torso's yaw), the footholds the MPC's; the walk starts with the CoM above
+    the feet (drake_lipm.robot.point_stand) and ends when its closing step lands (no ZMP holds a stand on points)."""
+    from sims.run import run_scenario
+
+    gait = ["gait.steps=6", "gait.step_length_m=0.1", "gait.single_support_s=0.3", "gait.double_support_s=0.2"]
+    overrides = ["planner.kind=mpc", "planner.initial_stand_s=0.3", *gait]
+    result = run_scenario("forward", "razavi_biped", tmp_path / "run", overrides, quiet=True)
+    s = result.summary
+    assert s["status"] == "ok", s["reason"]
+    assert s["steps_completed"] == 7 and s["qp_failures"] == 0 and s["mpc_failures"] == 0
+    assert s["max_friction_ratio"] <= 1.0
+    assert s["sim_time_s"] < result.planner.duration_s - 0.5  # ended at the closing step's touchdown, not a stand
+    with open(tmp_path / "run" / "steps.csv") as handle:
+        steps = list(csv.DictReader(handle))
+    for row in steps:
+        assert float(row["slip_m"]) < 5e-3, row
+        landed = math.hypot(
+            float(row["touchdown_x_m"]) - float(row["planned_x_m"]),
+            float(row["touchdown_y_m"]) - float(row["planned_y_m"]),
+        )
+        assert landed < 5e-3, row  # on the MPC's foothold
+    with open(tmp_path / "run" / "timeseries.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    com_z = np.array([float(r["com_z_m"]) for r in rows])
+    assert com_z.min() > 0.95 * load_robot("razavi_biped").nominal_com_height_m  # upright
+    assert float(rows[-1]["com_x_m"]) - float(rows[0]["com_x_m"]) > 0.4
+
+
+def test_the_point_stand_puts_the_com_above_the_feet_where_the_nominal_posture_has_them():
+    from drake_lipm.robot.point_stand import point_stand_positions
+
+    for name in ("razavi_biped", "duong_biped"):
+        robot = load_robot(name)
+        plant, model = make_model_plant(robot)
+        context = plant.CreateDefaultContext()
+        plant.SetPositions(context, nominal_positions(plant, model, robot))
+        frames = [plant.GetFrameByName(f.sole_frame, model) for f in robot.feet.values()]
+        nominal = [f.CalcPoseInWorld(context).translation() for f in frames]
+        plant.SetPositions(context, point_stand_positions(robot))
+        feet = [f.CalcPoseInWorld(context).translation() for f in frames]
+        com = plant.CalcCenterOfMassPositionInWorld(context)
+        assert np.allclose(feet, nominal, atol=1e-6)
+        assert np.linalg.norm(com[:2] - 0.5 * (feet[0] + feet[1])[:2]) < 2e-6
+        rotation = plant.GetBodyByName(robot.base_body, model).EvalPoseInWorld(context).rotation().matrix()
+        assert abs(rotation[2, 2] - 1.0) < 1e-9  # the base upright

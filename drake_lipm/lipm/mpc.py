@@ -12,11 +12,14 @@ their yaws are fixed by the turn command.
 
 Constraints at every sample k = 1..N (the ZMP only at the samples, as in Wieber's scheme):
 
-* single support on foot a: the ZMP in the foot's rotated sole rectangle (shrunk by a margin);
+* single support on foot a: the ZMP in the foot's rotated sole rectangle (shrunk by a margin); on point feet (soles
+  of no size) on its contact point;
 * double support from foot a to foot b, a fraction s of the way: the ZMP in
   (1 - s)(p_a + A) + s (p_b + B), the Minkowski combination of the two rotated soles, whose
   half-planes use the normals of both rectangles with the support function
-  (1 - s) h_A(n) + s h_B(n). It is linear in both foot positions and inside their convex hull;
+  (1 - s) h_A(n) + s h_B(n). It is linear in both foot positions and inside their convex hull. On point feet that
+  is a point: a double support on two contacts already down has the whole segment between them instead (the
+  ZMP of a point-foot walk has to pass beyond the CoM to shift it);
 * each free foothold in a box in the frame of the foot before it: forward within
   ``step_box_m`` of the nominal displacement, sideways between ``lateral_min_m`` and
   ``lateral_max_m`` on its own side (the legs never cross).
@@ -110,7 +113,8 @@ class LipmMpc:
         half = np.array(
             [settings.sole_length_m / 2 - settings.zmp_margin_m, settings.sole_width_m / 2 - settings.zmp_margin_m]
         )
-        if np.any(half <= 0):
+        points = settings.sole_length_m == settings.sole_width_m == settings.zmp_margin_m == 0.0
+        if np.any(half <= 0) and not points:  # point feet: soles of no size (mpc_rows.zmp_rows)
             raise ValueError("the ZMP margin leaves no sole")
         # the prediction rows the assembly reads, contiguous (the compiled matrix products need it)
         self._rows = {"s_zmp": np.ascontiguousarray(self._s["zmp"]), "u_zmp": np.ascontiguousarray(self._u["zmp"])}

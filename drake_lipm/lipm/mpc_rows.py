@@ -31,13 +31,19 @@ def _two_yaws(yaw, fa, fb) -> bool:
 
 
 @numba.njit(cache=True)
-def zmp_rows(yaw, ia, ib, sa, sb, hx, hy, lifted):
-    """(sample index, normal (2,), bound) of each two-sided ZMP row: -h(n) <= n . (z - centre) <= h(n).
+def zmp_rows(yaw, ia, ib, sa, sb, hx, hy, lifted, fixed, free):
+    """(sample index, normal (2,), lower, upper) of each ZMP row: lower <= n . (z - centre) <= upper.
 
-    A single-support sample (or two soles of the same yaw) has its rectangle's 2 rows; a double support of
-    two yaws 4, with the support function (1 - s) h_A(n) + s h_B(n). The lifted form pads every sample to 4
-    rows (unbounded) so that its shapes stay fixed. ``yaw`` is each foothold's; ``ia``, ``ib``, ``sb`` the
-    support samples (``sa`` = 1 - ``sb``); ``hx``, ``hy`` the sole's half sizes less the margin.
+    A single-support sample (or two soles of the same yaw) has its rectangle's 2 rows, -h <= n . (z - centre) <= h;
+    a double support of two yaws 4, with the support function (1 - s) h_A(n) + s h_B(n). The lifted form pads every
+    sample to 4 rows (unbounded) so that its shapes stay fixed. ``yaw`` is each foothold's; ``ia``, ``ib``, ``sb``
+    the support samples (``sa`` = 1 - ``sb``); ``hx``, ``hy`` the sole's half sizes less the margin.
+
+    Point feet (``hx`` = ``hy`` = 0): a single support pins the ZMP on its contact point; a double support on two
+    contacts already down (``fixed`` (n_feet, 2) their places, ``free`` False) has the segment between them, its
+    2 rows along the segment's normal (0) and its direction (from -s L to (1 - s) L about the centre, L its
+    length): the ZMP is anywhere between the feet, which a point-foot walk needs to shift its CoM (the ZMP has to
+    pass beyond the CoM to push it). A double support toward a free foothold keeps the interpolated point.
     """
     n = len(ia)
     count = 0
@@ -45,29 +51,40 @@ def zmp_rows(yaw, ia, ib, sa, sb, hx, hy, lifted):
         count += 4 if lifted or _two_yaws(yaw, ia[k], ib[k]) else 2
     krow = np.empty(count, dtype=np.int64)
     nrm = np.zeros((count, 2))
+    lo = np.empty(count)
     bound = np.empty(count)
     r = 0
+    points = hx == 0.0 and hy == 0.0
     for k in range(n):
         fa, fb = ia[k], ib[k]
         ca, sn_a = math.cos(yaw[fa]), math.sin(yaw[fa])
         start = r
-        if _two_yaws(yaw, fa, fb):
+        dx, dy = fixed[fb, 0] - fixed[fa, 0], fixed[fb, 1] - fixed[fa, 1]
+        length = math.hypot(dx, dy)
+        if points and fa != fb and not free[fa] and not free[fb] and length > 1e-9:
+            ux, uy = dx / length, dy / length
+            krow[r], nrm[r, 0], nrm[r, 1], lo[r], bound[r] = k, -uy, ux, 0.0, 0.0
+            krow[r + 1], nrm[r + 1, 0], nrm[r + 1, 1] = k, ux, uy
+            lo[r + 1], bound[r + 1] = -sb[k] * length, sa[k] * length
+            r += 2
+        elif _two_yaws(yaw, fa, fb):
             cb, sn_b = math.cos(yaw[fb]), math.sin(yaw[fb])
             normals = ((ca, sn_a), (-sn_a, ca), (cb, sn_b), (-sn_b, cb))
             for nx_, ny_ in normals:
                 h_a = abs(nx_ * ca + ny_ * sn_a) * hx + abs(-nx_ * sn_a + ny_ * ca) * hy
                 h_b = abs(nx_ * cb + ny_ * sn_b) * hx + abs(-nx_ * sn_b + ny_ * cb) * hy
                 krow[r], nrm[r, 0], nrm[r, 1], bound[r] = k, nx_, ny_, sa[k] * h_a + sb[k] * h_b
+                lo[r] = -bound[r]
                 r += 1
         else:  # one rectangle (or two with the same yaw): its own half sizes
-            krow[r], nrm[r, 0], nrm[r, 1], bound[r] = k, ca, sn_a, hx
-            krow[r + 1], nrm[r + 1, 0], nrm[r + 1, 1], bound[r + 1] = k, -sn_a, ca, hy
+            krow[r], nrm[r, 0], nrm[r, 1], bound[r], lo[r] = k, ca, sn_a, hx, -hx
+            krow[r + 1], nrm[r + 1, 0], nrm[r + 1, 1], bound[r + 1], lo[r + 1] = k, -sn_a, ca, hy, -hy
             r += 2
         if lifted:
             while r < start + 4:
-                krow[r], bound[r] = k, NO_BOUND
+                krow[r], bound[r], lo[r] = k, NO_BOUND, -NO_BOUND
                 r += 1
-    return krow, nrm, bound
+    return krow, nrm, lo, bound
 
 
 @numba.njit(cache=True)
@@ -153,7 +170,7 @@ def assemble(
     for k in range(n):
         for d in range(2):
             centre0[k, d] = sa[k] * fixed[ia[k], d] + sb[k] * fixed[ib[k], d]
-    krow, nrm, bound = zmp_rows(yaw, ia, ib, sa, sb, hx, hy, lifted)
+    krow, nrm, lo, bound = zmp_rows(yaw, ia, ib, sa, sb, hx, hy, lifted, fixed, free)
     n_zmp = len(krow)
     n_con = n_eq + n_zmp + 2 * slots
     g = np.zeros((n_con, n_var))
@@ -181,7 +198,7 @@ def assemble(
                 g[row, col[foot] + slots] -= ny_ * w
         offset = nx_ * (zmp0[k, 0] - centre0[k, 0]) + ny_ * (zmp0[k, 1] - centre0[k, 1])
         upper[row] = bound[r] - offset
-        lower[row] = -bound[r] - offset
+        lower[row] = lo[r] - offset
 
     # cost rows: ZMP to the support centre (0..2N), velocity (2N..4N), jerk (4N..6N), then 4 per free foothold
     a_mat = np.zeros((6 * n + 4 * slots, n_var))

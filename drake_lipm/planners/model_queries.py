@@ -40,6 +40,8 @@ class ModelQueries:
         self.mass_kg = plant.CalcTotalMass(self.context)
         self._soles = {s: plant.GetFrameByName(f.sole_frame, self.model) for s, f in robot.feet.items()}
         self._points = robot.contact_points_m.T.copy()
+        self._radius = robot.foot_radius_m
+        """A point foot's contact is this far below its sole frame (0 for soles)."""
         self._x = None
         self._positions_stale = False
         tree = tree_from_plant(plant, self.model, (self._soles["left"], self._soles["right"]))
@@ -80,7 +82,7 @@ class ModelQueries:
         pose = self._soles[side].CalcPoseInWorld(self.context).GetAsMatrix34()
         if pose[2, 3] > LANDING_HEIGHT_M:
             return math.inf
-        return float((pose[2, :3] @ self._points).min()) + float(pose[2, 3])
+        return float((pose[2, :3] @ self._points).min()) + float(pose[2, 3]) - self._radius
 
     def _com_state(self) -> None:
         if self._com_stale:

@@ -45,6 +45,7 @@ from drake_lipm.planners.placement import command_config
 from drake_lipm.planners.timed_walk import PatternReadouts, TimedWalk
 from drake_lipm.planners.walk_plan import plan_walk
 from drake_lipm.robot.description import RobotDescription
+from drake_lipm.robot.point_stand import point_stand_positions
 
 MOVE_TOLERANCE_M = 0.002
 """A foothold the MPC moves by more than this replaces the pattern's, m."""
@@ -86,10 +87,14 @@ class MpcPlanner(PatternReadouts, Planner):
     """
 
     kind = "mpc"
+    foot_types = ("sole", "point")
 
     def __init__(self, robot: RobotDescription, config: PlanningConfig, initial_positions: np.ndarray | None = None):
         planner = dataclasses.replace(config.planner, replan_footsteps=False)  # the MPC places the feet
         super().__init__(robot, command_config(dataclasses.replace(config, planner=planner)))
+        if initial_positions is None and robot.point_feet:  # on two points only a CoM above them stands
+            initial_positions = point_stand_positions(robot)
+        self._initial_positions = initial_positions
         self.queries = ModelQueries(robot, initial_positions)
         plan = plan_walk(robot, self.config, self.queries)
         self.gait, self.command = plan.gait, plan.command
@@ -145,6 +150,19 @@ class MpcPlanner(PatternReadouts, Planner):
     def mpc_solve_us_median(self) -> float | None:
         """Median wall time of an MPC update in this run."""
         return float(np.median(self.solve_us)) if self.solve_us else None
+
+    @property
+    def finished(self) -> bool:
+        """On point feet the run ends when the closing step lands: no ZMP on two points holds a robot standing."""
+        if not self.robot.point_feet:
+            return False
+        state = self.last_run_state
+        last = len(state.timed.pattern.footsteps) - 1
+        return any(kind == "touchdown" and index == last for _, kind, _, index in state.timed.swings.events)
+
+    def initial_positions(self):
+        """The start posture: the CoM above the feet on point feet (:mod:`drake_lipm.robot.point_stand`)."""
+        return self._initial_positions
 
     def report(self) -> dict:
         """The plan's figures and the MPC's own: failed solves and the update's median time."""

@@ -56,7 +56,7 @@ def make_planner(robot, config):
         walks = [k for k in planner_kinds() if robot.foot_type in planner_class(k).foot_types]
         raise ConfigError(
             f"invalid value {config.planner.kind!r} for planner.kind: {robot.name} has {robot.foot_type} feet, "
-            f"which it cannot walk (it plans a ZMP inside soles); use {' or '.join(walks) or 'another robot'}",
+            f"which it cannot walk (it plans a ZMP inside soles); use {' or '.join(sorted(walks)) or 'another robot'}",
             key="planner.kind",
         )
     planner = cls(robot, config)

@@ -117,7 +117,7 @@ def _pattern(robot, config, gait, footsteps, com0, mass_kg, momentum: LegsMoment
         swing_height_m=config.gait.swing_height_m,
         initial_stand_s=p.initial_stand_s,
         final_stand_s=p.final_stand_s,
-        ground_z_m=0.0,
+        ground_z_m=robot.foot_radius_m,
         compensate_momentum=p.compensate_momentum,
         swing_horizontal_fraction=config.gait.swing_horizontal_fraction,
     )

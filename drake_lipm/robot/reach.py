@@ -111,9 +111,11 @@ def _joint_with_child(plant, model, body):
 
 
 def _joint_with_parent(plant, model, body):
-    for index in plant.GetJointIndices(model):
-        joint = plant.get_joint(index)
-        if joint.parent_body().index() == body.index() and joint.num_velocities() == 1:
+    """The ankle below a knee: the 1-DOF joint hanging from ``body``, else a fixed one (a point foot's tip)."""
+    hanging = [plant.get_joint(i) for i in plant.GetJointIndices(model)]
+    hanging = [j for j in hanging if j.parent_body().index() == body.index()]
+    for joint in sorted(hanging, key=lambda j: j.num_velocities() != 1):
+        if joint.num_velocities() <= 1:
             return joint
     raise ValueError(f"no joint hangs from body {body.name()}")
 
