@@ -233,10 +233,9 @@ def start_positions(robot: RobotDescription, settings: InvariantSettings, stance
     from pydrake.multibody.inverse_kinematics import InverseKinematics
     from pydrake.solvers import Solve
 
-    plant, model = make_model_plant(robot)
-    context = plant.CreateDefaultContext()
-    q0 = nominal_positions(plant, model, robot)
-    plant.SetPositions(context, q0)
+    from drake_lipm.robot.momentum import nominal_model
+
+    plant, model, context = nominal_model(robot)
     world = plant.world_frame()
     base = plant.GetBodyByName(robot.base_body, model)
     swing = "left" if stance == "right" else "right"

@@ -12,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from drake_lipm.errors import RobotModelError
-from drake_lipm.robot.description import RobotDescription, make_model_plant, nominal_positions
+from drake_lipm.robot.description import RobotDescription
+from drake_lipm.robot.momentum import nominal_model
 
 TOLERANCE_M = 1e-6
 """How far the solved CoM may be from above the feet's midpoint, m."""
@@ -24,10 +25,8 @@ def point_stand_positions(robot: RobotDescription) -> np.ndarray:
     from pydrake.multibody.inverse_kinematics import ComPositionConstraint, InverseKinematics
     from pydrake.solvers import Solve
 
-    plant, model = make_model_plant(robot)
-    context = plant.CreateDefaultContext()
-    q0 = nominal_positions(plant, model, robot)
-    plant.SetPositions(context, q0)
+    plant, model, context = nominal_model(robot)
+    q0 = plant.GetPositions(context)
     world = plant.world_frame()
     base = plant.GetBodyByName(robot.base_body, model)
     frames = [plant.GetFrameByName(f.sole_frame, model) for f in robot.feet.values()]
