@@ -258,3 +258,21 @@ def test_the_point_stand_puts_the_com_above_the_feet_where_the_nominal_posture_h
         assert np.linalg.norm(com[:2] - 0.5 * (feet[0] + feet[1])[:2]) < 2e-6
         rotation = plant.GetBodyByName(robot.base_body, model).EvalPoseInWorld(context).rotation().matrix()
         assert abs(rotation[2, 2] - 1.0) < 1e-9  # the base upright
+
+
+def test_a_point_foot_on_the_ground_is_landing_its_contact_height_is_the_sphere_centre_less_the_radius():
+    """ModelQueries.lowest_corner_m on point feet: the sole frame is the sphere's centre, so a foot on the ground
+    (its centre one radius up) is landing, and one lifted by more than LANDING_HEIGHT_M is not (+inf)."""
+    from drake_lipm.planners.model_queries import LANDING_HEIGHT_M, ModelQueries
+
+    robot, plant, model, context = _plant()
+    queries = ModelQueries(robot)
+    q = plant.GetPositions(context)
+    v = np.zeros(plant.num_velocities())
+    queries.set_state(np.concatenate([q, v]))
+    centre = plant.GetFrameByName(robot.feet["left"].sole_frame, model).CalcPoseInWorld(context).translation()[2]
+    assert queries.lowest_corner_m("left") == pytest.approx(centre - robot.foot_radius_m, abs=1e-12)
+    assert abs(queries.lowest_corner_m("left")) < LANDING_HEIGHT_M
+    q[6] += 2 * LANDING_HEIGHT_M  # the whole robot up: both feet off the ground
+    queries.set_state(np.concatenate([q, v]))
+    assert queries.lowest_corner_m("left") == math.inf

@@ -80,7 +80,7 @@ class ModelQueries:
         """Height of the lowest sole contact point, or +inf while the sole centre is above LANDING_HEIGHT_M."""
         self._set_positions()
         pose = self._soles[side].CalcPoseInWorld(self.context).GetAsMatrix34()
-        if pose[2, 3] > LANDING_HEIGHT_M:
+        if pose[2, 3] - self._radius > LANDING_HEIGHT_M:  # a point foot's sole frame is its sphere's centre
             return math.inf
         return float((pose[2, :3] @ self._points).min()) + float(pose[2, 3]) - self._radius
 

@@ -196,6 +196,13 @@ class MpcPlanner(PatternReadouts, Planner):
         out[s["com_acc"].start : s["com_acc"].start + 2] = a
         out[s["zmp"]] = c - a / self._omega2 + (pat.zmp_ref[k] - pat.zmp_lipm[k])
         out[s["command_vel"]] = st.walk.commanded_velocity(t)
+        if self.robot.point_feet:  # on points the load is where the MPC puts the ZMP between the two contacts
+            if out[s["left_stance"]][0] and out[s["right_stance"]][0]:
+                left, right = out[s["left_pos"]][:2], out[s["right_pos"]][:2]
+                d = left - right
+                share = float(np.dot(out[s["zmp"]] - right, d) / max(float(np.dot(d, d)), 1e-12))
+                out[s["left_load_share"]] = min(1.0, max(0.0, share))
+            return out
         # the load moves with the schedule, wherever in the soles the MPC puts the ZMP
         share = self._left_share[min(k, len(self._left_share) - 1)]
         if not math.isnan(share):
