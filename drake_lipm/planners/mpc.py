@@ -198,10 +198,7 @@ class MpcPlanner(PatternReadouts, Planner):
         out[s["command_vel"]] = st.walk.commanded_velocity(t)
         if self.robot.point_feet:  # on points the load is where the MPC puts the ZMP between the two contacts
             if out[s["left_stance"]][0] and out[s["right_stance"]][0]:
-                left, right = out[s["left_pos"]][:2], out[s["right_pos"]][:2]
-                d = left - right
-                share = float(np.dot(out[s["zmp"]] - right, d) / max(float(np.dot(d, d)), 1e-12))
-                out[s["left_load_share"]] = min(1.0, max(0.0, share))
+                refs.write_support(out, out[s["zmp"]], out[s["left_pos"]][:2], out[s["right_pos"]][:2], True, True)
             return out
         # the load moves with the schedule, wherever in the soles the MPC puts the ZMP
         share = self._left_share[min(k, len(self._left_share) - 1)]
