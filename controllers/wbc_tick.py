@@ -495,8 +495,14 @@ def control_tick(x, r, mass, cv, pose_l, jac_l, acc_l, pose_r, jac_r, acc_r, con
     task_b[9] = wt * (kpb * ey - kdb * wy + pitch * ay)
     task_b[10] = wb * (kpb * ez + kdb * (rk[_YAW_RATE] - wz) + rk[_YAW_ACC])
 
-    # swing soles: position and yaw along the plan, kept flat
-    weights = swing_weights[1] if posture_gait else swing_weights[0]
+    # swing soles: position and yaw along the plan, kept flat; a posture gait's swing height follows from its knee,
+    # unless it asks for the height itself (task_mode 2: the swing knee is then left to the posture row)
+    swing_height = rk[_MODE] > 1.5
+    weights = np.empty(6)
+    for a in range(6):
+        weights[a] = swing_weights[1, a] if posture_gait else swing_weights[0, a]
+    if swing_height:
+        weights[5] = swing_weights[0, 5]
     skp, skd = prm[_SWING_KP], prm[_SWING_KD]
     jl = np.empty(6)
     for n_swing in range(len(swing_sides)):
@@ -533,8 +539,9 @@ def control_tick(x, r, mass, cv, pose_l, jac_l, acc_l, pose_r, jac_r, acc_r, con
         i = knee_act[side]
         if i < 0:
             continue
-        task_a[posture_row + i, actuated_rows[i]] = w_knee
-        if posture_gait:
+        free_knee = swing_height and (len(swing_sides) > 0 and swing_sides[0] == side)
+        task_a[posture_row + i, actuated_rows[i]] = prm[_W_POSTURE] if free_knee else w_knee
+        if posture_gait and not free_knee:
             f0 = _FOOT0 + _FOOT_N * side
             qa, va = x[actuated_q[i]], v[actuated_rows[i]]
             task_b[posture_row + i] = w_knee * (

@@ -367,6 +367,8 @@ class InvariantPlanner(Planner):
     foot_types = ("sole", "point")
     initial_stances = 1
     """The walk starts on one foot: footstep 0 is its stance, every later one a step."""
+    RUN_STATE = InvariantRunState
+    """The run state's class (a subclass's gait may keep more)."""
 
     @classmethod
     def check_config(cls, config: PlanningConfig) -> None:
@@ -391,18 +393,22 @@ class InvariantPlanner(Planner):
         self._base = self.plant.GetBodyByName(robot.base_body, self.model)
         self._soles = {s: self.plant.GetFrameByName(f.sole_frame, self.model) for s, f in robot.feet.items()}
         first = "right"  # the first stance foot: the left lifts off first, as in the paper's Fig. 5
-        self.start_q = start_positions(robot, self.settings, first)
+        self.start_q = self._start_positions(first)
         self.plant.SetPositions(self.context, self.start_q)
         feet = {s: self._contact_point(s) for s in SIDES}
         footsteps = [self._footstep(0, first, feet[first], None)]
-        self.declare_run_state(InvariantRunState(stance=first, footsteps=footsteps))
+        self.declare_run_state(self.RUN_STATE(stance=first, footsteps=footsteps))
         self._steps_wanted = config.gait.steps
         # the first tick's references, from the state at rest (the controller's first tick reads these)
         self.plant.SetVelocities(self.context, np.zeros(self.plant.num_velocities()))
-        start = InvariantRunState(stance=first, footsteps=list(footsteps))
+        start = self.RUN_STATE(stance=first, footsteps=list(footsteps))
         self._begin_step(start, 0.0, first)
         out = self._references(start, 0.0)
         self.declare_ports(self.nq + self.plant.num_velocities(), out, config.controller.period_s, self._update)
+
+    def _start_positions(self, stance: str) -> np.ndarray:
+        """The start at rest on ``stance`` (:func:`start_positions`)."""
+        return start_positions(self.robot, self.settings, stance)
 
     # ---------------------------------------------------------------- the run pipeline's read-outs
     def initial_positions(self) -> np.ndarray:

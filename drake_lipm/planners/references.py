@@ -36,10 +36,11 @@ _FOOT_FIELDS = [("stance", 1), ("pos", 3), ("vel", 3), ("acc", 3), ("yaw", 3), (
 _XYZ = ("x", "y", "z")
 _ANGLE = ("", "rate", "acc")
 _COMPONENTS = {"base_yaw": _ANGLE, "base_pitch": _ANGLE, "yaw": _ANGLE, "knee": _ANGLE}
-TASK_CENTROIDAL, TASK_POSTURE = 0.0, 1.0
+TASK_CENTROIDAL, TASK_POSTURE, TASK_POSTURE_HEIGHT = 0.0, 1.0, 2.0
 """``task_mode``: 0 the controller tracks the CoM, the ZMP and the legs' momentum (the LIPM planners); 1 a posture
 gait (Razavi's invariant gait): no CoM, ZMP or momentum task, each leg's knee tracks ``<side>_knee`` and the swing
-foot only horizontally (its height follows from the knee)."""
+foot only horizontally (its height follows from the knee); 2 the posture gait with the swing foot's height tracked
+too (its knee then free: the ALIP gait's timed steps)."""
 
 
 def _layout():

@@ -15,6 +15,7 @@ _PLANNERS: dict = {
     "mpc": "drake_lipm.planners.mpc:MpcPlanner",
     "energy": "drake_lipm.planners.energy:EnergyStepPlanner",
     "invariant": "drake_lipm.planners.invariant:InvariantPlanner",
+    "alip": "drake_lipm.planners.alip:AlipPlanner",
 }
 
 

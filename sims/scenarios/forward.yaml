@@ -11,13 +11,12 @@ robots:
   meltran_v:
     gait: {steps: 6, step_length_m: 0.15, single_support_s: 0.55, lateral_alpha: 0.59}
     planner: {kind: energy}
-  # Duong & Tran's 7-DOF biped: point tips, so the point-foot gait (Razavi's invariant gait), the paper's step
-  # length L_s = 0.09 m (x0 = L_s / 2), at 4 kHz like scenario invariant
+  # Duong & Tran's 7-DOF biped: point tips and legs of 41 % of its mass, so timed point-foot steps placed by the
+  # angular momentum about the stance tip (planner.kind=alip), at the paper's step length L_s = 0.09 m; the single
+  # support of 0.3 s (1.7 LIP time constants) is one the dynamics allow, not the paper's 2 s (docs/limits.md)
   duong_biped:
-    gait: {steps: 20, single_support_s: 0.4}
-    planner: {kind: invariant, invariant_x0_m: 0.045}
-    controller: {period_s: 0.00025}
-    sim: {time_step_s: 0.00025}
+    gait: {steps: 20, step_length_m: 0.09, single_support_s: 0.3}
+    planner: {kind: alip}
   # Its sole variant (hip yaws, ankles, 0.09 x 0.05 m soles): the paper's own gait, L_s = 0.09 m, T_s = 2 s and
   # the double phase T_D = 0.186 s it implies (drake_lipm.lipm.duong), under the LIPM MPC, which moves the ZMP in
   # the sole all through the 10.7 time constants of each single phase (the placement planner corrects only at
