@@ -65,8 +65,8 @@ class PlannerConfig:
     kind: str = "placement"
     """The planner (:mod:`drake_lipm.planners.registry`): ``placement`` (the papers' foot-placement law, closed-form
     LIPM phases), ``mpc`` (the LIPM MPC that also moves footsteps), ``energy`` (Meltran V's lateral energy control
-    and state-triggered exchange) or ``invariant`` (Razavi et al.'s M_P-invariant gait), or a kind registered with
-    ``register_planner``."""
+    and state-triggered exchange), ``invariant`` (Razavi et al.'s M_P-invariant gait) or ``alip`` (timed point-foot
+    steps placed by the angular momentum about the stance contact), or a kind registered with ``register_planner``."""
     solver: str = "daqp"
     """The MPC's QP backend: ``daqp`` or ``quadprog`` (condensed, dense) or ``osqp`` (lifted, sparse, persistent)."""
     placement_weight_position: float = 1.0

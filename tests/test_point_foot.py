@@ -106,7 +106,7 @@ def test_the_invariant_gait_needs_knees_and_a_reachable_placement():
         run_scenario("invariant", "razavi_biped", overrides=["planner.invariant_turn_gain=-1"], quiet=True)
     with pytest.raises(ConfigError, match=r"planner.invariant_turn_rate_gain_s: must be in \[0, 1\] s"):
         run_scenario("invariant", "razavi_biped", overrides=["planner.invariant_turn_rate_gain_s=2"], quiet=True)
-    with pytest.raises(ConfigError, match="point feet.*use invariant or mpc"):  # this ZMP planner needs soles
+    with pytest.raises(ConfigError, match="point feet.*use alip or invariant or mpc"):  # this ZMP planner needs soles
         run_scenario("forward", "razavi_biped", overrides=["planner.kind=placement"], quiet=True)
 
 

@@ -133,9 +133,13 @@ class AlipPlanner(InvariantPlanner):
         """Every step at T plus its late limit, and half a second."""
         return self._steps_wanted * (self.step_s + self.late_s) + 0.5
 
+    UNUSED = ("invariant_x0_m", "invariant_y0_m", "invariant_swing_bend_rad", "invariant_z0_m", "energy_gain",
+              "energy_target_jpkg", "lean_m_per_rad", "turn_gain", "turn_rate_gain_s")  # fmt: skip
+    """The invariant gait's read-outs this gait does not use (left out of its report)."""
+
     def report(self) -> dict:
-        """The invariant gait's read-outs plus the ALIP walk's targets."""
-        out = super().report()
+        """The posture it holds, the impacts' section read-outs, and the ALIP walk's targets."""
+        out = {k: v for k, v in super().report().items() if k not in self.UNUSED}
         out["alip_step_s"] = self.step_s
         out["alip_step_length_m"] = self.step_m
         out["alip_step_width_m"] = self.width_m
