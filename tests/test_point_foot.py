@@ -276,3 +276,25 @@ def test_a_point_foot_on_the_ground_is_landing_its_contact_height_is_the_sphere_
     q[6] += 2 * LANDING_HEIGHT_M  # the whole robot up: both feet off the ground
     queries.set_state(np.concatenate([q, v]))
     assert queries.lowest_corner_m("left") == math.inf
+
+
+def test_the_one_foot_start_puts_the_com_and_the_lifted_foot_where_asked():
+    from drake_lipm.robot.point_stand import one_foot_positions
+
+    for name, com_offset, swing in (
+        ("duong_biped", (0.01, 0.012), (0.0, 0.1, 0.02)),
+        ("razavi_biped", (0.02, 0.03), (-0.05, 0.2, 0.03)),
+    ):
+        robot = load_robot(name)
+        plant, model = make_model_plant(robot)
+        context = plant.CreateDefaultContext()
+        plant.SetPositions(context, nominal_positions(plant, model, robot))
+        frames = {s: plant.GetFrameByName(f.sole_frame, model) for s, f in robot.feet.items()}
+        stance_at_rest = frames["right"].CalcPoseInWorld(context).translation()
+        plant.SetPositions(context, one_foot_positions(robot, "right", com_offset, swing, 0.02))
+        stance = frames["right"].CalcPoseInWorld(context).translation()
+        lifted = frames["left"].CalcPoseInWorld(context).translation()
+        com = plant.CalcCenterOfMassPositionInWorld(context)
+        assert np.allclose(stance, stance_at_rest, atol=1e-6)
+        assert np.allclose(lifted - stance, swing, atol=1e-6)
+        assert np.allclose(com[:2] - stance[:2], com_offset, atol=2e-6)

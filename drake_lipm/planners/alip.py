@@ -62,6 +62,8 @@ class AlipRunState(InvariantRunState):
     lift_position: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
     target: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
     """The foothold (world x, y) last planned."""
+    heading_rad: float = 0.0
+    """The walk's direction in the world (its sagittal axis), rad."""
 
 
 class AlipPlanner(InvariantPlanner):
@@ -119,8 +121,20 @@ class AlipPlanner(InvariantPlanner):
 
     @classmethod
     def check_config(cls, config) -> None:
-        """As the invariant gait (straight ahead, no velocity command); T must leave time to swing."""
-        super().check_config(config)
+        """Straight ahead, no velocity command; T must leave time to swing (ConfigError otherwise).
+
+        A turn is refused: the footholds could follow a turned path, but on points nothing turns the body with it
+        (measured on razavi_biped's circle: the feet closed to 0.10 m, the torso kept its yaw and ended 1.6 rad
+        off the walk's heading).
+        """
+        if config.gait.turn_per_step_rad != 0.0:
+            raise ConfigError(
+                f"invalid value {config.gait.turn_per_step_rad!r} for gait.turn_per_step_rad: planner.kind=alip "
+                "walks straight ahead (on point feet it has nothing to turn the body with)",
+                key="gait.turn_per_step_rad",
+            )
+        if config.command.enabled:
+            raise ConfigError("invalid value True for command.enabled: planner.kind=alip takes no velocity command")
         if config.gait.single_support_s < 0.1:
             raise ConfigError(
                 f"invalid value {config.gait.single_support_s!r} for gait.single_support_s: planner.kind=alip "
@@ -145,18 +159,20 @@ class AlipPlanner(InvariantPlanner):
         out["alip_step_width_m"] = self.width_m
         return out
 
-    MEMORY = ()
-    """Nothing is carried from one step to the next: at an impact the new step's swing starts where the foot is
-    and its foothold follows from the state (a return map is of the plant's state alone)."""
+    MEMORY = ("heading_rad",)
+    """What is carried from one step to the next: the walk's direction, relative to the torso's yaw (at an impact
+    the new step's swing starts where the foot is and its foothold follows from the state and the direction)."""
 
     def section_memory(self, context, yaw_rad: float) -> np.ndarray:
-        """None (:data:`MEMORY`)."""
-        return np.zeros(0)
+        """The walk's direction relative to ``yaw_rad`` (:data:`MEMORY`)."""
+        st = self.run_state(context)
+        return np.array([math.remainder(st.heading_rad - yaw_rad, 2.0 * math.pi)])
 
     def set_section_memory(self, context, values, yaw_rad: float) -> None:
-        """None to set (:data:`MEMORY`); ValueError for values."""
-        if len(values):
-            raise ValueError(f"planner.kind=alip carries no section memory, got {len(values)} values")
+        """Set the walk's direction to ``yaw_rad`` plus the one value of :data:`MEMORY`."""
+        if len(values) != len(self.MEMORY):
+            raise ValueError(f"section memory has {len(self.MEMORY)} entries, not {len(values)}")
+        self.run_state(context).heading_rad = yaw_rad + float(values[0])
 
     # ---------------------------------------------------------------- the step
     def _check_impact(self, st: AlipRunState, t: float, x) -> None:
@@ -188,7 +204,12 @@ class AlipPlanner(InvariantPlanner):
         self._begin_step(st, t, swing)
 
     def _begin_step(self, st: AlipRunState, t: float, stance: str) -> None:
-        """The support exchange: ``stance`` supports, the other foot swings from where it is."""
+        """The support exchange: ``stance`` supports, the other foot swings from where it is.
+
+        The walk's direction is the torso's yaw at rest.
+        """
+        if not st.events:
+            st.heading_rad = self._hip()[2]
         st.stance, st.step_start_s, st.airborne = stance, t, False
         swing = "left" if stance == "right" else "right"
         st.lift_position = self._contact_point(swing)
@@ -203,8 +224,12 @@ class AlipPlanner(InvariantPlanner):
         height = max(float(com[2] - p[2]), 1e-3)
         remaining = max(0.0, self.step_s - (t - st.step_start_s))
         m, T = self.mass_kg, self.step_s
-        x_end, lx_end = alip.flow(float(com[0] - p[0]), float(momentum[1]), remaining, m, height)
-        y_end, ly_end = alip.flow(float(com[1] - p[1]), -float(momentum[0]), remaining, m, height)
+        c, s = math.cos(st.heading_rad), math.sin(st.heading_rad)
+        dx, dy = float(com[0] - p[0]), float(com[1] - p[1])
+        forward, left = c * dx + s * dy, -s * dx + c * dy  # the walk's frame: x along its direction
+        l_forward, l_left = c * momentum[0] + s * momentum[1], -s * momentum[0] + c * momentum[1]
+        x_end, lx_end = alip.flow(forward, float(l_left), remaining, m, height)
+        y_end, ly_end = alip.flow(left, -float(l_forward), remaining, m, height)
         swing = "left" if st.stance == "right" else "right"
         lx_target = alip.periodic_sagittal_momentum(self.step_m, T, m, height)
         ly_target = alip.periodic_lateral_momentum(self.width_m, T, m, height, swing)
@@ -214,7 +239,7 @@ class AlipPlanner(InvariantPlanner):
         uy = alip.placement(y_end, ly_end, ly_target, T, m, height, zdot)
         side = 1.0 if swing == "left" else -1.0
         uy = side * max(MIN_WIDTH_SHARE * self.width_m, side * uy)
-        target = p[:2] + np.array([ux, uy])
+        target = p[:2] + np.array([c * ux - s * uy, s * ux + c * uy])
         hip = self._hip()[0]
         reach = MAX_REACH_SHARE * self.leg_m
         offset = target - hip[:2]
