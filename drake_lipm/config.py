@@ -125,6 +125,10 @@ class PlannerConfig:
     in [0, 1]; 0: the heading change alone."""
     invariant_start_lean: float = 0.25
     """At rest the hip point stands this times (x0, y0) off the stance foot: how hard the walk from rest begins."""
+    alip_heading_gain: float = 0.5
+    """Share of the walk's heading error the ALIP gait (``planner.kind=alip``) removes per step, in [0, 1]: the
+    torso's mean yaw over the last two touchdowns against the walk's direction, turned back by a sideways bump of
+    the swing foot (the legs' geometric phase on a point, docs/design.md); 0: the heading left free."""
     touchdown_height_m: float = 0.0
     """A swinging foot lands when a sole corner is this close to (or, negative, this deep into) the ground.
 
@@ -366,6 +370,7 @@ def _validate_planner(config: PlanningConfig, require) -> None:
     require("planner.invariant_turn_gain", 0.0 <= p.invariant_turn_gain <= 5.0, "must be in [0, 5]")
     require("planner.invariant_turn_rate_gain_s", 0.0 <= p.invariant_turn_rate_gain_s <= 1.0, "must be in [0, 1] s")
     require("planner.invariant_start_lean", 0.0 <= p.invariant_start_lean <= 1.0, "must be in [0, 1] (times x0)")
+    require("planner.alip_heading_gain", 0.0 <= p.alip_heading_gain <= 1.0, "must be in [0, 1]")
     require(
         "planner.momentum_model",
         p.momentum_model != "kinematic" or p.kind == "placement",

@@ -97,9 +97,16 @@ def test_the_momentum_about_the_stance_contact_changes_by_gravitys_moment_alone_
     assert np.median(errors) < 0.02 * np.median(rates), (np.median(errors), np.median(rates))
 
 
+def _mean_touchdown_yaw(steps: list) -> float:
+    """The torso's mean yaw over the last two touchdowns (the steps' own yaw swing cancels in it)."""
+    yaws = [float(r["touchdown_yaw_rad"]) for r in steps[-2:]]
+    return 0.5 * (yaws[0] + yaws[1])
+
+
 def test_duongs_robot_walks_on_its_point_tips_under_the_alip_gait(tmp_path):
     """The done-when's walk, shortened: every step ok, friction ratio <= 1, slip per stance <= 3 mm, each tip within
-    5 mm of its foothold, upright, and forward at about the commanded step length."""
+    5 mm of its foothold, upright, forward at about the commanded step length, and facing the walk's direction
+    on average (the heading bump; without it the torso's mean yaw is more than 0.3 rad off)."""
     from drake_lipm.robot.description import load_robot
     from sims.run import run_scenario
 
@@ -122,6 +129,12 @@ def test_duongs_robot_walks_on_its_point_tips_under_the_alip_gait(tmp_path):
     assert com_z.min() > 0.9 * load_robot("duong_biped").nominal_com_height_m
     advance = float(steps[-1]["touchdown_x_m"]) - float(steps[0]["touchdown_x_m"])
     assert 0.5 * 8 * 0.09 < advance < 1.5 * 8 * 0.09, advance
+    assert abs(_mean_touchdown_yaw(steps)) < 0.15, _mean_touchdown_yaw(steps)
+    overrides = ["gait.steps=8", "planner.alip_heading_gain=0"]
+    free = run_scenario("forward", "duong_biped", tmp_path / "free", overrides, quiet=True)
+    assert free.summary["status"] == "ok"
+    with open(tmp_path / "free" / "steps.csv") as handle:
+        assert abs(_mean_touchdown_yaw(list(csv.DictReader(handle)))) > 0.3
 
 
 def test_the_alip_gait_is_for_point_feet_and_timed_steps():
@@ -134,3 +147,66 @@ def test_the_alip_gait_is_for_point_feet_and_timed_steps():
         run_scenario("forward", "duong_biped", overrides=["gait.single_support_s=0.05"], quiet=True)
     with pytest.raises(ConfigError, match="gait.turn_per_step_rad"):
         run_scenario("circle", "duong_biped", overrides=["planner.kind=alip"], quiet=True)
+    with pytest.raises(ConfigError, match="planner.alip_heading_gain"):
+        run_scenario("forward", "duong_biped", overrides=["planner.alip_heading_gain=1.5"], quiet=True)
+
+
+def _free_flight_swing_yaw(name: str, forward_m: float, bump_m: float, samples: int = 400) -> float:
+    """Free flight at zero spatial momentum (a point tip takes no moment about the vertical): the left foot moves
+    ``forward_m`` ahead along the smoothstep and ``bump_m`` sideways as b sin^2(pi u), by its three leg joints, the
+    base following from the momentum. Returns the base's yaw change."""
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    from drake_lipm.robot.description import load_robot, make_model_plant, nominal_positions
+
+    robot = load_robot(name)
+    plant, model = make_model_plant(robot)
+    ctx = plant.CreateDefaultContext()
+    q = nominal_positions(plant, model, robot)
+    nv = plant.num_velocities()
+    foot = plant.GetFrameByName(robot.feet["left"].sole_frame, model)
+    legs = [plant.GetJointByName(f"l_{j}", model).velocity_start() for j in ("hip_roll", "hip_pitch", "knee")]
+    world = plant.world_frame()
+    plant.SetPositions(ctx, q)  # the foot starts half the swing behind the hip, as a step's does
+    hip_z = plant.GetBodyByName(robot.base_body, model).EvalPoseInWorld(ctx).translation()[2]
+    pitch = plant.GetJointByName("l_hip_pitch", model).position_start()
+    q[pitch] += math.atan2(0.5 * forward_m, hip_z - foot.CalcPoseInWorld(ctx).translation()[2])
+
+    def velocity(q, u):
+        plant.SetPositions(ctx, q)
+        mass = plant.CalcMassMatrix(ctx)
+        jac = plant.CalcJacobianTranslationalVelocity(ctx, JacobianWrtVariable.kV, foot, np.zeros(3), world, world)
+        base_per_joint = -np.linalg.solve(mass[:6, :6], mass[:6, legs])  # the base's rows: momentum zero
+        reduced = jac[:, legs] + jac[:, :6] @ base_per_joint
+        wanted = np.array([forward_m * 6.0 * u * (1.0 - u), bump_m * math.pi * math.sin(2.0 * math.pi * u), 0.0])
+        v = np.zeros(nv)
+        v[legs] = np.linalg.solve(reduced, wanted)
+        v[:6] = base_per_joint @ v[legs]
+        plant.SetVelocities(ctx, v)
+        return plant.MapVelocityToQDot(ctx, v)
+
+    def yaw(q):
+        w, x, y, z = q[:4]
+        return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+    start, dt = yaw(q), 1.0 / samples
+    for k in range(samples):  # the midpoint rule
+        middle = q + 0.5 * dt * velocity(q, k * dt)
+        middle[:4] /= np.linalg.norm(middle[:4])
+        q = q + dt * velocity(middle, (k + 0.5) * dt)
+        q[:4] /= np.linalg.norm(q[:4])
+    return yaw(q) - start
+
+
+def test_the_heading_bump_turns_the_robot_as_its_gain_says_in_free_flight():
+    """planners.alip.bump_per_turn_m against Drake's free flight at zero momentum: sideways bumps of +-b of the swing
+    foot turn the robot by 2 b / gain apart, toward +yaw for the bump toward +y (within 35 %: the gain is
+    linearized at the nominal posture; measured 29 % at the paper's step; the walk uses it as a feedback gain)."""
+    from drake_lipm.planners.alip import bump_per_turn_m
+    from drake_lipm.robot.description import load_robot
+
+    step, bump = 0.09, 0.02
+    gain = bump_per_turn_m(load_robot("duong_biped"), step)
+    up, down = (_free_flight_swing_yaw("duong_biped", step, b) for b in (bump, -bump))
+    assert up > _free_flight_swing_yaw("duong_biped", step, 0.0) > down
+    assert 0.5 * (up - down) == pytest.approx(bump / gain, rel=0.35), (0.5 * (up - down), bump / gain)

@@ -51,8 +51,40 @@ MIN_WIDTH_SHARE = 0.5
 """The foothold stays at least this share of the step width beside the stance foot (legs do not cross)."""
 MAX_REACH_SHARE = 0.6
 """The foothold stays within this share of the leg's length of the hip, horizontally."""
+MAX_BUMP_SHARE = 0.25
+"""The swing foot's sideways bump for the heading stays within this share of the step width."""
+BUMP_AREA = 0.5 + 3.0 / (2.0 * math.pi**2)
+"""The integral of sin^2(pi u) d sigma(u) over the swing, sigma the smoothstep: the bump's area per (m of bump times
+m of forward swing)."""
 AIRBORNE_SHARE = 0.25
 """The swing foot must have risen this share of ``gait.swing_height_m`` before its contact is a touchdown."""
+
+
+def bump_per_turn_m(robot, step_m: float) -> float:
+    """The swing foot's sideways bump that turns the robot by 1 rad over a step of ``step_m``, m/rad.
+
+    With no moment about the vertical, the torso turns against the legs' yaw momentum, L_z = m_eff (x y_dot -
+    y x_dot) for a foot at (x, y) from the CoM: a swing turns the robot by (m_eff / I_z) times twice the area it
+    sweeps about the CoM, and a bump b sin^2(pi u) adds the area b step BUMP_AREA. m_eff (the yaw momentum per
+    m/s of the foot's forward velocity over its lateral offset) and I_z (the robot's yaw inertia about its CoM) at
+    the nominal posture, from Drake (``foot_momentum_gains``, ``CalcSpatialInertia``). On duong_biped 0.11 m/rad;
+    Drake's free flight at zero momentum gives 0.14 (``tests/test_alip.py``).
+    """
+    from drake_lipm.robot.momentum import foot_momentum_gains, nominal_model
+
+    plant, model, context = nominal_model(robot)
+    com = plant.CalcCenterOfMassPositionInWorld(context)
+    bodies = list(plant.GetBodyIndices(model))
+    inertia = plant.CalcSpatialInertia(context, plant.world_frame(), bodies).Shift(com)
+    yaw_inertia = float(inertia.CalcRotationalInertia().CopyToFullMatrix3()[2, 2])
+    masses = []
+    for side, (k, _) in foot_momentum_gains(robot).items():
+        offset = plant.GetFrameByName(robot.feet[side].sole_frame, model).CalcPoseInWorld(context).translation()
+        lateral = float(offset[1] - com[1])
+        if abs(lateral) > 1e-6:
+            masses.append(-float(k[2, 0]) / lateral)
+    m_eff = max(float(np.mean(masses)) if masses else 0.0, 1e-6)
+    return yaw_inertia / (2.0 * m_eff * max(step_m, 1e-3) * BUMP_AREA)
 
 
 @dataclasses.dataclass
@@ -64,6 +96,8 @@ class AlipRunState(InvariantRunState):
     """The foothold (world x, y) last planned."""
     heading_rad: float = 0.0
     """The walk's direction in the world (its sagittal axis), rad."""
+    bump_m: float = 0.0
+    """This step's sideways bump of the swing foot (toward the walk frame's +y), for the heading, m."""
 
 
 class AlipPlanner(InvariantPlanner):
@@ -81,6 +115,8 @@ class AlipPlanner(InvariantPlanner):
         _, thigh, shank, _ = _knee_legs(robot)
         self.leg_m = thigh + shank
         self._mass_kg = None
+        self.heading_gain = float(config.planner.alip_heading_gain)
+        self.bump_per_rad_m = bump_per_turn_m(robot, self.step_m)
         super().__init__(robot, config)
         self.late_s = LATE_FACTOR * math.sqrt(self.settings.z0_m / GRAVITY_MPS2)
 
@@ -157,22 +193,29 @@ class AlipPlanner(InvariantPlanner):
         out["alip_step_s"] = self.step_s
         out["alip_step_length_m"] = self.step_m
         out["alip_step_width_m"] = self.width_m
+        out["alip_heading_gain"] = self.heading_gain
+        out["alip_bump_per_rad_m"] = self.bump_per_rad_m
         return out
 
-    MEMORY = ("heading_rad",)
-    """What is carried from one step to the next: the walk's direction, relative to the torso's yaw (at an impact
-    the new step's swing starts where the foot is and its foothold follows from the state and the direction)."""
+    MEMORY = ("heading_rad", "bump_m", "last_impact_yaw_rad")
+    """What is carried from one step to the next: the walk's direction and the torso's yaw at the last impact,
+    both relative to the torso's yaw now, and the step's bump (at an impact the new step's swing starts where the
+    foot is; its foothold follows from the state and the direction, its bump from the last two impacts' yaws)."""
 
     def section_memory(self, context, yaw_rad: float) -> np.ndarray:
-        """The walk's direction relative to ``yaw_rad`` (:data:`MEMORY`)."""
+        """:data:`MEMORY` in ``context``'s run state (the angles relative to ``yaw_rad``)."""
         st = self.run_state(context)
-        return np.array([math.remainder(st.heading_rad - yaw_rad, 2.0 * math.pi)])
+        last = math.remainder(st.impact_yaws[-1] - yaw_rad, 2.0 * math.pi) if st.impact_yaws else 0.0
+        return np.array([math.remainder(st.heading_rad - yaw_rad, 2.0 * math.pi), st.bump_m, last])
 
     def set_section_memory(self, context, values, yaw_rad: float) -> None:
-        """Set the walk's direction to ``yaw_rad`` plus the one value of :data:`MEMORY`."""
+        """Write :data:`MEMORY` into ``context``'s run state (the angles relative to ``yaw_rad``)."""
         if len(values) != len(self.MEMORY):
             raise ValueError(f"section memory has {len(self.MEMORY)} entries, not {len(values)}")
-        self.run_state(context).heading_rad = yaw_rad + float(values[0])
+        st = self.run_state(context)
+        st.heading_rad, st.bump_m = yaw_rad + float(values[0]), float(values[1])
+        if st.impact_yaws:
+            st.impact_yaws[-1] = yaw_rad + float(values[2])
 
     # ---------------------------------------------------------------- the step
     def _check_impact(self, st: AlipRunState, t: float, x) -> None:
@@ -210,11 +253,26 @@ class AlipPlanner(InvariantPlanner):
         """
         if not st.events:
             st.heading_rad = self._hip()[2]
+        st.bump_m = self._heading_bump(st)
         st.stance, st.step_start_s, st.airborne = stance, t, False
         swing = "left" if stance == "right" else "right"
         st.lift_position = self._contact_point(swing)
         st.target = st.lift_position[:2].copy()
         st.pitch_rad = st.pitch_from_rad = self.settings.pitch_rad
+
+    def _heading_bump(self, st: AlipRunState) -> float:
+        """The step's sideways bump: ``alip_heading_gain`` of the heading error turned back (0 before 2 impacts).
+
+        The error is the torso's mean yaw over the last two impacts (the step's own swing of the yaw, alternating
+        from foot to foot, cancels in it) against the walk's direction.
+        """
+        if self.heading_gain <= 0.0 or len(st.impact_yaws) < 2:
+            return 0.0
+        a, b = st.impact_yaws[-2], st.impact_yaws[-1]
+        mean = a + 0.5 * math.remainder(b - a, 2.0 * math.pi)
+        error = math.remainder(mean - st.heading_rad, 2.0 * math.pi)
+        limit = MAX_BUMP_SHARE * self.width_m
+        return min(limit, max(-limit, -self.heading_gain * error * self.bump_per_rad_m))
 
     def _foothold(self, st: AlipRunState, t: float) -> np.ndarray:
         """The ALIP's foothold for the swing foot (world x, y), from the state now (module text)."""
@@ -275,6 +333,11 @@ class AlipPlanner(InvariantPlanner):
         start = st.lift_position
         xy = start[:2] + sigma * (st.target - start[:2])
         vxy = dsigma * du_dt * (st.target - start[:2])
+        if st.bump_m != 0.0 and u < HORIZONTAL_SHARE:  # b sin^2(pi w) toward the walk frame's +y
+            w = u / HORIZONTAL_SHARE
+            side = np.array([-math.sin(st.heading_rad), math.cos(st.heading_rad)])
+            xy = xy + st.bump_m * math.sin(math.pi * w) ** 2 * side
+            vxy = vxy + st.bump_m * math.pi * math.sin(2.0 * math.pi * w) * du_dt * side
         ground = float(stance_point[2])
         rise = self.settings.swing_height_m
         if u <= 1.0:  # h sin^2(pi u) over the lift-off height's fade
