@@ -33,7 +33,6 @@ import numpy as np
 from drake_lipm.errors import ConfigError
 from drake_lipm.lipm import alip
 from drake_lipm.lipm.dynamics import GRAVITY_MPS2
-from drake_lipm.lipm.footsteps import Footstep
 from drake_lipm.lipm.invariance import restricted_coordinates
 from drake_lipm.planners import references as refs
 from drake_lipm.planners.invariant import InvariantPlanner, InvariantRunState, Section, _knee_legs, _smooth
@@ -233,18 +232,8 @@ class AlipPlanner(InvariantPlanner):
         coordinates = restricted_coordinates(hip - self._contact_point(st.stance), vel, yaw, yaw_rate, st.stance)
         st.impact_yaws.append(yaw)
         st.impact_yaw_rates.append(yaw_rate)
-        st.sections.append(Section(t, st.steps_taken + 1, st.stance, *coordinates, st.energy_jpkg, st.pitch_rad))
-        index = len(st.footsteps)
-        last = max(i for i, f in enumerate(st.footsteps) if f.side == st.stance)
-        st.footsteps[last] = dataclasses.replace(st.footsteps[last], t_liftoff_s=t)
-        st.footsteps.append(Footstep(index, swing, float(st.target[0]), float(st.target[1]), yaw, t, None))
-        st.events.append((t, "touchdown", swing, index))
-        st.events.append((t, "liftoff", st.stance, index - 1))
-        st.steps_taken += 1
-        if st.steps_taken >= self._steps_wanted:
-            st.mode = "done"
-            return
-        self._begin_step(st, t, swing)
+        section = Section(t, st.steps_taken + 1, st.stance, *coordinates, st.energy_jpkg, st.pitch_rad)
+        self._land(st, t, swing, st.target, yaw, section)
 
     def _begin_step(self, st: AlipRunState, t: float, stance: str) -> None:
         """The support exchange: ``stance`` supports, the other foot swings from where it is.

@@ -568,13 +568,20 @@ class InvariantPlanner(Planner):
         coordinates = restricted_coordinates(at[2], at[3], at[4], at[5], st.stance)
         st.impact_yaws.append(float(at[4]))
         st.impact_yaw_rates.append(float(at[5]))
-        st.sections.append(
-            Section(float(at[0]), st.steps_taken + 1, st.stance, *coordinates, st.energy_jpkg, st.pitch_rad)
-        )
+        section = Section(float(at[0]), st.steps_taken + 1, st.stance, *coordinates, st.energy_jpkg, st.pitch_rad)
+        target = np.array(from_frame_y((self.settings.x0_m, self.settings.y0_m), yaw, st.stance)) + hip[:2]
+        self._land(st, t, swing, target, yaw, section)
+
+    def _land(self, st: InvariantRunState, t: float, swing: str, target, yaw: float, section: Section) -> None:
+        """An impact's bookkeeping, and the next step begins (or, after ``gait.steps``, the walk ends).
+
+        The impact's section is kept, the stance footstep lifts off, the swing one lands on ``target``, and the
+        events record both.
+        """
+        st.sections.append(section)
         index = len(st.footsteps)
         last = max(i for i, f in enumerate(st.footsteps) if f.side == st.stance)
         st.footsteps[last] = dataclasses.replace(st.footsteps[last], t_liftoff_s=t)
-        target = np.array(from_frame_y((self.settings.x0_m, self.settings.y0_m), yaw, st.stance)) + hip[:2]
         st.footsteps.append(Footstep(index, swing, float(target[0]), float(target[1]), yaw, t, None))
         st.events.append((t, "touchdown", swing, index))
         st.events.append((t, "liftoff", st.stance, index - 1))
