@@ -105,6 +105,7 @@ class AlipPlanner(InvariantPlanner):
     kind = "alip"
     foot_types = ("point",)
     RUN_STATE = AlipRunState
+    NO_TURN = "walks straight ahead (on point feet it has nothing to turn the body with)"
 
     def __init__(self, robot, config):
         gait = config.gait
@@ -162,14 +163,7 @@ class AlipPlanner(InvariantPlanner):
         (measured on razavi_biped's circle: the feet closed to 0.10 m, the torso kept its yaw and ended 1.6 rad
         off the walk's heading).
         """
-        if config.gait.turn_per_step_rad != 0.0:
-            raise ConfigError(
-                f"invalid value {config.gait.turn_per_step_rad!r} for gait.turn_per_step_rad: planner.kind=alip "
-                "walks straight ahead (on point feet it has nothing to turn the body with)",
-                key="gait.turn_per_step_rad",
-            )
-        if config.command.enabled:
-            raise ConfigError("invalid value True for command.enabled: planner.kind=alip takes no velocity command")
+        super().check_config(config)
         if config.gait.single_support_s < 0.1:
             raise ConfigError(
                 f"invalid value {config.gait.single_support_s!r} for gait.single_support_s: planner.kind=alip "

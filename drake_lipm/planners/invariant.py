@@ -369,19 +369,21 @@ class InvariantPlanner(Planner):
     """The walk starts on one foot: footstep 0 is its stance, every later one a step."""
     RUN_STATE = InvariantRunState
     """The run state's class (a subclass's gait may keep more)."""
+    NO_TURN = "has no direction control (its heading is neutrally stable, Proposition 23)"
+    """Why the gait refuses ``gait.turn_per_step_rad``."""
 
     @classmethod
     def check_config(cls, config: PlanningConfig) -> None:
-        """The gait walks straight ahead in its own frame and needs gait.steps >= 1 (ConfigError otherwise)."""
+        """The gait walks straight ahead in its own frame and takes no velocity command (ConfigError otherwise)."""
         if config.gait.turn_per_step_rad != 0.0:
             raise ConfigError(
-                f"invalid value {config.gait.turn_per_step_rad!r} for gait.turn_per_step_rad: planner.kind=invariant "
-                "has no direction control (its heading is neutrally stable, Proposition 23)",
+                f"invalid value {config.gait.turn_per_step_rad!r} for gait.turn_per_step_rad: planner.kind={cls.kind} "
+                f"{cls.NO_TURN}",
                 key="gait.turn_per_step_rad",
             )
         if config.command.enabled:
             raise ConfigError(
-                "invalid value True for command.enabled: planner.kind=invariant takes no velocity command"
+                f"invalid value True for command.enabled: planner.kind={cls.kind} takes no velocity command"
             )
 
     def __init__(self, robot: RobotDescription, config: PlanningConfig):
