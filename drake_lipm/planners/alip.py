@@ -18,7 +18,10 @@ the vertical), the stance knee at q_k^d. What differs is the swing foot and the 
   momentum about the contact, unlike the CoM's velocity, is moved by the legs' swing only through the CoM's
   place, so the prediction holds on robots with heavy legs;
 * the foothold keeps the swing foot on its own side (at least ``MIN_WIDTH_SHARE`` of the step width from the
-  stance foot) and within ``MAX_REACH_SHARE`` of the leg's length of the hip.
+  stance foot) and within ``MAX_REACH_SHARE`` of the leg's length of the hip;
+* the heading (``planner.alip_heading_gain``): the swing's path bulges sideways by b sin^2(pi u), which turns the
+  robot by b / :func:`bump_per_turn_m` (the legs' geometric phase: on a point nothing else turns it), b chosen at
+  each exchange to turn back a share of the torso's mean yaw error over the last two touchdowns.
 
 Footsteps, events and the impacts' section coordinates are kept as by the invariant gait (a return map reads them).
 """
@@ -40,12 +43,13 @@ from drake_lipm.planners.invariant import InvariantPlanner, InvariantRunState, S
 EARLY_SHARE = 0.5
 """Share of T after which a swing foot on the ground is a touchdown."""
 HORIZONTAL_SHARE = 0.85
-"""Share of T by which the swing foot has reached the foothold horizontally (then held there)."""
+"""Share of T by which the swing foot has reached the foothold horizontally (then it follows its re-plans)."""
 LATE_FACTOR = 3.0
 """A step not landed this many LIP time constants after T fails the run."""
 PUSH_DOWN_M = 0.01
 """How far below the ground the swing foot is asked to go after T (at ``PUSH_DOWN_S``), until it lands."""
 PUSH_DOWN_S = 0.05
+"""Time over which a late swing foot is lowered by ``PUSH_DOWN_M``, s."""
 MIN_WIDTH_SHARE = 0.5
 """The foothold stays at least this share of the step width beside the stance foot (legs do not cross)."""
 MAX_REACH_SHARE = 0.6
@@ -55,6 +59,8 @@ MAX_BUMP_SHARE = 0.25
 BUMP_AREA = 0.5 + 3.0 / (2.0 * math.pi**2)
 """The integral of sin^2(pi u) d sigma(u) over the swing, sigma the smoothstep: the bump's area per (m of bump times
 m of forward swing)."""
+FINAL_HOLD_S = 0.02
+"""The run ends this long after the last step's touchdown (its stance then shows in the logged contact)."""
 AIRBORNE_SHARE = 0.25
 """The swing foot must have risen this share of ``gait.swing_height_m`` before its contact is a touchdown."""
 
@@ -97,6 +103,8 @@ class AlipRunState(InvariantRunState):
     """The walk's direction in the world (its sagittal axis), rad."""
     bump_m: float = 0.0
     """This step's sideways bump of the swing foot (toward the walk frame's +y), for the heading, m."""
+    t_s: float = 0.0
+    """The time of the last tick."""
 
 
 class AlipPlanner(InvariantPlanner):
@@ -170,6 +178,12 @@ class AlipPlanner(InvariantPlanner):
                 "swings the leg in one single support, which must be at least 0.1 s",
                 key="gait.single_support_s",
             )
+
+    @property
+    def finished(self) -> bool:
+        """True ``FINAL_HOLD_S`` after the last step's touchdown: the run ends there."""
+        st = self.last_run_state
+        return st.mode == "done" and st.t_s - st.events[-2][0] >= FINAL_HOLD_S - 1e-9
 
     @property
     def duration_s(self) -> float:
@@ -290,6 +304,7 @@ class AlipPlanner(InvariantPlanner):
         return target
 
     def _references(self, st: AlipRunState, t: float) -> np.ndarray:
+        st.t_s = t
         stance = st.stance
         swing = "left" if stance == "right" else "right"
         hip, vel, yaw, yaw_rate = self._hip()
