@@ -99,7 +99,8 @@ class WholeBodyController(LeafSystem):
         w = {name: math.sqrt(getattr(config, f"weight_{name}")) for name in tasks}
         self._i_stance = (R.left_stance, R.right_stance)
         no_cop = 0.0 if m.point_feet else 1.0  # a point foot has no CoP and no moment to place
-        swing_weights = np.full((2, 6), w["swing"])  # the centroidal gait's, then the posture gait's
+        # one row per task_mode: the centroidal gait's, the posture gait's, the posture gait's with the height
+        swing_weights = np.full((3, 6), w["swing"])
         if m.point_feet:
             swing_weights[:, :3] = 0.0  # a point has no orientation
         swing_weights[1, 5] = 0.0  # in a posture gait the knee sets the swing foot's height

@@ -201,8 +201,8 @@ ControllerArrays = collections.namedtuple(
 )
 """The controller's constants: :data:`TICK_REFERENCES`' indices into the references, :data:`TICK_PARAMETERS`, the
 sole-frame contact points (3, n_c), the posture target and joint limits of the actuated joints, their positions'
-indices in q, each leg's knee among them (-1: none) and the swing rows' weights (2, 6) of the centroidal and of the
-posture gait."""
+indices in q, each leg's knee among them (-1: none) and the swing rows' weights (3, 6), one row per ``task_mode``: the
+centroidal gait's, the posture gait's and the posture gait's with the swing height."""
 
 
 def parameters(**values) -> np.ndarray:
@@ -498,11 +498,7 @@ def control_tick(x, r, mass, cv, pose_l, jac_l, acc_l, pose_r, jac_r, acc_r, con
     # swing soles: position and yaw along the plan, kept flat; a posture gait's swing height follows from its knee,
     # unless it asks for the height itself (task_mode 2: the swing knee is then left to the posture row)
     swing_height = rk[_MODE] > 1.5
-    weights = np.empty(6)
-    for a in range(6):
-        weights[a] = swing_weights[1, a] if posture_gait else swing_weights[0, a]
-    if swing_height:
-        weights[5] = swing_weights[0, 5]
+    weights = swing_weights[2 if swing_height else (1 if posture_gait else 0)]
     skp, skd = prm[_SWING_KP], prm[_SWING_KD]
     jl = np.empty(6)
     for n_swing in range(len(swing_sides)):

@@ -77,12 +77,12 @@ def test_the_momentum_about_the_stance_contact_changes_by_gravitys_moment_alone_
     samples = []
     original = planner_module.AlipPlanner._foothold
 
-    def record(self, st, t):
+    def record(self, st, t, *tick):
         p = self._contact_point(st.stance)
         com = self.plant.CalcCenterOfMassPositionInWorld(self.context)
         momentum = self.plant.CalcSpatialMomentumInWorldAboutPoint(self.context, [self.model], p).rotational()
         samples.append((t, st.stance, p.copy(), com.copy(), momentum.copy(), self.mass_kg))
-        return original(self, st, t)
+        return original(self, st, t, *tick)
 
     monkeypatch.setattr(planner_module.AlipPlanner, "_foothold", record)
     run_scenario("forward", "duong_biped", tmp_path / "run", ["gait.steps=2"], quiet=True)

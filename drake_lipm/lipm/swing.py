@@ -86,9 +86,20 @@ def swing_trajectory(
     pos = start + s[:, None] * delta
     vel = (ds / t_h)[:, None] * delta
     acc = (dds / t_h**2)[:, None] * delta
-    pos[:, 2] += z
-    vel[:, 2] += dz / duration_s
-    acc[:, 2] += ddz / duration_s**2
+    return _with_lift_and_yaw(pos, vel, acc, (s, ds, dds), (z, dz, ddz), t_h, duration_s, yaw_start, yaw_end)
+
+
+def _with_lift_and_yaw(pos, vel, acc, blend, lift, t_h: float, duration_s: float, yaw_start: float, yaw_end: float):
+    """The swing's result from its horizontal part, ``pos``, ``vel`` and ``acc`` (changed in place).
+
+    ``lift`` (z, dz/du, d2z/du2) goes on their vertical axis, and the yaw follows ``blend`` (s, ds/dv, d2s/dv2)
+    along the shorter arc.
+    """
+    s, ds, dds = blend
+    z, dz, ddz = lift
+    pos[..., 2] += z
+    vel[..., 2] += dz / duration_s
+    acc[..., 2] += ddz / duration_s**2
     dyaw = float(wrap_angle(yaw_end - yaw_start))
     return pos, vel, acc, yaw_start + s * dyaw, ds / t_h * dyaw, dds / t_h**2 * dyaw
 
@@ -123,8 +134,4 @@ def swing_sample(
         pos[i] = float(start[i]) + s * d
         vel[i] = ds / t_h * d
         acc[i] = dds / t_h**2 * d
-    pos[2] += z
-    vel[2] += dz / duration_s
-    acc[2] += ddz / duration_s**2
-    dyaw = float(wrap_angle(yaw_end - yaw_start))
-    return pos, vel, acc, yaw_start + s * dyaw, ds / t_h * dyaw, dds / t_h**2 * dyaw
+    return _with_lift_and_yaw(pos, vel, acc, (s, ds, dds), (z, dz, ddz), t_h, duration_s, yaw_start, yaw_end)

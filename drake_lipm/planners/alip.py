@@ -271,10 +271,11 @@ class AlipPlanner(InvariantPlanner):
         limit = MAX_BUMP_SHARE * self.width_m
         return min(limit, max(-limit, -self.heading_gain * error * self.bump_per_rad_m))
 
-    def _foothold(self, st: AlipRunState, t: float) -> np.ndarray:
-        """The ALIP's foothold for the swing foot (world x, y), from the state now (module text)."""
-        p = self._contact_point(st.stance)
-        com = self.plant.CalcCenterOfMassPositionInWorld(self.context)
+    def _foothold(self, st: AlipRunState, t: float, p, com, hip) -> np.ndarray:
+        """The ALIP's foothold for the swing foot (world x, y), from the state now (module text).
+
+        ``p`` is the stance contact point, ``com`` the CoM and ``hip`` H, in the world (the tick's own).
+        """
         momentum = self.plant.CalcSpatialMomentumInWorldAboutPoint(self.context, [self.model], p).rotational()
         height = max(float(com[2] - p[2]), 1e-3)
         remaining = max(0.0, self.step_s - (t - st.step_start_s))
@@ -295,7 +296,6 @@ class AlipPlanner(InvariantPlanner):
         side = 1.0 if swing == "left" else -1.0
         uy = side * max(MIN_WIDTH_SHARE * self.width_m, side * uy)
         target = p[:2] + np.array([c * ux - s * uy, s * ux + c * uy])
-        hip = self._hip()[0]
         reach = MAX_REACH_SHARE * self.leg_m
         offset = target - hip[:2]
         distance = float(np.hypot(*offset))
@@ -325,7 +325,7 @@ class AlipPlanner(InvariantPlanner):
             return out
         elapsed = t - st.step_start_s
         u = elapsed / self.step_s
-        st.target = self._foothold(st, t)
+        st.target = self._foothold(st, t, stance_point, com, hip)
         sigma, dsigma = _smooth(u / HORIZONTAL_SHARE)
         du_dt = 1.0 / (HORIZONTAL_SHARE * self.step_s) if u < HORIZONTAL_SHARE else 0.0
         start = st.lift_position

@@ -21,9 +21,10 @@ TOLERANCE_M = 1e-6
 
 def point_stand_positions(robot: RobotDescription) -> np.ndarray:
     """Generalized positions standing on both point feet with the CoM above their midpoint (module text)."""
-    plant, _, context = nominal_model(robot)
+    nominal = nominal_model(robot)
+    plant, _, context = nominal
     feet = [plant.GetFrameByName(f.sole_frame).CalcPoseInWorld(context).translation() for f in robot.feet.values()]
-    solved = _solve(robot, {side: None for side in robot.feet}, 0.5 * (feet[0] + feet[1]), None)
+    solved = _solve(robot, nominal, {side: None for side in robot.feet}, 0.5 * (feet[0] + feet[1]), None)
     if solved is None:
         raise RobotModelError(f"{robot.name}: no posture on its two point feet puts its CoM above them")
     return solved
@@ -36,24 +37,26 @@ def one_foot_positions(robot: RobotDescription, stance: str, com_offset_m, swing
     swing foot's centre ``swing_offset_m`` (x, y, z) from the stance foot's; the base at roll 0, ``pitch_rad``
     and its nominal yaw. None if no posture does it (pydrake InverseKinematics).
     """
-    plant, _, context = nominal_model(robot)
+    nominal = nominal_model(robot)
+    plant, _, context = nominal
     p = plant.GetFrameByName(robot.feet[stance].sole_frame).CalcPoseInWorld(context).translation()
     swing = "left" if stance == "right" else "right"
     targets = {stance: None, swing: p + np.asarray(swing_offset_m, dtype=float)}
     com = p + np.array([com_offset_m[0], com_offset_m[1], 0.0])
-    return _solve(robot, targets, com, pitch_rad)
+    return _solve(robot, nominal, targets, com, pitch_rad)
 
 
-def _solve(robot: RobotDescription, feet: dict, com_xy, pitch_rad):
+def _solve(robot: RobotDescription, nominal, feet: dict, com_xy, pitch_rad):
     """IK: each foot at its nominal place (None) or the given point, the CoM above ``com_xy``, the base upright.
 
-    Upright, or at ``pitch_rad``; the posture nearest the nominal one. None without a solution.
+    Upright, or at ``pitch_rad``; the posture nearest the nominal one. ``nominal`` is the robot's
+    :func:`nominal_model` (plant, model, context at the nominal posture). None without a solution.
     """
     from pydrake.math import RollPitchYaw, RotationMatrix
     from pydrake.multibody.inverse_kinematics import ComPositionConstraint, InverseKinematics
     from pydrake.solvers import Solve
 
-    plant, model, context = nominal_model(robot)
+    plant, model, context = nominal
     q0 = plant.GetPositions(context)
     world = plant.world_frame()
     base = plant.GetBodyByName(robot.base_body, model)
