@@ -174,6 +174,12 @@ BAD_INPUTS = [
         "planner.invariant_turn_rate_gain_s",
     ),
     (["run", "invariant", "--robot", "razavi_biped", "--set", "controller.period_s=0.00001"], "controller.period_s"),
+    (
+        ["run", "forward", "--robot", "duong_biped", "--set", "planner.alip_heading_gain=1.5"],
+        "planner.alip_heading_gain",
+    ),
+    (["run", "forward", "--robot", "duong_biped", "--set", "gait.single_support_s=0.05"], "gait.single_support_s"),
+    (["run", "forward", "--set", "planner.kind=alip"], "which it cannot walk"),
     (["run", "stand", "--set", "nokey"], "KEY=VALUE"),
     (["run", "forward", "--set", "gait.com_height_m=5"], "beyond kajita_humanoid's reach"),
     (["run", "stepping", "--robot", "meltran_v", "--set", "gait.com_height_m=5"], "beyond meltran_v's reach"),

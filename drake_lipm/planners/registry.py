@@ -54,10 +54,10 @@ def make_planner(robot, config):
     """The planner of ``config.planner.kind`` for ``robot``, named ``planner``."""
     cls = planner_class(config.planner.kind)
     if robot.foot_type not in cls.foot_types:
-        walks = [k for k in planner_kinds() if robot.foot_type in planner_class(k).foot_types]
+        walks = " or ".join(sorted(k for k in planner_kinds() if robot.foot_type in planner_class(k).foot_types))
         raise ConfigError(
             f"invalid value {config.planner.kind!r} for planner.kind: {robot.name} has {robot.foot_type} feet, "
-            f"which it cannot walk (it plans a ZMP inside soles); use {' or '.join(sorted(walks)) or 'another robot'}",
+            f"which it cannot walk (it walks {' or '.join(cls.foot_types)} feet); use {walks or 'another robot'}",
             key="planner.kind",
         )
     planner = cls(robot, config)
